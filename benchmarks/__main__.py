@@ -1,0 +1,22 @@
+"""Run every benchmark and print its table."""
+
+from __future__ import annotations
+
+import sys
+
+from . import bench_inspect
+
+SUITES = {"inspect": bench_inspect.main}
+
+
+def main(argv: list[str]) -> int:
+    names = argv or list(SUITES)
+    for name in names:
+        if name not in SUITES:
+            print(f"unknown benchmark {name!r}; choose from {', '.join(SUITES)}", file=sys.stderr)
+            return 2
+        SUITES[name]()
+    return 0
+
+
+sys.exit(main(sys.argv[1:]))

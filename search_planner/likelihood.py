@@ -1,0 +1,76 @@
+"""Sensor likelihoods: the search sensor (paper eq. likelihood_search) and the environment sensor.
+
+The search measurement ``z`` is unbounded. Sums over ``z`` are done exactly through *evidence
+classes* ``c = 0..L`` (``z = c``) and ``c = L+1`` (``z > L``): for ``z >= L >= x``,
+``P(z|x,w) = (1-F) F^(z-x) (D + F(1-D))^x`` factorises into a function of ``z`` times a function
+of ``x``, so every ``z >= L`` gives the same posterior over ``x`` within one environment and the
+class ``z > L`` has the closed-form mass ``(D + F(1-D))^x F^(L+1-x)``. ``z = L`` and ``z > L`` are
+kept apart because with ``F = 0`` only the latter is impossible evidence.
+"""
+
+from __future__ import annotations
+
+from math import comb
+
+import numpy as np
+
+TRUNCATION_TAIL = 1e-12
+
+
+def search_likelihood(z: np.ndarray | int, detection: np.ndarray, false_alarm: np.ndarray,
+                      max_count: int) -> np.ndarray:
+    """``P(z | x, w_j)`` (eq. likelihood_search) as ``lik[j, x, ...z]`` for integer ``z >= 0``."""
+    z = np.asarray(z, dtype=np.int64)
+    d = np.asarray(detection, dtype=float)[:, None, None]
+    f = np.asarray(false_alarm, dtype=float)[:, None, None]
+    zz = z.reshape(1, 1, -1)
+    out = np.zeros((d.shape[0], max_count + 1, zz.shape[-1]))
+    for x in range(max_count + 1):
+        for k in range(x + 1):
+            hit = comb(x, k) * d**k * (1.0 - d) ** (x - k)
+            # (1-F) F^(z-k) where z >= k, else 0; 0**0 = 1 keeps F = 0 exact.
+            fa = np.where(zz >= k, (1.0 - f) * f ** np.maximum(zz - k, 0), 0.0)
+            out[:, x : x + 1, :] += hit * fa
+    return out.reshape(out.shape[:2] + z.shape)
+
+
+def tail_mass(z_max: int, detection: np.ndarray, false_alarm: np.ndarray, max_count: int) -> np.ndarray:
+    """``P(z > z_max | x, w_j)`` as ``[j, x]``, exact, for ``z_max >= max_count``."""
+    if z_max < max_count:
+        raise ValueError("tail_mass needs z_max >= max_count")
+    d = np.asarray(detection, dtype=float)[:, None]
+    f = np.asarray(false_alarm, dtype=float)[:, None]
+    x = np.arange(max_count + 1)[None, :]
+    return (d + f * (1.0 - d)) ** x * f ** (z_max + 1 - x)
+
+
+def truncation_point(detection: np.ndarray, false_alarm: np.ndarray, max_count: int,
+                     tail: float = TRUNCATION_TAIL) -> int:
+    """Smallest ``Z >= L`` whose dropped mass ``P(z > Z | x, w)`` is ``<= tail`` for every ``(x, w)``."""
+    z_max = max_count
+    while tail_mass(z_max, detection, false_alarm, max_count).max() > tail:
+        z_max += 1
+    return z_max
+
+
+def class_likelihood(detection: np.ndarray, false_alarm: np.ndarray, max_count: int) -> np.ndarray:
+    """``P(class c | x, w_j)`` as ``[j, x, c]``, classes ``c = 0..L`` (z = c) and ``L+1`` (z > L)."""
+    exact = search_likelihood(np.arange(max_count + 1), detection, false_alarm, max_count)
+    tail = tail_mass(max_count, detection, false_alarm, max_count)
+    return np.concatenate([exact, tail[:, :, None]], axis=2)
+
+
+def evidence_class(z: np.ndarray | int, max_count: int) -> np.ndarray:
+    """Evidence class of a search measurement: ``min(z, L+1)``."""
+    return np.minimum(np.asarray(z, dtype=np.int64), max_count + 1)
+
+
+def environment_sensor_from_accuracy(accuracy: np.ndarray) -> np.ndarray:
+    """``a[i][j] = P(Y = w_i | E = w_j)`` from its diagonal, the rest of each column split equally."""
+    acc = np.asarray(accuracy, dtype=float)
+    m = acc.size
+    if m == 1:
+        return np.ones((1, 1))
+    a = np.tile((1.0 - acc) / (m - 1), (m, 1))
+    np.fill_diagonal(a, acc)
+    return a

@@ -1,0 +1,43 @@
+"""ament_python package: `colcon build` installs lib/search_planner/<exe>; `pip install .` works too."""
+
+from glob import glob
+
+from setuptools import find_packages, setup
+
+PACKAGE = "search_planner"
+
+# The one place where Python dependency ranges are pinned.
+INSTALL_REQUIRES = [
+    "numpy>=1.24,<3",
+    "pyyaml>=6.0,<7",
+]
+EXTRAS = {
+    "test": ["pytest>=7.4,<9", "hypothesis>=6.80,<7", "ruff>=0.4"],
+    "bench": ["scipy>=1.10,<2"],
+}
+
+setup(
+    name=PACKAGE,
+    version="0.1.0",
+    packages=find_packages(exclude=["test", "test.*", "benchmarks"]),
+    package_data={PACKAGE: ["scenarios/*.yaml"]},
+    data_files=[
+        ("share/ament_index/resource_index/packages", [f"resource/{PACKAGE}"]),
+        (f"share/{PACKAGE}", ["package.xml"]),
+        (f"share/{PACKAGE}/scenarios", glob(f"{PACKAGE}/scenarios/*.yaml")),
+    ],
+    install_requires=INSTALL_REQUIRES,
+    extras_require=EXTRAS,
+    python_requires=">=3.10",
+    zip_safe=True,
+    maintainer="search_planner developers",
+    maintainer_email="search-planner@example.com",
+    description="Environment-aware search and characterization planning for AUVs (ROS 2).",
+    license="Apache-2.0",
+    tests_require=["pytest"],
+    entry_points={
+        "console_scripts": [
+            "search-planner = search_planner.cli:main",
+        ],
+    },
+)

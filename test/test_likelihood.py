@@ -1,0 +1,86 @@
+"""Search-sensor likelihood (eq. likelihood_search), its truncation and the evidence classes."""
+
+import numpy as np
+import pytest
+
+from search_planner.likelihood import (
+    class_likelihood,
+    environment_sensor_from_accuracy,
+    search_likelihood,
+    tail_mass,
+    truncation_point,
+)
+from test.reference import lik
+
+# Paper environment w1: D = 0.65, F = 0.40, L = 2. Worked by hand from
+# P(z|x) = sum_k C(x,k) D^k (1-D)^(x-k) (1-F) F^(z-k):
+# x = 0: (1-F) F^z                      -> 0.6, 0.24, 0.096, 0.0384
+# x = 1: 0.35*0.6*0.4^z + 0.65*0.6*0.4^(z-1)
+#        z=0: 0.21; z=1: 0.084+0.39 = 0.474; z=2: 0.0336+0.156 = 0.1896; z=3: 0.01344+0.0624 = 0.07584
+# x = 2: 0.1225*0.6*0.4^z + 0.455*0.6*0.4^(z-1) + 0.4225*0.6*0.4^(z-2)
+#        z=0: 0.0735; z=1: 0.0294+0.273 = 0.3024; z=2: 0.01176+0.1092+0.2535 = 0.37446;
+#        z=3: 0.004704+0.04368+0.1014 = 0.149784
+HAND_W1 = [
+    [0.6, 0.24, 0.096, 0.0384],
+    [0.21, 0.474, 0.1896, 0.07584],
+    [0.0735, 0.3024, 0.37446, 0.149784],
+]
+
+
+def test_paper_w1_by_hand():
+    table = search_likelihood(np.arange(4), np.array([0.65]), np.array([0.40]), 2)[0]
+    np.testing.assert_allclose(table, HAND_W1, rtol=0, atol=1e-15)
+
+
+def test_matches_reference_for_paper_environments():
+    d = np.array([0.65, 0.8, 0.95])
+    f = np.array([0.4, 0.3, 0.05])
+    table = search_likelihood(np.arange(12), d, f, 2)
+    for j in range(3):
+        for x in range(3):
+            for z in range(12):
+                assert table[j, x, z] == pytest.approx(lik(z, x, d[j], f[j]), abs=1e-15)
+
+
+def test_truncation_drops_at_most_1e12():
+    d = np.array([0.65, 0.8, 0.95])
+    f = np.array([0.4, 0.3, 0.05])
+    z_max = truncation_point(d, f, 2)
+    table = search_likelihood(np.arange(z_max + 1), d, f, 2)
+    dropped = 1.0 - table.sum(axis=-1)
+    assert dropped.max() <= 1e-12
+    # and Z is the smallest such: one fewer drops more than 1e-12 for some (x, w)
+    assert (1.0 - table[:, :, :-1].sum(axis=-1)).max() > 1e-12
+
+
+def test_tail_mass_against_long_sum():
+    d = np.array([0.65, 0.3])
+    f = np.array([0.4, 0.7])
+    for z_max in (2, 3, 7):
+        long = search_likelihood(np.arange(z_max + 1, 400), d, f, 2).sum(axis=-1)
+        np.testing.assert_allclose(tail_mass(z_max, d, f, 2), long, rtol=1e-10, atol=1e-300)
+
+
+def test_no_false_alarms_and_perfect_detection():
+    # D = 1, F = 0: the sensor counts exactly: P(z|x) = [z == x].
+    table = search_likelihood(np.arange(5), np.array([1.0]), np.array([0.0]), 2)[0]
+    np.testing.assert_array_equal(table, np.eye(3, 5))
+    classes = class_likelihood(np.array([1.0]), np.array([0.0]), 2)[0]
+    np.testing.assert_array_equal(classes[:, 3], [0.0, 0.0, 0.0])  # z > L impossible
+    # F = 0, D = 0.5: binomial thinning, no mass beyond x.
+    table = search_likelihood(np.arange(4), np.array([0.5]), np.array([0.0]), 2)[0]
+    np.testing.assert_allclose(table[2], [0.25, 0.5, 0.25, 0.0])
+    assert truncation_point(np.array([0.5]), np.array([0.0]), 2) == 2
+
+
+def test_classes_sum_to_one():
+    cl = class_likelihood(np.array([0.65, 0.8, 1.0]), np.array([0.4, 0.0, 0.3]), 3)
+    np.testing.assert_allclose(cl.sum(axis=-1), 1.0, atol=1e-15)
+
+
+def test_environment_sensor_from_diagonal():
+    # Paper: a11 = 0.9 -> a21 = a31 = 0.05.
+    a = environment_sensor_from_accuracy(np.array([0.9, 0.92, 0.94]))
+    np.testing.assert_allclose(a[:, 0], [0.9, 0.05, 0.05])
+    np.testing.assert_allclose(a[:, 2], [0.03, 0.03, 0.94])
+    np.testing.assert_allclose(a.sum(axis=0), 1.0)

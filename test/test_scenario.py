@@ -1,0 +1,142 @@
+"""Scenario loading and every validation error of SPEC §7."""
+
+import copy
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+
+from search_planner.scenario import ScenarioError, load_scenario, packaged_scenarios, parse_scenario
+
+PAPER_YAML = Path(__file__).resolve().parents[1] / "search_planner" / "scenarios" / "paper.yaml"
+
+
+@pytest.fixture
+def doc():
+    return yaml.safe_load(PAPER_YAML.read_text())
+
+
+def test_paper_scenario_as_published():
+    s = load_scenario("paper")
+    assert (s.rows, s.cols, s.n_env, s.max_count) == (10, 10, 3, 2)
+    np.testing.assert_allclose(s.detection, [0.65, 0.8, 0.95])
+    np.testing.assert_allclose(s.false_alarm, [0.4, 0.3, 0.05])
+    np.testing.assert_allclose(np.diag(s.env_sensor), [0.9, 0.92, 0.94])
+    np.testing.assert_allclose(s.object_prior, [1 / 3] * 3)
+    assert (s.over, s.under, s.unsearched_weight) == (3.0, 1.0, 0.0)
+    assert [s.mission(v).budget for v in ("search", "characterization", "combined")] == [60, 35, 60]
+    assert set(s.region_names) == {"A1", "A2", "A3", "A4", "A5"}
+    assert s.cell_centre(0, 0) == (5.0, 5.0) and s.cell_centre(2, 3) == (35.0, 25.0)
+
+
+def test_defaults(doc):
+    for key in ("loss", "characterization_trials", "entropy_beta", "seed"):
+        doc.pop(key)
+    doc["objects"].pop("prior", None)
+    for m in doc["missions"].values():
+        m.pop("start")
+        m.pop("max_visits")
+    s = parse_scenario(doc)
+    assert (s.over, s.under, s.unsearched_weight, s.characterization_trials, s.entropy_beta, s.seed) == (
+        3.0, 1.0, 0.0, 20, 0.5, 0)
+    assert [s.mission(v).max_visits for v in ("search", "characterization", "combined")] == [3, 1, 3]
+    assert s.mission("search").start_row == 0 and s.mission("search").start_side == "west"
+
+
+def test_packaged_scenarios_listed():
+    assert {"paper", "small"} <= set(packaged_scenarios())
+
+
+def _set(doc, path, value):
+    node = doc
+    for key in path[:-1]:
+        node = node[key]
+    if value is _DELETE:
+        del node[path[-1]]
+    else:
+        node[path[-1]] = value
+    return doc
+
+
+_DELETE = object()
+
+BAD = [
+    (("environments", 0, "detection"), 0.0, "environments[0].detection", "0.0"),
+    (("environments", 0, "detection"), 1.2, "environments[0].detection", "1.2"),
+    (("environments", 1, "false_alarm"), 1.0, "environments[1].false_alarm", "1.0"),
+    (("environments", 1, "false_alarm"), -0.1, "environments[1].false_alarm", "-0.1"),
+    (("environments", 1, "false_alarm"), float("nan"), "environments[1].false_alarm", "nan"),
+    (("environments", 1, "detection"), "high", "environments[1].detection", "'high'"),
+    (("regions", "A2"), [0.15, 0.20, 0.60], "regions.A2", "0.6"),
+    (("regions", "A2"), [1.2, -0.2, 0.0], "regions.A2[0]", "1.2"),
+    (("regions", "A2"), [0.5, 0.5], "regions.A2", "3 entries"),
+    (("layout", 3), "A1 A1 A1 A1 A1 A1 A1 A1 A1", "layout[3]", "ragged"),
+    (("layout", 4), "A1 A1 A1 A1 A1 A9 A1 A1 A1 A1", "layout[4][5]", "'A9'"),
+    (("missions", "search", "budget"), -1, "missions.search.budget", "-1"),
+    (("missions", "search", "budget"), 60.5, "missions.search.budget", "60.5"),
+    (("missions", "combined", "max_visits"), 0, "missions.combined.max_visits", "0"),
+    (("missions", "combined", "max_visits"), 2.0, "missions.combined.max_visits", "2.0"),
+    (("missions", "search", "start", "side"), "north", "missions.search.start.side", "'north'"),
+    (("missions", "search", "start", "row"), 10, "missions.search.start.row", "10"),
+    (("grid", "rows"), 10.0, "grid.rows", "10.0"),
+    (("grid", "rows"), True, "grid.rows", "True"),
+    (("objects", "max_count"), 0, "objects.max_count", "0"),
+    (("objects", "prior"), [0.5, 0.5], "objects.prior", "max_count + 1"),
+    (("environment_sensor", "accuracy"), [0.9, 1.1, 0.9], "environment_sensor.accuracy[1]", "1.1"),
+    (("environment_sensor",), {"matrix": [[0.9, 0.1, 0.0], [0.1, 0.8, 0.0], [0.0, 0.0, 1.0]]},
+     "environment_sensor.matrix[*][1]", "0.9"),
+    (("loss", "over"), 0.0, "loss.over", "0.0"),
+    (("loss", "under"), -1.0, "loss.under", "-1.0"),
+    (("loss", "unsearched_weight"), 1.0, "loss.unsearched_weight", "1.0"),
+    (("entropy_beta",), 0.0, "entropy_beta", "0.0"),
+    (("characterization_trials",), -3, "characterization_trials", "-3"),
+    (("characterization_trials",), 2.5, "characterization_trials", "2.5"),
+    (("colour",), "blue", "colour", "unknown key"),
+    (("grid", "depth"), 3, "grid.depth", "unknown key"),
+    (("missions", "search", "speed"), 3, "missions.search.speed", "unknown key"),
+    (("environments", 2, "turbidity"), 3, "environments[2].turbidity", "unknown key"),
+    (("layout",), _DELETE, "layout", "required"),
+    (("missions", "combined"), _DELETE, "missions.combined", "required"),
+    (("missions", "search", "budget"), _DELETE, "missions.search.budget", "required"),
+]
+
+
+@pytest.mark.parametrize(("path", "value", "key", "shown"), BAD, ids=[b[2] + ":" + str(b[1])[:12] for b in BAD])
+def test_invalid_scenarios_name_key_and_value(doc, path, value, key, shown):
+    bad = _set(copy.deepcopy(doc), path, value)
+    with pytest.raises(ScenarioError) as err:
+        parse_scenario(bad)
+    assert key in str(err.value)
+    assert shown in str(err.value)
+
+
+def test_ragged_layout_row_count(doc):
+    doc["layout"] = doc["layout"][:9]
+    with pytest.raises(ScenarioError, match=r"layout.*10 rows"):
+        parse_scenario(doc)
+
+
+def test_not_a_mapping_and_bad_yaml(tmp_path):
+    with pytest.raises(ScenarioError, match="must be a mapping"):
+        parse_scenario([1, 2])
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("grid: {rows: 3\n  cols: [")
+    with pytest.raises(ScenarioError, match="not valid YAML"):
+        load_scenario(bad)
+    with pytest.raises(ScenarioError, match="no packaged scenario"):
+        load_scenario("no-such-scenario")
+
+
+def test_cli_rejects_bad_scenario_without_traceback(doc, tmp_path):
+    doc["environments"][0]["detection"] = 0.0
+    path = tmp_path / "bad.yaml"
+    path.write_text(yaml.safe_dump(doc))
+    run = subprocess.run([sys.executable, "-m", "search_planner", "inspect", str(path), "--json"],
+                         capture_output=True, text=True)
+    assert run.returncode == 2
+    assert "environments[0].detection = 0.0" in run.stderr
+    assert "Traceback" not in run.stderr
+    assert run.stdout == ""
