@@ -34,7 +34,6 @@ setup(
     maintainer_email="search-planner@example.com",
     description="Environment-aware search and characterization planning for AUVs (ROS 2).",
     license="Apache-2.0",
-    tests_require=["pytest"],
     entry_points={
         "console_scripts": [
             "search-planner = search_planner.cli:main",

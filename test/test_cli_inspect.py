@@ -3,6 +3,7 @@
 import json
 import subprocess
 import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -48,7 +49,8 @@ def test_help(sub):
 
 
 def test_console_script_and_module_agree():
-    a = subprocess.run(["search-planner", "inspect", "small", "--json"], capture_output=True, text=True)
+    script = Path(sys.executable).with_name("search-planner")
+    a = subprocess.run([str(script), "inspect", "small", "--json"], capture_output=True, text=True)
     b = subprocess.run([sys.executable, "-m", "search_planner", "inspect", "small", "--json"],
                        capture_output=True, text=True)
     assert a.returncode == 0 and a.stdout == b.stdout
