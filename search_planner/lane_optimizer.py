@@ -1,0 +1,391 @@
+"""Exact optimiser for the ``lanes`` model: maximise ``sum_i g_i(k_i)`` within the budget.
+
+Works for any per-cell value table ``g[r, c, k]`` (``k = 0..max_visits``), concave in ``k`` or
+not, so it serves every objective of SPEC §5.
+
+Idea. Between passes the vehicle only walks along the outside column, one row per move, so a
+plan is a lattice walk ``w_0 = start_row, w_1, ..., w_N`` plus, at some of its time steps, a
+pass over the current row. Its cost is ``N + T (cols + 1) - 1`` for ``T`` full passes (the last
+has no exit move), or ``N + T (cols + 1) + p`` when a partial pass of ``p`` cells ends it. A walk
+is an Eulerian trail of the path graph with edge multiplicities ``m_r`` (between rows ``r`` and
+``r+1``), and row ``r`` is occupied ``(m_(r-1) + m_r + [r = start] + [r = end]) / 2`` times; a
+row can host as many passes as it is occupied. So the optimum is a chain dynamic programme over
+rows whose state is ``m_(r-1)``, whether the end row is placed, the parity of the passes so far
+(which fixes the side the partial pass enters from) and the cost used, with the exact value.
+``m_r <= 2 max_visits + 2`` loses nothing. The result is proven optimal.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .lanes import LanePlan, LanesModel, Pass, PlanError
+
+NEG = -np.inf
+NONE, PARTIAL_EVEN, PARTIAL_ODD = 0, 1, 2  # modes: no partial pass / partial with T even / T odd
+BEFORE = -1  # backtracking marker: the walk has not reached this row yet
+
+
+@dataclass(frozen=True)
+class Solution:
+    """An optimiser's answer: the plan, its objective and whether it is proven optimal."""
+
+    plan: LanePlan
+    value: float
+    optimal: bool
+
+
+def plan_value(model: LanesModel, values: np.ndarray, plan: LanePlan) -> float:
+    """``sum_i g_i(k_i)`` of a plan."""
+    counts = model.visit_counts(plan)
+    return float(np.take_along_axis(values, counts[..., None], axis=-1).sum())
+
+
+def _prefix_gains(values: np.ndarray) -> np.ndarray:
+    """``gain[r, side, n, p]``: value added by a partial pass of ``p`` cells over a row with ``n`` passes."""
+    rows, _, k = values.shape
+    inc = values[:, :, 1:] - values[:, :, :-1]  # [R, cols, M]
+    zero = np.zeros((rows, 1, k - 1))
+    west = np.concatenate([zero, np.cumsum(inc, axis=1)], axis=1)
+    east = np.concatenate([zero, np.cumsum(inc[:, ::-1], axis=1)], axis=1)
+    return np.stack([west, east], axis=1).transpose(0, 1, 3, 2)
+
+
+@dataclass
+class _Choice:
+    n: int = 0
+    m_out: int = 0
+    end_here: bool = False
+    partial: int = 0
+
+
+class _LaneDP:
+    """The chain DP over rows. ``full[r, n]`` is row ``r``'s value with ``n`` full passes,
+    ``gains[r, side, n, p]`` what a partial pass of ``p`` cells adds; a partial pass may end the
+    path only on rows where ``partial_rows`` is true, and costs nothing on ``free_partial_row``.
+    """
+
+    def __init__(self, model: LanesModel, full: np.ndarray, gains: np.ndarray,
+                 partial_rows: np.ndarray | None = None, free_partial_row: int | None = None) -> None:
+        self.model = model
+        self.rows, self.cols, self.s = model.rows, model.cols, model.start_row
+        self.max_visits = model.max_visits
+        self.mmax = 2 * model.max_visits + 1
+        self.cap = model.budget + 1  # mode NONE refunds the last exit move
+        self.full = full
+        self.gains = gains
+        self.partial_rows = np.ones(self.rows, bool) if partial_rows is None else partial_rows
+        self.free_partial_row = free_partial_row
+        with np.errstate(invalid="ignore"):
+            self.base_before = np.concatenate([[0.0], np.cumsum(full[:, 0])])
+        self.partial_side = {PARTIAL_EVEN: model.start_side, PARTIAL_ODD: 1 - model.start_side}
+        # _window[c, j] = c + cols - p with p = j + 1: gathers src[c - p] from the padded source
+        self._window = np.arange(self.cap + 1)[:, None] + self.cols - np.arange(1, self.cols + 1)[None, :]
+
+    # ------------------------------------------------------------------ rules shared by both passes
+
+    def _options(self, r: int):
+        """(end_here, n, partial?, m_out, parity of m_in, minimum m_in, cost shift, value) of row ``r``."""
+        is_s = int(r == self.s)
+        m_outs = range(1) if r == self.rows - 1 else range(self.mmax + 1)
+        for end_here in (0, 1):
+            for n in range(self.max_visits + 1):
+                for pe in (0, 1) if end_here and self.partial_rows[r] else (0,):
+                    if pe and n == self.max_visits:
+                        continue
+                    for m_out in m_outs:
+                        q = (m_out + is_s + end_here) % 2
+                        need = 2 * (n + pe) - m_out - is_s - end_here
+                        yield end_here, n, pe, m_out, q, need, m_out + n * (self.cols + 1), self.full[r, n]
+
+    def _partial_gain(self, mode: int, r: int, n: int) -> np.ndarray:
+        return self.gains[r, self.partial_side[mode], n, 1:]  # p = 1..cols
+
+    # ------------------------------------------------------------------ forward pass
+
+    def _apply(self, target: np.ndarray, src: np.ndarray, key: tuple, end_here: int, n: int, pe: int,
+               shift: int, value: float, r: int) -> None:
+        """target[mode, e, par, c] = max(target, src shifted by the row's cost, plus its value)."""
+        width = self.cap + 1 - shift
+        if width <= 0:
+            return
+        if n % 2:
+            src = src[:, :, ::-1]
+        if not pe:
+            if end_here:
+                dst, src = target[NONE, 1], src[NONE, 0]
+            else:
+                dst = target
+            np.maximum(dst[..., shift:], src[..., :width] + value, out=dst[..., shift:])
+            return
+        dst = target[PARTIAL_EVEN:, 1]
+        if r == self.free_partial_row:
+            np.maximum(dst[..., shift:], src[PARTIAL_EVEN:, 0, :, :width] + value, out=dst[..., shift:])
+            return
+        conv = self._conv_cache.get((key, n))
+        if conv is None:
+            conv = self._partial_conv(src, r, n)
+            self._conv_cache[(key, n)] = conv
+        np.maximum(dst[..., shift:], conv[..., :width] + value, out=dst[..., shift:])
+
+    def _partial_conv(self, src: np.ndarray, r: int, n: int) -> np.ndarray:
+        """``conv[mode, par, c] = max_p src[mode, end=0, par, c - p] + gain(p)`` for the two partial modes."""
+        out = np.empty((2, 2, self.cap + 1))
+        for i, mode in enumerate((PARTIAL_EVEN, PARTIAL_ODD)):
+            padded = np.concatenate([np.full((2, self.cols), NEG), src[mode, 0]], axis=-1)
+            # padded[:, c + cols - p] = src[c - p]
+            out[i] = np.max(padded[:, self._window] + self._partial_gain(mode, r, n), axis=-1)
+        return out
+
+    def _step(self, r: int, inside: np.ndarray, after: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        new_inside = np.full_like(inside, NEG)
+        new_after = np.full_like(after, NEG)
+        if r != self.s:
+            np.maximum(new_after, after + self.full[r, 0], out=new_after)
+        suffix = np.full((2, self.mmax + 2) + after.shape, NEG)  # max over m_in >= t with parity q
+        for t in range(self.mmax, 0, -1):
+            suffix[:, t] = suffix[:, t + 1]
+            np.maximum(suffix[t % 2, t], inside[:, t], out=suffix[t % 2, t])
+        alive = np.isfinite(suffix).any(axis=(2, 3, 4, 5))
+        before = None
+        if r <= self.s:
+            before = np.full(after.shape, NEG)
+            before[:, 0, 0, 0] = self.base_before[r]
+        self._conv_cache: dict = {}
+        is_s = int(r == self.s)
+        for end_here, n, pe, m_out, q, need, shift, value in self._options(r):
+            target = new_inside[:, m_out] if m_out else new_after
+            threshold = max(1, need)
+            if threshold <= self.mmax and alive[q, threshold]:
+                self._apply(target, suffix[q, threshold], (q, threshold), end_here, n, pe, shift, value, r)
+            starts = m_out >= 1 or (is_s and end_here)
+            if before is not None and q == 0 and need <= 0 and starts:
+                self._apply(target, before, "before", end_here, n, pe, shift, value, r)
+        return new_inside, new_after
+
+    def run(self) -> tuple[np.ndarray, list]:
+        """Forward pass: ``final[mode, parity, cost]`` of complete plans and the per-row history."""
+        shape = (3, 2, 2, self.cap + 1)  # [mode, end placed, parity, cost]
+        inside = np.full((3, self.mmax + 1, *shape[1:]), NEG)
+        after = np.full(shape, NEG)
+        history = []
+        for r in range(self.rows):
+            history.append((inside, after))
+            inside, after = self._step(r, inside, after)
+        final = np.full((3, 2, self.cap + 1), NEG)
+        final[NONE] = after[NONE, 1]
+        final[PARTIAL_EVEN, 0, : self.cap] = after[PARTIAL_EVEN, 1, 0, : self.cap]
+        final[PARTIAL_ODD, 1, : self.cap] = after[PARTIAL_ODD, 1, 1, : self.cap]
+        return final, history
+
+    def solve(self) -> Solution:
+        final, history = self.run()
+        mode, par, c = np.unravel_index(int(np.argmax(final)), final.shape)
+        value = float(final[mode, par, c])
+        if not np.isfinite(value):
+            raise RuntimeError("lane optimiser: no feasible plan")  # the empty plan is always feasible
+        choices = self._backtrack(history, (mode, 1, par, c), value)
+        return Solution(self._build_plan(choices), value, True)
+
+    # ------------------------------------------------------------------ reconstruction
+
+    def _backtrack(self, history, best, value: float) -> list[_Choice]:
+        mode, e, par, c = (int(v) for v in best)
+        kind = 0  # m_out of the row just processed; 0 = after the support
+        choices: list[_Choice] = []
+        for r in range(self.rows - 1, -1, -1):
+            if kind == BEFORE:  # the support starts above: nothing happens on the rows before it
+                choices.append(_Choice())
+                continue
+            inside, after = history[r]
+            choice, (kind, e, par, c, value) = self._predecessor(r, inside, after, mode, kind, e, par, c, value)
+            choices.append(choice)
+        choices.reverse()
+        return choices
+
+    def _predecessor(self, r, inside, after, mode, kind, e, par, c, value):
+        def close(a: float, b: float) -> bool:
+            return abs(a - b) <= 1e-9 * max(1.0, abs(b))
+
+        is_s = int(r == self.s)
+        if kind == 0 and r != self.s and close(after[mode, e, par, c] + self.full[r, 0], value):
+            return _Choice(), (0, e, par, c, value - self.full[r, 0])
+        for end_here, n, pe, m_out, q, need, shift, row_value in self._options(r):
+            if m_out != kind or (end_here and e != 1):
+                continue
+            if pe != int(end_here and mode != NONE) and end_here:
+                continue
+            prev_e, prev_par = (0 if end_here else e), par ^ (n % 2)
+            partials = range(1, self.cols + 1) if pe else (0,)
+            for p in partials:
+                prev_c = c - shift - p
+                if prev_c < 0:
+                    continue
+                gain = self._partial_gain(mode, r, n)[p - 1] if pe else 0.0
+                target_prev = value - row_value - gain
+                for m_in in range(max(1, need), self.mmax + 1):
+                    if m_in % 2 == q and close(inside[mode, m_in, prev_e, prev_par, prev_c] + row_value + gain, value):
+                        return _Choice(n, m_out, bool(end_here), p), (m_in, prev_e, prev_par, prev_c, target_prev)
+                starts = m_out >= 1 or (is_s and end_here)
+                if (r <= self.s and q == 0 and need <= 0 and starts and prev_e == 0 and prev_par == 0
+                        and prev_c == 0 and close(self.base_before[r] + row_value + gain, value)):
+                    return _Choice(n, m_out, bool(end_here), p), (BEFORE, 0, 0, 0, self.base_before[r])
+        raise RuntimeError(f"lane optimiser: no predecessor at row {r}")  # a bug, never bad input
+
+    def _build_plan(self, choices: list[_Choice]) -> LanePlan:
+        end = next(r for r, ch in enumerate(choices) if ch.end_here)
+        trail = _euler_trail([ch.m_out for ch in choices[:-1]], self.s, end)
+        taken = [False] * len(trail)
+        events: list[tuple[int, Pass]] = []
+        last = len(trail) - 1
+        end_choice = choices[end]
+        if end_choice.partial:
+            events.append((last, Pass(end, end_choice.partial)))
+            taken[last] = True
+        elif end_choice.n:
+            events.append((last, Pass(end, self.cols)))
+            taken[last] = True
+        for r, ch in enumerate(choices):
+            todo = ch.n - (1 if r == end and not ch.partial and ch.n else 0)
+            for t, row in enumerate(trail):
+                if todo == 0:
+                    break
+                if row == r and not taken[t]:
+                    taken[t] = True
+                    events.append((t, Pass(r, self.cols)))
+                    todo -= 1
+            if todo:
+                raise RuntimeError("lane optimiser: walk cannot host the passes")  # a bug
+        events.sort(key=lambda ev: ev[0])
+        return LanePlan(tuple(p for _, p in events))
+
+
+def _euler_trail(multiplicity: list[int], start: int, end: int) -> list[int]:
+    """Rows visited by an Eulerian trail of the path graph with edge multiplicities (Hierholzer)."""
+    remaining = list(multiplicity)
+    stack, trail = [start], []
+    while stack:
+        v = stack[-1]
+        if v < len(remaining) and remaining[v] > 0:
+            remaining[v] -= 1
+            stack.append(v + 1)
+        elif v > 0 and remaining[v - 1] > 0:
+            remaining[v - 1] -= 1
+            stack.append(v - 1)
+        else:
+            trail.append(stack.pop())
+    trail.reverse()
+    if trail[-1] != end:
+        raise RuntimeError("lane optimiser: trail does not end at the end row")  # a bug
+    return trail
+
+
+def row_tables(values: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``full[r, n] = sum_c values[r, c, n]`` and the partial-pass gains ``gain[r, side, n, p]``."""
+    return values.sum(axis=1), _prefix_gains(values)
+
+
+def _check(model: LanesModel, values: np.ndarray) -> np.ndarray:
+    values = np.asarray(values, dtype=float)
+    expected = (model.rows, model.cols, model.max_visits + 1)
+    if values.shape != expected:
+        raise ValueError(f"values has shape {values.shape}, expected {expected}")
+    if not np.all(np.isfinite(values)):
+        raise ValueError("values must be finite")
+    if model.budget < 1:
+        raise PlanError(f"budget {model.budget} is too small to measure any cell (one cell needs 1 move)")
+    return values
+
+
+def optimise_lanes(model: LanesModel, values: np.ndarray) -> Solution:
+    """The plan maximising ``sum_i values[r, c, k_i]`` for ``model`` (proven optimal).
+
+    ``values`` has shape ``[rows, cols, max_visits + 1]``. Raises :class:`PlanError` when the
+    budget cannot measure a single cell.
+    """
+    values = _check(model, values)
+    if model.rows == 1:
+        from .exhaustive import best_plan
+
+        plan, value = best_plan(model, values)
+        return Solution(plan, value, True)
+    solution = _LaneDP(model, *row_tables(values)).solve()
+    model.validate(solution.plan)
+    achieved = plan_value(model, values, solution.plan)
+    if abs(achieved - solution.value) > 1e-7 * max(1.0, abs(achieved)):
+        raise RuntimeError(f"lane optimiser: plan value {achieved} != optimum {solution.value}")  # a bug
+    return Solution(solution.plan, achieved, True)
+
+
+@dataclass(frozen=True)
+class RowDecomposition:
+    """The optimum as a function of one row's values: ``max_kappa rest[kappa] + row_value(kappa)``.
+
+    ``rest_full[n]``: best value of the other rows when row ``row`` gets ``n`` full passes and no
+    partial pass. ``rest_partial[n, side, p]``: the same when a partial pass of ``p`` cells entering
+    from ``side`` ends the path on that row (``-inf`` where impossible).
+    """
+
+    row: int
+    rest_full: np.ndarray  # [M+1]
+    rest_partial: np.ndarray  # [M, 2, cols+1]; p = 0 unused (-inf)
+
+    def best(self, row_values: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Optimal objective and measured-cell mask for a batch of row value tables ``[N, cols, M+1]``."""
+        n_batch, cols, k = row_values.shape
+        m = k - 1
+        full = row_values.sum(axis=1)  # [N, M+1]
+        inc = row_values[:, :, 1:] - row_values[:, :, :-1]  # [N, cols, M]
+        west = np.cumsum(inc, axis=1).transpose(0, 2, 1)  # [N, M, p-1]
+        east = np.cumsum(inc[:, ::-1], axis=1).transpose(0, 2, 1)
+        gain = np.stack([west, east], axis=2)  # [N, M, side, p-1]
+        score_full = self.rest_full[None] + full  # [N, M+1]
+        score_part = self.rest_partial[None, :, :, 1:] + full[:, :m, None, None] + gain  # [N, M, 2, cols]
+        flat = np.concatenate([score_full, score_part.reshape(n_batch, -1)], axis=1)
+        pick = np.argmax(flat, axis=1)
+        best = flat[np.arange(n_batch), pick]
+        measured = np.zeros((n_batch, cols), dtype=bool)
+        is_full = pick < k
+        measured[is_full] = (pick[is_full] >= 1)[:, None]
+        part = np.flatnonzero(~is_full)
+        if part.size:
+            n, side, p_minus = np.unravel_index(pick[part] - k, (m, 2, cols))
+            col = np.arange(cols)[None]
+            west_cover = col < (p_minus[:, None] + 1)
+            east_cover = col >= cols - (p_minus[:, None] + 1)
+            cover = np.where(side[:, None] == 0, west_cover, east_cover)
+            measured[part] = cover | (n[:, None] >= 1)
+        return best, measured
+
+
+def decompose_row(model: LanesModel, values: np.ndarray, row: int) -> RowDecomposition:
+    """:class:`RowDecomposition` of ``row`` given every other row's values (``values[row]`` is ignored)."""
+    values = _check(model, values)
+    if model.rows == 1:
+        raise PlanError("row decomposition needs at least two rows")
+    full, gains = row_tables(values)
+    m, cols = model.max_visits, model.cols
+    rest_full = np.full(m + 1, NEG)
+    rest_partial = np.full((m, 2, cols + 1), NEG)
+    no_partial_here = np.ones(model.rows, bool)
+    no_partial_here[row] = False
+    only_here = ~no_partial_here
+    for n in range(m + 1):
+        forced = full.copy()
+        forced[row] = NEG
+        forced[row, n] = 0.0
+        forced_gains = gains.copy()
+        forced_gains[row] = 0.0
+        final, _ = _LaneDP(model, forced, forced_gains, partial_rows=no_partial_here).run()
+        rest_full[n] = final.max()
+        if n < m:
+            final, _ = _LaneDP(model, forced, forced_gains, partial_rows=only_here, free_partial_row=row).run()
+            for mode in (PARTIAL_EVEN, PARTIAL_ODD):
+                side = model.start_side if mode == PARTIAL_EVEN else 1 - model.start_side
+                best_by_budget = np.maximum.accumulate(final[mode].max(axis=0)[: model.budget + 1])
+                for p in range(1, cols + 1):
+                    if model.budget - p >= 0:
+                        rest_partial[n, side, p] = best_by_budget[model.budget - p]
+    return RowDecomposition(row, rest_full, rest_partial)
