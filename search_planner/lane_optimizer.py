@@ -83,97 +83,104 @@ class _LaneDP:
         self.partial_side = {PARTIAL_EVEN: model.start_side, PARTIAL_ODD: 1 - model.start_side}
         # _window[c, j] = c + cols - p with p = j + 1: gathers src[c - p] from the padded source
         self._window = np.arange(self.cap + 1)[:, None] + self.cols - np.arange(1, self.cols + 1)[None, :]
+        self._option_cache: dict[tuple, list[tuple]] = {}
 
-    # ------------------------------------------------------------------ rules shared by both passes
 
-    def _options(self, r: int):
-        """(end_here, n, partial?, m_out, parity of m_in, minimum m_in, cost shift, value) of row ``r``."""
-        is_s = int(r == self.s)
-        m_outs = range(1) if r == self.rows - 1 else range(self.mmax + 1)
+    # ------------------------------------------------------------------ forward pass
+    #
+    # The state array ``S[m, mode, end placed, parity, cost]`` holds, for ``m >= 1``, walks whose
+    # support continues to the next row with ``m`` edges (their cost is charged when that row
+    # reads them), and for ``m = 0`` walks whose support has ended.
+
+    def _row_options(self, r: int):
+        """(end_here, n, partial?) of row ``r``: the end row hosts the partial pass in partial modes."""
         for end_here in (0, 1):
             for n in range(self.max_visits + 1):
                 for pe in (0, 1) if end_here and self.partial_rows[r] else (0,):
-                    if pe and n == self.max_visits:
-                        continue
-                    for m_out in m_outs:
-                        q = (m_out + is_s + end_here) % 2
-                        need = 2 * (n + pe) - m_out - is_s - end_here
-                        yield end_here, n, pe, m_out, q, need, m_out + n * (self.cols + 1), self.full[r, n]
+                    if not (pe and n == self.max_visits):
+                        yield end_here, n, pe
 
     def _partial_gain(self, mode: int, r: int, n: int) -> np.ndarray:
         return self.gains[r, self.partial_side[mode], n, 1:]  # p = 1..cols
 
-    # ------------------------------------------------------------------ forward pass
+    def _step_options(self, r: int) -> list[tuple]:
+        """Per option of row ``r``, over all ``m_out``: the parity ``q`` and least ``m_in`` it needs,
+        and whether it can start the walk (no incoming edge). Cached per kind of row."""
+        key = (r == self.s, r == self.rows - 1, bool(self.partial_rows[r]))
+        if key not in self._option_cache:
+            is_s = int(key[0])
+            m_out = np.arange(1 if key[1] else self.mmax + 1)
+            options = []
+            for end_here, n, pe in self._row_options(r):
+                need = 2 * (n + pe) - m_out - is_s - end_here
+                q = (m_out + is_s + end_here) % 2
+                starts = (m_out >= 1) | bool(is_s and end_here)
+                options.append((end_here, n, pe, m_out.size, q, np.clip(need, 1, self.mmax + 1),
+                                (q == 0) & (need <= 0) & starts))
+            self._option_cache[key] = options
+        return self._option_cache[key]
 
-    def _apply(self, target: np.ndarray, src: np.ndarray, key: tuple, end_here: int, n: int, pe: int,
-               shift: int, value: float, r: int) -> None:
-        """target[mode, e, par, c] = max(target, src shifted by the row's cost, plus its value)."""
+    def _sources(self, state: np.ndarray, r: int) -> tuple[np.ndarray, np.ndarray]:
+        """``suffix[q, t]``: best over incoming ``m_in >= t`` of parity ``q`` (edge cost charged)."""
+        suffix = np.full((2, self.mmax + 2, *state.shape[1:]), NEG)
+        for t in range(self.mmax, 0, -1):
+            suffix[:, t] = suffix[:, t + 1]
+            if t <= self.cap:
+                np.maximum(suffix[t % 2, t, ..., t:], state[t, ..., : self.cap + 1 - t],
+                           out=suffix[t % 2, t, ..., t:])
+        return suffix, np.isfinite(suffix).any(axis=tuple(range(2, suffix.ndim)))
+
+    def _step(self, r: int, state: np.ndarray) -> np.ndarray:
+        new = np.full_like(state, NEG)
+        if r != self.s:
+            np.maximum(new[0], state[0] + self.full[r, 0], out=new[0])
+        suffix, alive = self._sources(state, r)
+        before = None
+        if r <= self.s:
+            before = np.full(state.shape[1:], NEG)
+            before[:, 0, 0, 0] = self.base_before[r]
+        for end_here, n, pe, size, q, threshold, can_start in self._step_options(r):
+            starting = before is not None and can_start.any()
+            if not (starting or alive[q, threshold].any()):
+                continue
+            src = suffix[q, threshold]  # [m_out, mode, e, par, c] (a copy)
+            if starting:
+                src[can_start] = np.maximum(src[can_start], before)
+            self._apply(new[:size], src, end_here, n, pe, r)
+        return new
+
+    def _apply(self, target: np.ndarray, src: np.ndarray, end_here: int, n: int, pe: int, r: int) -> None:
+        """target[m_out, mode, e, par, c] = max(target, src shifted by the row's cost, plus its value)."""
+        shift = n * (self.cols + 1)
         width = self.cap + 1 - shift
         if width <= 0:
             return
+        value = self.full[r, n]
         if n % 2:
-            src = src[:, :, ::-1]
+            src = src[:, :, :, ::-1]
         if not pe:
-            if end_here:
-                dst, src = target[NONE, 1], src[NONE, 0]
-            else:
-                dst = target
+            dst, src = (target[:, NONE, 1], src[:, NONE, 0]) if end_here else (target, src)
             np.maximum(dst[..., shift:], src[..., :width] + value, out=dst[..., shift:])
             return
-        dst = target[PARTIAL_EVEN:, 1]
+        dst = target[:, PARTIAL_EVEN:, 1]
         if r == self.free_partial_row:
-            np.maximum(dst[..., shift:], src[PARTIAL_EVEN:, 0, :, :width] + value, out=dst[..., shift:])
-            return
-        conv = self._conv_cache.get((key, n))
-        if conv is None:
-            conv = self._partial_conv(src, r, n)
-            self._conv_cache[(key, n)] = conv
+            conv = src[:, PARTIAL_EVEN:, 0]
+        else:
+            conv = np.empty(dst.shape)
+            for i, mode in enumerate((PARTIAL_EVEN, PARTIAL_ODD)):
+                padded = np.concatenate([np.full(src.shape[:1] + (2, self.cols), NEG), src[:, mode, 0]], axis=-1)
+                # padded[..., c + cols - p] = src[..., c - p]
+                conv[:, i] = np.max(padded[..., self._window] + self._partial_gain(mode, r, n), axis=-1)
         np.maximum(dst[..., shift:], conv[..., :width] + value, out=dst[..., shift:])
 
-    def _partial_conv(self, src: np.ndarray, r: int, n: int) -> np.ndarray:
-        """``conv[mode, par, c] = max_p src[mode, end=0, par, c - p] + gain(p)`` for the two partial modes."""
-        out = np.empty((2, 2, self.cap + 1))
-        for i, mode in enumerate((PARTIAL_EVEN, PARTIAL_ODD)):
-            padded = np.concatenate([np.full((2, self.cols), NEG), src[mode, 0]], axis=-1)
-            # padded[:, c + cols - p] = src[c - p]
-            out[i] = np.max(padded[:, self._window] + self._partial_gain(mode, r, n), axis=-1)
-        return out
-
-    def _step(self, r: int, inside: np.ndarray, after: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        new_inside = np.full_like(inside, NEG)
-        new_after = np.full_like(after, NEG)
-        if r != self.s:
-            np.maximum(new_after, after + self.full[r, 0], out=new_after)
-        suffix = np.full((2, self.mmax + 2) + after.shape, NEG)  # max over m_in >= t with parity q
-        for t in range(self.mmax, 0, -1):
-            suffix[:, t] = suffix[:, t + 1]
-            np.maximum(suffix[t % 2, t], inside[:, t], out=suffix[t % 2, t])
-        alive = np.isfinite(suffix).any(axis=(2, 3, 4, 5))
-        before = None
-        if r <= self.s:
-            before = np.full(after.shape, NEG)
-            before[:, 0, 0, 0] = self.base_before[r]
-        self._conv_cache: dict = {}
-        is_s = int(r == self.s)
-        for end_here, n, pe, m_out, q, need, shift, value in self._options(r):
-            target = new_inside[:, m_out] if m_out else new_after
-            threshold = max(1, need)
-            if threshold <= self.mmax and alive[q, threshold]:
-                self._apply(target, suffix[q, threshold], (q, threshold), end_here, n, pe, shift, value, r)
-            starts = m_out >= 1 or (is_s and end_here)
-            if before is not None and q == 0 and need <= 0 and starts:
-                self._apply(target, before, "before", end_here, n, pe, shift, value, r)
-        return new_inside, new_after
-
-    def run(self) -> tuple[np.ndarray, list]:
-        """Forward pass: ``final[mode, parity, cost]`` of complete plans and the per-row history."""
-        shape = (3, 2, 2, self.cap + 1)  # [mode, end placed, parity, cost]
-        inside = np.full((3, self.mmax + 1, *shape[1:]), NEG)
-        after = np.full(shape, NEG)
+    def run(self) -> tuple[np.ndarray, list[np.ndarray]]:
+        """Forward pass: ``final[mode, parity, cost]`` of complete plans and the per-row states."""
+        state = np.full((self.mmax + 1, 3, 2, 2, self.cap + 1), NEG)
         history = []
         for r in range(self.rows):
-            history.append((inside, after))
-            inside, after = self._step(r, inside, after)
+            history.append(state)
+            state = self._step(r, state)
+        after = state[0]
         final = np.full((3, 2, self.cap + 1), NEG)
         final[NONE] = after[NONE, 1]
         final[PARTIAL_EVEN, 0, : self.cap] = after[PARTIAL_EVEN, 1, 0, : self.cap]
@@ -181,57 +188,58 @@ class _LaneDP:
         return final, history
 
     def solve(self) -> Solution:
+        if self.free_partial_row is not None:
+            raise ValueError("solve() needs every pass charged")
         final, history = self.run()
         mode, par, c = np.unravel_index(int(np.argmax(final)), final.shape)
         value = float(final[mode, par, c])
         if not np.isfinite(value):
             raise RuntimeError("lane optimiser: no feasible plan")  # the empty plan is always feasible
-        choices = self._backtrack(history, (mode, 1, par, c), value)
+        choices = self._backtrack(history, int(mode), int(par), int(c), value)
         return Solution(self._build_plan(choices), value, True)
 
     # ------------------------------------------------------------------ reconstruction
 
-    def _backtrack(self, history, best, value: float) -> list[_Choice]:
-        mode, e, par, c = (int(v) for v in best)
-        kind = 0  # m_out of the row just processed; 0 = after the support
+    def _backtrack(self, history: list[np.ndarray], mode: int, par: int, c: int, value: float) -> list[_Choice]:
+        kind, e = 0, 1  # kind: the m_out of the row just processed (0: support ended)
         choices: list[_Choice] = []
         for r in range(self.rows - 1, -1, -1):
-            if kind == BEFORE:  # the support starts above: nothing happens on the rows before it
+            if kind == BEFORE:  # the walk starts further down: nothing happens on this row
                 choices.append(_Choice())
                 continue
-            inside, after = history[r]
-            choice, (kind, e, par, c, value) = self._predecessor(r, inside, after, mode, kind, e, par, c, value)
+            choice, (kind, e, par, c, value) = self._predecessor(r, history[r], mode, kind, e, par, c, value)
             choices.append(choice)
         choices.reverse()
         return choices
 
-    def _predecessor(self, r, inside, after, mode, kind, e, par, c, value):
+    def _predecessor(self, r: int, state: np.ndarray, mode: int, kind: int, e: int, par: int, c: int,
+                     value: float):
         def close(a: float, b: float) -> bool:
             return abs(a - b) <= 1e-9 * max(1.0, abs(b))
 
         is_s = int(r == self.s)
-        if kind == 0 and r != self.s and close(after[mode, e, par, c] + self.full[r, 0], value):
+        if kind == 0 and r != self.s and close(state[0, mode, e, par, c] + self.full[r, 0], value):
             return _Choice(), (0, e, par, c, value - self.full[r, 0])
-        for end_here, n, pe, m_out, q, need, shift, row_value in self._options(r):
-            if m_out != kind or (end_here and e != 1):
+        for end_here, n, pe in self._row_options(r):
+            if end_here and (e != 1 or pe != int(mode != NONE)):
                 continue
-            if pe != int(end_here and mode != NONE) and end_here:
-                continue
+            q = (kind + is_s + end_here) % 2
+            need = 2 * (n + pe) - kind - is_s - end_here
             prev_e, prev_par = (0 if end_here else e), par ^ (n % 2)
-            partials = range(1, self.cols + 1) if pe else (0,)
-            for p in partials:
-                prev_c = c - shift - p
-                if prev_c < 0:
-                    continue
+            for p in range(1, self.cols + 1) if pe else (0,):
+                row_cost = n * (self.cols + 1) + p
                 gain = self._partial_gain(mode, r, n)[p - 1] if pe else 0.0
-                target_prev = value - row_value - gain
+                row_value = self.full[r, n] + gain
                 for m_in in range(max(1, need), self.mmax + 1):
-                    if m_in % 2 == q and close(inside[mode, m_in, prev_e, prev_par, prev_c] + row_value + gain, value):
-                        return _Choice(n, m_out, bool(end_here), p), (m_in, prev_e, prev_par, prev_c, target_prev)
-                starts = m_out >= 1 or (is_s and end_here)
+                    c_prev = c - row_cost - m_in
+                    if m_in % 2 == q and c_prev >= 0 and close(state[m_in, mode, prev_e, prev_par, c_prev]
+                                                               + row_value, value):
+                        return _Choice(n, kind, bool(end_here), p), (m_in, prev_e, prev_par, c_prev,
+                                                                      value - row_value)
+                starts = kind >= 1 or (is_s and end_here)
                 if (r <= self.s and q == 0 and need <= 0 and starts and prev_e == 0 and prev_par == 0
-                        and prev_c == 0 and close(self.base_before[r] + row_value + gain, value)):
-                    return _Choice(n, m_out, bool(end_here), p), (BEFORE, 0, 0, 0, self.base_before[r])
+                        and c == row_cost and close(self.base_before[r] + row_value, value)):
+                    return _Choice(n, kind, bool(end_here), p), (BEFORE, 0, 0, 0, self.base_before[r])
         raise RuntimeError(f"lane optimiser: no predecessor at row {r}")  # a bug, never bad input
 
     def _build_plan(self, choices: list[_Choice]) -> LanePlan:

@@ -1,0 +1,112 @@
+"""Cell-wise characterization gain (paper §V-D, eqs. gain_line_cell, Pbar_line, indicator).
+
+``G_i = sum_y P(Y_i = y) R_i(y) [Pbar_i(y) + c' (1 - Pbar_i(y))]``, where ``Pbar_i(y)`` is the
+probability, over the environment measurements of the other cells of cell ``i``'s row, that the
+optimal search path (``search/proposed`` on the beliefs with that row updated, every other row
+at its prior) measures cell ``i``. Every search optimum needed here differs from the prior
+problem in one row only, so it comes from a :class:`~.lane_optimizer.RowDecomposition` of that
+row: a handful of DP runs per row, then a cheap maximum per measurement combination.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .lane_optimizer import RowDecomposition, decompose_row
+from .lanes import LanesModel, PlanError
+
+EXACT_COMBINATION_LIMIT = 2_000_000
+BATCH = 50_000
+
+
+def measurement_predictive(env_belief: np.ndarray, env_sensor: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``P(Y_i = y)`` as ``[K, m]`` and ``P(E_i | y)`` as ``[K, m(y), m(w)]``."""
+    joint = np.asarray(env_belief)[:, None, :] * np.asarray(env_sensor)[None, :, :]  # [K, y, w]
+    p_y = joint.sum(axis=-1)
+    post = np.divide(joint, p_y[..., None], out=np.zeros_like(joint), where=p_y[..., None] > 0)
+    return p_y, post
+
+
+def _row_problem(lanes: LanesModel, search_values: np.ndarray, post: np.ndarray, v_table: np.ndarray,
+                 row: int) -> tuple[RowDecomposition, np.ndarray]:
+    """The row's decomposition and its cells' search values given each ``y``: ``[cols, m(y), M+1]``."""
+    m_visits = lanes.max_visits
+    cells = slice(row * lanes.cols, (row + 1) * lanes.cols)
+    with np.errstate(divide="ignore"):
+        given_y = np.log(np.maximum(post[cells] @ v_table[:, : m_visits + 1], 1e-300))
+    return decompose_row(lanes, search_values, row), given_y
+
+
+def _exclusive_products(prob: np.ndarray) -> np.ndarray:
+    """``out[:, i] = prod_{j != i} prob[:, j]`` without dividing (probabilities may be 0)."""
+    ones = np.ones((prob.shape[0], 1))
+    prefix = np.cumprod(np.concatenate([ones, prob[:, :-1]], axis=1), axis=1)
+    suffix = np.cumprod(np.concatenate([ones, prob[:, ::-1][:, :-1]], axis=1), axis=1)[:, ::-1]
+    return prefix * suffix
+
+
+def measured_probability_exact(lanes: LanesModel, search_values: np.ndarray, p_y: np.ndarray,
+                               post: np.ndarray, v_table: np.ndarray) -> np.ndarray:
+    """``Pbar_i(y)`` ``[K, m]`` by enumerating every measurement combination of each row (eq. Pbar_line)."""
+    cols, m = lanes.cols, p_y.shape[1]
+    if m**cols > EXACT_COMBINATION_LIMIT:
+        raise PlanError(f"exact Pbar needs m^cols = {m}^{cols} = {m**cols} search optima per row "
+                        f"(limit {EXACT_COMBINATION_LIMIT}); use sampling (characterization_trials > 0)")
+    pbar = np.zeros((lanes.rows * cols, m))
+    combos_all = np.stack(np.unravel_index(np.arange(m**cols), (m,) * cols), axis=1)  # [N, cols]
+    for row in range(lanes.rows):
+        dec, given_y = _row_problem(lanes, search_values, post, v_table, row)
+        py_row = p_y[row * cols : (row + 1) * cols]
+        acc = np.zeros((cols, m))
+        for start in range(0, combos_all.shape[0], BATCH):
+            combos = combos_all[start : start + BATCH]
+            _, measured = dec.best(given_y[np.arange(cols), combos])
+            weight = _exclusive_products(py_row[np.arange(cols), combos])  # P(Y_{-i} = y_{-i})
+            contrib = weight * measured
+            for y in range(m):
+                acc[:, y] += np.sum(np.where(combos == y, contrib, 0.0), axis=0)
+        pbar[row * cols : (row + 1) * cols] = acc
+    return pbar
+
+
+def measured_probability_sampled(lanes: LanesModel, search_values: np.ndarray, p_y: np.ndarray,
+                                 post: np.ndarray, v_table: np.ndarray, trials: int,
+                                 rng: np.random.Generator) -> np.ndarray:
+    """The paper's estimate ``(k + k_y) / (Nbar + Nbar_y)`` of ``Pbar_i(y)`` ``[K, m]``.
+
+    For each cell ``i`` and value ``y``, ``trials`` (``Nbar``) draws of the other cells' ``y``
+    from their predictive distributions; every draw also counts, for each other cell ``j``,
+    towards ``(k_y, Nbar_y)`` of the value it drew at ``j`` (the pooling of §V-C).
+    """
+    cols, m = lanes.cols, p_y.shape[1]
+    pbar = np.zeros((lanes.rows * cols, m))
+    for row in range(lanes.rows):
+        dec, given_y = _row_problem(lanes, search_values, post, v_table, row)
+        cdf = np.cumsum(p_y[row * cols : (row + 1) * cols], axis=1)  # [cols, m]
+        u = rng.random((cols, m, trials, cols))
+        draws = np.minimum(np.sum(u[..., None] > cdf[None, None, None], axis=-1), m - 1)  # [i, y, t, j]
+        for i in range(cols):
+            draws[i, :, :, i] = np.arange(m)[:, None]
+        combos = draws.reshape(-1, cols)
+        _, measured = dec.best(given_y[np.arange(cols), combos])
+        measured = measured.reshape(cols, m, trials, cols)
+        own = np.zeros((cols, m))
+        pooled_k = np.zeros((cols, m))
+        pooled_n = np.zeros((cols, m))
+        for i in range(cols):
+            own[i] = measured[i, :, :, i].sum(axis=1)
+            others = np.ones((cols, m, trials), bool)
+            others[i] = False
+            for y in range(m):
+                hit = others & (draws[:, :, :, i] == y)
+                pooled_n[i, y] = hit.sum()
+                pooled_k[i, y] = (hit & measured[:, :, :, i]).sum()
+        pbar[row * cols : (row + 1) * cols] = (own + pooled_k) / (trials + pooled_n)
+    return pbar
+
+
+def characterization_gain(p_y: np.ndarray, reduction: np.ndarray, pbar: np.ndarray,
+                          unsearched_weight: float) -> np.ndarray:
+    """``G_i = sum_y P(Y_i = y) R_i(y) [Pbar_i(y) + c' (1 - Pbar_i(y))]`` ``[K]`` (eq. gain_line_cell)."""
+    indicator = pbar + unsearched_weight * (1.0 - pbar)
+    return np.sum(p_y * reduction * indicator, axis=1)

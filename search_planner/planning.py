@@ -1,0 +1,134 @@
+"""Planning front end: one call per (vehicle, method) of SPEC §5, on any environment belief."""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from .characterization_gain import (
+    characterization_gain,
+    measured_probability_exact,
+    measured_probability_sampled,
+    measurement_predictive,
+)
+from .lane_optimizer import optimise_lanes, plan_value
+from .lanes import LanePlan, LanesModel
+from .lawnmower import lawnmower_plan
+from .model import SensorModel
+from .objectives import combined_entropy_values, combined_values, once_values, search_values
+from .scenario import Scenario
+
+VEHICLES = ("search", "characterization", "combined")
+METHODS = ("proposed", "entropy", "lawnmower", "no-env")
+METHODS_OF = {
+    "search": ("proposed", "no-env", "lawnmower"),
+    "characterization": ("proposed", "entropy", "lawnmower", "no-env"),
+    "combined": ("proposed", "entropy", "lawnmower", "no-env"),
+}
+
+
+class MethodError(ValueError):
+    """A vehicle/method pair SPEC §5 does not define."""
+
+
+@dataclass(frozen=True)
+class PlanResult:
+    """A planned path with its objective (SPEC §8 ``plan`` object)."""
+
+    vehicle: str
+    method: str
+    lanes: LanesModel
+    plan: LanePlan
+    objective: float
+    optimal: bool
+    seconds: float
+
+    @property
+    def positions(self) -> list[tuple[int, int]]:
+        return self.lanes.positions(self.plan)
+
+    @property
+    def measured(self) -> list[tuple[int, int]]:
+        return self.lanes.measured(self.plan)
+
+    @property
+    def cost(self) -> int:
+        return self.lanes.cost(self.plan)
+
+    def visit_counts(self) -> np.ndarray:
+        return self.lanes.visit_counts(self.plan)
+
+    def to_json(self) -> dict[str, Any]:
+        return {
+            "positions": [list(p) for p in self.positions],
+            "measured": [list(p) for p in self.measured],
+            "cost": self.cost,
+            "objective": self.objective,
+            "optimal": self.optimal,
+            "seconds": self.seconds,
+        }
+
+
+class Planner:
+    """Plans for one scenario; the sensor tables are computed once and reused."""
+
+    def __init__(self, scenario: Scenario, model: SensorModel | None = None) -> None:
+        self.scenario = scenario
+        self.model = model or SensorModel.for_scenario(scenario)
+
+    def lanes(self, vehicle: str) -> LanesModel:
+        return LanesModel.for_mission(self.scenario, self.scenario.mission(vehicle))
+
+    def characterization_gain(self, env_belief: np.ndarray, exact: bool = False,
+                              seed: int | None = None) -> np.ndarray:
+        """``G_i`` on ``env_belief``: exact ``Pbar`` if asked or ``characterization_trials = 0``."""
+        s = self.scenario
+        search = self.lanes("search")
+        values = search_values(self.model, env_belief, search.max_visits).reshape(s.rows, s.cols, -1)
+        p_y, post = measurement_predictive(env_belief, s.env_sensor)
+        if exact or s.characterization_trials == 0:
+            pbar = measured_probability_exact(search, values, p_y, post, self.model.v_table)
+        else:
+            rng = np.random.default_rng(s.seed if seed is None else seed)
+            pbar = measured_probability_sampled(search, values, p_y, post, self.model.v_table,
+                                                s.characterization_trials, rng)
+        return characterization_gain(p_y, self.model.uncertainty_reduction(env_belief), pbar, s.unsearched_weight)
+
+    def cell_values(self, vehicle: str, method: str, env_belief: np.ndarray, exact: bool = False) -> np.ndarray:
+        """The per-cell value table ``g[i, k]`` that ``vehicle``/``method`` maximises."""
+        if method not in METHODS_OF.get(vehicle, ()):
+            raise MethodError(f"method {method!r} is not defined for the {vehicle!r} vehicle "
+                              f"(choose from {', '.join(METHODS_OF.get(vehicle, METHODS))})")
+        max_visits = self.scenario.mission(vehicle).max_visits
+        if method == "no-env" or vehicle == "search":
+            return search_values(self.model, self.scenario.env_prior if method == "no-env" else env_belief,
+                                 max_visits)
+        if vehicle == "combined":
+            if method == "entropy":
+                return combined_entropy_values(self.model, env_belief, max_visits, self.scenario.entropy_beta)
+            return combined_values(self.model, env_belief, max_visits)
+        if method == "entropy":
+            return once_values(self.model.environment_entropy_gain(env_belief), max_visits)
+        return once_values(self.characterization_gain(env_belief, exact), max_visits)
+
+    def plan(self, vehicle: str, method: str = "proposed", env_belief: np.ndarray | None = None,
+             exact: bool = False) -> PlanResult:
+        """Plan ``vehicle``'s mission with ``method`` on ``env_belief`` (default: the prior)."""
+        start = time.perf_counter()
+        belief = self.scenario.env_prior if env_belief is None else np.asarray(env_belief, dtype=float)
+        lanes = self.lanes(vehicle)
+        shape = (self.scenario.rows, self.scenario.cols, lanes.max_visits + 1)
+        if method == "lawnmower":
+            if vehicle not in METHODS_OF:
+                raise MethodError(f"unknown vehicle {vehicle!r} (choose from {', '.join(VEHICLES)})")
+            plan = lawnmower_plan(lanes)
+            values = self.cell_values(vehicle, "proposed", belief, exact).reshape(shape)
+            objective, optimal = plan_value(lanes, values, plan), False
+        else:
+            values = self.cell_values(vehicle, method, belief, exact).reshape(shape)
+            solution = optimise_lanes(lanes, values)
+            plan, objective, optimal = solution.plan, solution.value, solution.optimal
+        return PlanResult(vehicle, method, lanes, plan, objective, optimal, time.perf_counter() - start)
