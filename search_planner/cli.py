@@ -31,6 +31,19 @@ def _cmd_inspect(args: argparse.Namespace) -> None:
     _emit(args, report, lambda: format_inspection(scenario, report))
 
 
+def _cmd_plan(args: argparse.Namespace) -> None:
+    from .lanes import PlanError
+    from .plan_report import format_plan
+    from .planning import MethodError, Planner
+
+    scenario = load_scenario(args.scenario)
+    try:
+        result = Planner(scenario).plan(args.vehicle, args.method, exact=args.exact)
+    except (MethodError, PlanError) as exc:
+        raise UsageError(f"--vehicle {args.vehicle} --method {args.method}: {exc}") from None
+    _emit(args, result.to_json(), lambda: format_plan(scenario, result))
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="search-planner",
@@ -49,6 +62,13 @@ def build_parser() -> argparse.ArgumentParser:
 
     command("inspect", "show the model tables of a scenario: likelihoods, V_k, A_i(k), C_i(k), R_i(y), J(E)",
             _cmd_inspect)
+    plan = command("plan", "plan a vehicle's path (exact optimum of its objective, SPEC §5)", _cmd_plan)
+    plan.add_argument("--vehicle", choices=("search", "characterization", "combined"), default="search",
+                      help="which mission to plan (default: search)")
+    plan.add_argument("--method", choices=("proposed", "entropy", "lawnmower", "no-env"), default="proposed",
+                      help="planning objective (default: proposed)")
+    plan.add_argument("--exact", action="store_true",
+                      help="characterization gain with exact Pbar (enumeration) instead of sampling")
     return parser
 
 

@@ -1,0 +1,35 @@
+"""Readable output of ``search-planner plan``: the passes and an ASCII map over the prior."""
+
+from __future__ import annotations
+
+from .lanes import WEST
+from .planning import PlanResult
+from .scenario import Scenario
+
+
+def format_plan(scenario: Scenario, result: PlanResult) -> str:
+    lanes = result.lanes
+    lines = [
+        f"{result.vehicle} / {result.method} on {scenario.name}: cost {result.cost} of budget {lanes.budget}, "
+        f"objective {result.objective:.6f}, {'proven optimal' if result.optimal else 'not optimised'}, "
+        f"{result.seconds * 1e3:.1f} ms",
+        f"start: row {lanes.start_row}, {'west' if lanes.start_side == WEST else 'east'} side",
+    ]
+    for index, (p, side) in enumerate(zip(result.plan.passes, lanes.entering_sides(result.plan), strict=True), 1):
+        heading = "west -> east" if side == WEST else "east -> west"
+        kind = "full" if p.cells == lanes.cols else f"partial, {p.cells} cells"
+        lines.append(f"  pass {index}: row {p.row}, {heading} ({kind})")
+    if not result.plan.passes:
+        lines.append("  (no passes)")
+    counts = result.visit_counts()
+    lines.append("")
+    lines.append("map (region:visits, '.' = not measured; row 0 at the bottom, as in the map frame):")
+    width = max(len(name) for name in scenario.region_names) + 2
+    for r in range(scenario.rows - 1, -1, -1):
+        cells = []
+        for c in range(scenario.cols):
+            label = scenario.region_names[r * scenario.cols + c]
+            visits = str(counts[r, c]) if counts[r, c] else "."
+            cells.append(f"{label}:{visits}".ljust(width))
+        lines.append(f"{r:>3d} " + " ".join(cells))
+    return "\n".join(lines)
