@@ -81,8 +81,9 @@ class _LaneDP:
         with np.errstate(invalid="ignore"):
             self.base_before = np.concatenate([[0.0], np.cumsum(full[:, 0])])
         self.partial_side = {PARTIAL_EVEN: model.start_side, PARTIAL_ODD: 1 - model.start_side}
-        # _window[c, j] = c + cols - p with p = j + 1: gathers src[c - p] from the padded source
-        self._window = np.arange(self.cap + 1)[:, None] + self.cols - np.arange(1, self.cols + 1)[None, :]
+        sides = [self.partial_side[PARTIAL_EVEN], self.partial_side[PARTIAL_ODD]]
+        # [r, n, p-1, mode, 1, 1]: the partial gain of both partial modes, shaped to broadcast
+        self._partial_gains = gains[:, sides, :, 1:].transpose(0, 2, 3, 1)[..., None, None]
         self._option_cache: dict[tuple, list[tuple]] = {}
 
 
@@ -104,19 +105,24 @@ class _LaneDP:
         return self.gains[r, self.partial_side[mode], n, 1:]  # p = 1..cols
 
     def _step_options(self, r: int) -> list[tuple]:
-        """Per option of row ``r``, over all ``m_out``: the parity ``q`` and least ``m_in`` it needs,
-        and whether it can start the walk (no incoming edge). Cached per kind of row."""
+        """Row ``r``'s options grouped by (end_here, partial?): the pass counts ``n``, the parity
+        ``q[m_out]`` of ``m_in`` they need, the least ``m_in`` ``[n, m_out]`` and whether they can
+        start the walk with no incoming edge ``[n, m_out]``. Cached per kind of row."""
         key = (r == self.s, r == self.rows - 1, bool(self.partial_rows[r]))
         if key not in self._option_cache:
             is_s = int(key[0])
             m_out = np.arange(1 if key[1] else self.mmax + 1)
-            options = []
+            groups: dict[tuple[int, int], list[int]] = {}
             for end_here, n, pe in self._row_options(r):
-                need = 2 * (n + pe) - m_out - is_s - end_here
+                groups.setdefault((end_here, pe), []).append(n)
+            options = []
+            for (end_here, pe), ns in groups.items():
+                n = np.array(ns)[:, None]
+                need = 2 * (n + pe) - m_out[None] - is_s - end_here
                 q = (m_out + is_s + end_here) % 2
                 starts = (m_out >= 1) | bool(is_s and end_here)
-                options.append((end_here, n, pe, m_out.size, q, np.clip(need, 1, self.mmax + 1),
-                                (q == 0) & (need <= 0) & starts))
+                options.append((end_here, pe, ns, m_out.size, q, np.clip(need, 1, self.mmax + 1),
+                                (q[None] == 0) & (need <= 0) & starts[None]))
             self._option_cache[key] = options
         return self._option_cache[key]
 
@@ -139,39 +145,49 @@ class _LaneDP:
         if r <= self.s:
             before = np.full(state.shape[1:], NEG)
             before[:, 0, 0, 0] = self.base_before[r]
-        for end_here, n, pe, size, q, threshold, can_start in self._step_options(r):
-            starting = before is not None and can_start.any()
-            if not (starting or alive[q, threshold].any()):
+        for end_here, pe, ns, size, q, threshold, can_start in self._step_options(r):
+            starting = can_start if before is not None else np.zeros_like(can_start)
+            live = alive[q[None], threshold].any(axis=1) | starting.any(axis=1)  # [n]
+            if not live.any():
                 continue
-            src = suffix[q, threshold]  # [m_out, mode, e, par, c] (a copy)
-            if starting:
-                src[can_start] = np.maximum(src[can_start], before)
-            self._apply(new[:size], src, end_here, n, pe, r)
+            src = suffix[q[None], threshold]  # [n, m_out, mode, e, par, c] (a copy)
+            if starting.any():
+                src[starting] = np.maximum(src[starting], before)
+            if pe:
+                self._apply_partial(new[:size, PARTIAL_EVEN:, 1], ns, src[:, :, PARTIAL_EVEN:, 0], r)
+                continue
+            for i, n in enumerate(ns):
+                if live[i]:
+                    self._apply(new[:size], src[i], end_here, n, r)
         return new
 
-    def _apply(self, target: np.ndarray, src: np.ndarray, end_here: int, n: int, pe: int, r: int) -> None:
+    def _apply_partial(self, target: np.ndarray, ns: list[int], stacked: np.ndarray, r: int) -> None:
+        """A partial pass ends the walk here: ``max_p src[c - p] + gain(p)`` for every ``n`` at once."""
+        if r == self.free_partial_row:
+            conv = stacked
+        else:
+            conv = np.full(stacked.shape, NEG)
+            gain = self._partial_gains[r, ns]  # [n, p-1, mode, 1, 1]
+            for p in range(1, min(self.cols, self.cap) + 1):
+                np.maximum(conv[..., p:], stacked[..., : self.cap + 1 - p] + gain[:, None, p - 1],
+                           out=conv[..., p:])
+        for i, n in enumerate(ns):
+            shift = n * (self.cols + 1)
+            width = self.cap + 1 - shift
+            if width > 0:
+                src = conv[i, ..., ::-1, :] if n % 2 else conv[i]
+                np.maximum(target[..., shift:], src[..., :width] + self.full[r, n], out=target[..., shift:])
+
+    def _apply(self, target: np.ndarray, src: np.ndarray, end_here: int, n: int, r: int) -> None:
         """target[m_out, mode, e, par, c] = max(target, src shifted by the row's cost, plus its value)."""
         shift = n * (self.cols + 1)
         width = self.cap + 1 - shift
         if width <= 0:
             return
-        value = self.full[r, n]
         if n % 2:
             src = src[:, :, :, ::-1]
-        if not pe:
-            dst, src = (target[:, NONE, 1], src[:, NONE, 0]) if end_here else (target, src)
-            np.maximum(dst[..., shift:], src[..., :width] + value, out=dst[..., shift:])
-            return
-        dst = target[:, PARTIAL_EVEN:, 1]
-        if r == self.free_partial_row:
-            conv = src[:, PARTIAL_EVEN:, 0]
-        else:
-            conv = np.empty(dst.shape)
-            for i, mode in enumerate((PARTIAL_EVEN, PARTIAL_ODD)):
-                padded = np.concatenate([np.full(src.shape[:1] + (2, self.cols), NEG), src[:, mode, 0]], axis=-1)
-                # padded[..., c + cols - p] = src[..., c - p]
-                conv[:, i] = np.max(padded[..., self._window] + self._partial_gain(mode, r, n), axis=-1)
-        np.maximum(dst[..., shift:], conv[..., :width] + value, out=dst[..., shift:])
+        dst, src = (target[:, NONE, 1], src[:, NONE, 0]) if end_here else (target, src)
+        np.maximum(dst[..., shift:], src[..., :width] + self.full[r, n], out=dst[..., shift:])
 
     def run(self) -> tuple[np.ndarray, list[np.ndarray]]:
         """Forward pass: ``final[mode, parity, cost]`` of complete plans and the per-row states."""
