@@ -4,9 +4,9 @@ from __future__ import annotations
 
 import sys
 
-from . import bench_inspect
+from . import bench_inspect, bench_planners
 
-SUITES = {"inspect": bench_inspect.main}
+SUITES = {"inspect": bench_inspect.main, "planners": bench_planners.main}
 
 
 def main(argv: list[str]) -> int:
