@@ -10,6 +10,7 @@ PACKAGE = "search_planner"
 INSTALL_REQUIRES = [
     "numpy>=1.24,<3",
     "pyyaml>=6.0,<7",
+    "matplotlib>=3.6,<4",
 ]
 EXTRAS = {
     "test": ["pytest>=7.4,<9", "hypothesis>=6.80,<7", "ruff>=0.4"],

@@ -44,6 +44,35 @@ def _cmd_plan(args: argparse.Namespace) -> None:
     _emit(args, result.to_json(), lambda: format_plan(scenario, result))
 
 
+def _cmd_evaluate(args: argparse.Namespace) -> None:
+    import time
+
+    from .evaluation import Evaluation
+    from .evaluation_report import format_evaluation
+    from .progress import ProgressBar
+
+    if args.trials < 1:
+        raise UsageError(f"--trials = {args.trials}: must be >= 1")
+    if args.jobs < 1:
+        raise UsageError(f"--jobs = {args.jobs}: must be >= 1")
+    if args.seed < 0:
+        raise UsageError(f"--seed = {args.seed}: must be >= 0")
+    start = time.perf_counter()
+    scenario = load_scenario(args.scenario)
+    evaluation = Evaluation(scenario, args.mode)
+    progress = None if args.json or not ProgressBar.wanted() else ProgressBar(f"evaluate {args.mode}")
+    result = evaluation.run(args.trials, args.seed, jobs=args.jobs, progress=progress)
+    written = []
+    if args.figures:
+        from pathlib import Path
+
+        from .figures import evaluation_figures
+
+        written = evaluation_figures(scenario, evaluation.paths, result, Path(args.figures))
+    result.seconds = time.perf_counter() - start
+    _emit(args, result.to_json(), lambda: format_evaluation(scenario, result, written))
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="search-planner",
@@ -69,6 +98,13 @@ def build_parser() -> argparse.ArgumentParser:
                       help="planning objective (default: proposed)")
     plan.add_argument("--exact", action="store_true",
                       help="characterization gain with exact Pbar (enumeration) instead of sampling")
+    evaluate = command("evaluate", "Monte Carlo study of the planning methods (SPEC §6, paper §VII)", _cmd_evaluate)
+    evaluate.add_argument("--mode", choices=("separate", "combined"), required=True,
+                          help="separate: characterization vehicle then search vehicle; combined: one vehicle")
+    evaluate.add_argument("--trials", type=int, required=True, help="number of Monte Carlo trials")
+    evaluate.add_argument("--seed", type=int, default=0, help="seed of the trials (default 0)")
+    evaluate.add_argument("--jobs", type=int, default=1, help="worker processes (results do not depend on it)")
+    evaluate.add_argument("--figures", metavar="DIR", help="write the paths, histograms and belief maps as PNGs")
     return parser
 
 

@@ -1,0 +1,185 @@
+"""Monte Carlo evaluation of the planning methods (SPEC §6, paper §VII).
+
+Every trial draws the truth and the measurement of every possible visit once, from its own
+generator ``default_rng([seed, trial])``; all methods read the same draws (common random
+numbers, a paired comparison), and results do not depend on how trials are split between worker
+processes. In separate mode the characterization vehicle's ``y`` at a cell's ``v``-th visit and the
+search vehicle's ``z`` come from the same tables.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from .accuracy import estimated_accuracy_combined
+from .planning import Planner, PlanResult
+from .posterior import mixture_object_posterior
+from .scenario import Scenario
+from .simulation import CellEvidence, MeasurementTables, Truth, draw_truth
+
+MODES = {"separate": ("proposed", "entropy", "none"), "combined": ("proposed", "entropy", "lawnmower", "no-env")}
+BASELINE = {"separate": "none", "combined": "no-env"}
+ACCURACY_FLOOR = 1e-12
+CHUNK = 200
+
+
+@dataclass
+class TrialRecord:
+    """What one trial of one method produced (kept only for the trials asked for: figures)."""
+
+    search_counts: np.ndarray  # [K]
+    environment_belief: np.ndarray  # [K, m]
+    object_belief: np.ndarray  # [K, X]
+
+
+@dataclass
+class EvaluationResult:
+    """Per-trial error and performance of every method, in trial order."""
+
+    mode: str
+    trials: int
+    seed: int
+    error: dict[str, np.ndarray]
+    performance: dict[str, np.ndarray]
+    seconds: float
+    records: dict[str, TrialRecord] = field(default_factory=dict)
+
+    def summary(self) -> dict[str, dict[str, float]]:
+        baseline = float(np.mean(self.error[BASELINE[self.mode]]))
+        out = {}
+        for method in MODES[self.mode]:
+            err, perf = self.error[method], self.performance[method]
+            out[method] = {
+                "error_mean": float(np.mean(err)),
+                "error_median": float(np.median(err)),
+                "perf_mean": float(np.mean(perf)),
+                "perf_median": float(np.median(perf)),
+                "error_reduction": float(1.0 - np.mean(err) / baseline) if baseline > 0 else 0.0,
+            }
+        return out
+
+    def quantiles(self, q: tuple[float, ...] = (0.1, 0.25, 0.75, 0.9)) -> dict[str, dict[str, list[float]]]:
+        return {m: {"error": np.quantile(self.error[m], q).tolist(), "perf": np.quantile(self.performance[m], q).tolist()}
+                for m in MODES[self.mode]}
+
+    def to_json(self) -> dict[str, Any]:
+        return {"methods": self.summary(), "trials": self.trials, "seconds": self.seconds}
+
+
+class Evaluation:
+    """The paths of every method of one mode, planned once, and the trials that fly them."""
+
+    def __init__(self, scenario: Scenario, mode: str, planner: Planner | None = None) -> None:
+        if mode not in MODES:
+            raise ValueError(f"mode {mode!r}: choose from {', '.join(MODES)}")
+        self.scenario = scenario
+        self.mode = mode
+        self.planner = planner or Planner(scenario)
+        self.paths: dict[str, PlanResult] = {}
+        if mode == "combined":
+            for method in MODES[mode]:
+                self.paths[method] = self.planner.plan("combined", method)
+        else:
+            for method in ("proposed", "entropy"):
+                self.paths[method] = self.planner.plan("characterization", method)
+            self.paths["none"] = self.planner.plan("search", "proposed")
+        self.counts = {m: p.visit_counts().ravel() for m, p in self.paths.items()}
+        self._log_prior_certainty = float(np.log(np.max(scenario.object_prior)))
+        self._visits = max(m.max_visits for m in scenario.missions.values())
+
+    # ------------------------------------------------------------------ one trial
+
+    def _fly(self, tables: MeasurementTables, truth: Truth, method: str
+             ) -> tuple[np.ndarray, np.ndarray, np.ndarray, CellEvidence]:
+        """Fly ``method``: (search visit counts, anticipated accuracy, actual accuracy, evidence)."""
+        s = self.scenario
+        evidence = CellEvidence.empty(s)
+        if self.mode == "combined":
+            counts = self.counts[method]
+            evidence.add_search(s, *tables.visits(counts, tables.z))
+            post, p_z = evidence.object_posteriors(s)
+            if method == "no-env":
+                anticipated = mixture_object_posterior(post, p_z, s.env_prior, s.object_prior).max(axis=-1)
+            else:
+                evidence.add_environment(s, *tables.visits(counts, tables.y))
+                anticipated = estimated_accuracy_combined(post, evidence.environment_belief(s), s.over, s.under)
+        else:
+            if method == "none":
+                counts = self.counts["none"]
+            else:
+                evidence.add_environment(s, *tables.visits(self.counts[method], tables.y))
+                replanned = self.planner.plan("search", "proposed", env_belief=evidence.environment_belief(s))
+                counts = replanned.visit_counts().ravel()
+            evidence.add_search(s, *tables.visits(counts, tables.z))
+            post, p_z = evidence.object_posteriors(s)
+            anticipated = mixture_object_posterior(post, p_z, evidence.environment_belief(s), s.object_prior).max(-1)
+        actual = post[np.arange(s.n_cells), truth.environment].max(axis=-1)
+        return counts, anticipated, actual, evidence
+
+    def trial(self, index: int, seed: int, keep: bool = False) -> tuple[dict[str, tuple[float, float]],
+                                                                         dict[str, TrialRecord]]:
+        """``{method: (err, perf)}`` of trial ``index`` (and its beliefs when ``keep``)."""
+        rng = np.random.default_rng([seed, index])
+        truth = draw_truth(rng, self.scenario)
+        tables = MeasurementTables.draw(rng, self.scenario, truth, self._visits)
+        out, records = {}, {}
+        for method in MODES[self.mode]:
+            counts, anticipated, actual, evidence = self._fly(tables, truth, method)
+            searched = counts > 0
+            log_a = np.log(np.maximum(actual[searched], ACCURACY_FLOOR))
+            log_hat = np.log(np.maximum(anticipated[searched], ACCURACY_FLOOR))
+            out[method] = (abs(float(log_hat.sum() - log_a.sum())),
+                           float(np.sum(log_a - self._log_prior_certainty)))
+            if keep:
+                records[method] = TrialRecord(counts, evidence.environment_belief(self.scenario),
+                                              evidence.object_belief(self.scenario))
+        return out, records
+
+    def run_range(self, start: int, stop: int, seed: int) -> tuple[int, np.ndarray]:
+        """Trials ``start..stop-1``: ``(start, [method, trial, (err, perf)])``."""
+        methods = MODES[self.mode]
+        block = np.empty((len(methods), stop - start, 2))
+        for t in range(start, stop):
+            result, _ = self.trial(t, seed)
+            for i, method in enumerate(methods):
+                block[i, t - start] = result[method]
+        return start, block
+
+    # ------------------------------------------------------------------ many trials
+
+    def run(self, trials: int, seed: int, jobs: int = 1,
+            progress: Callable[[int, int], None] | None = None) -> EvaluationResult:
+        """``trials`` trials on ``jobs`` processes; identical results for any ``jobs``."""
+        start_time = time.perf_counter()
+        methods = MODES[self.mode]
+        table = np.empty((len(methods), trials, 2))
+        ranges = [(a, min(a + CHUNK, trials)) for a in range(0, trials, CHUNK)]
+        done = 0
+        if jobs <= 1 or len(ranges) <= 1:
+            for a, b in ranges:
+                table[:, a:b] = self.run_range(a, b, seed)[1]
+                done += b - a
+                if progress:
+                    progress(done, trials)
+        else:
+            with ProcessPoolExecutor(max_workers=jobs) as pool:
+                futures = {pool.submit(self.run_range, a, b, seed): b - a for a, b in ranges}
+                for future in as_completed(futures):
+                    a, block = future.result()
+                    table[:, a : a + block.shape[1]] = block
+                    done += futures[future]
+                    if progress:
+                        progress(done, trials)
+        _, records = self.trial(0, seed, keep=True) if trials else ({}, {})
+        return EvaluationResult(
+            mode=self.mode, trials=trials, seed=seed,
+            error={m: table[i, :, 0] for i, m in enumerate(methods)},
+            performance={m: table[i, :, 1] for i, m in enumerate(methods)},
+            seconds=time.perf_counter() - start_time, records=records,
+        )

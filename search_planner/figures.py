@@ -1,0 +1,134 @@
+"""Figures (PNG, headless matplotlib): paths over the prior (paper Fig. 3), histograms of error
+and actual performance (Figs. 4, 5), belief maps. Imported only when figures are asked for."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+from .evaluation import MODES, EvaluationResult  # noqa: E402
+from .planning import PlanResult  # noqa: E402
+from .scenario import Scenario  # noqa: E402
+
+ENV_COLOURS = np.array([[0.85, 0.35, 0.25], [0.95, 0.8, 0.3], [0.25, 0.55, 0.85], [0.4, 0.75, 0.4],
+                        [0.6, 0.45, 0.75]])
+
+
+def environment_image(scenario: Scenario, belief: np.ndarray) -> np.ndarray:
+    """RGB image ``[rows, cols, 3]``: each cell's environment belief as a mix of environment colours."""
+    colours = ENV_COLOURS[np.arange(scenario.n_env) % len(ENV_COLOURS)]
+    return (belief @ colours).reshape(scenario.rows, scenario.cols, 3)
+
+
+def _draw_grid(ax, scenario: Scenario, image: np.ndarray, title: str) -> None:
+    ax.imshow(image, origin="lower", extent=(-0.5, scenario.cols - 0.5, -0.5, scenario.rows - 0.5))
+    ax.set_xlim(-1.5, scenario.cols + 0.5)
+    ax.set_ylim(-0.5, scenario.rows - 0.5)
+    ax.set_xticks(range(scenario.cols))
+    ax.set_yticks(range(scenario.rows))
+    ax.tick_params(labelsize=6)
+    ax.set_title(title, fontsize=8)
+    for i, label in enumerate(scenario.region_names):
+        r, c = divmod(i, scenario.cols)
+        ax.text(c, r, label, ha="center", va="center", fontsize=5, color="black", alpha=0.6)
+
+
+def _draw_path(ax, result: PlanResult, colour: str = "black") -> None:
+    lanes = result.lanes
+    start = (lanes.start_row, lanes.outside_col(lanes.start_side))
+    cells = [start, *result.positions]
+    rows = np.array([r for r, _ in cells], dtype=float)
+    cols = np.array([c for _, c in cells], dtype=float)
+    ax.plot(cols, rows, "-", color=colour, lw=1.2)
+    ax.plot(cols[0], rows[0], "o", color=colour, ms=4)
+    if len(cells) > 1:
+        ax.annotate("", xy=(cols[-1], rows[-1]), xytext=(cols[-2], rows[-2]),
+                    arrowprops={"arrowstyle": "->", "color": colour, "lw": 1.2})
+    counts = result.visit_counts()
+    for (r, c), k in np.ndenumerate(counts):
+        if k > 1:
+            ax.text(c + 0.3, r + 0.3, str(k), fontsize=5, color=colour)
+
+
+def plot_paths(scenario: Scenario, paths: dict[str, PlanResult], path: Path, title: str) -> Path:
+    """The prior environment map with each method's path (paper Fig. 3)."""
+    n = len(paths)
+    fig, axes = plt.subplots(1, n, figsize=(3.0 * n, 3.3), squeeze=False)
+    image = environment_image(scenario, scenario.env_prior)
+    for ax, (name, result) in zip(axes[0], paths.items(), strict=True):
+        _draw_grid(ax, scenario, image, f"{name} ({result.vehicle}), cost {result.cost}")
+        _draw_path(ax, result)
+    legend = ", ".join(f"{name}" for name in scenario.env_names)
+    fig.suptitle(f"{title}\nprior environment belief, colours mix {legend}", fontsize=9)
+    fig.tight_layout()
+    fig.savefig(path, dpi=130)
+    plt.close(fig)
+    return path
+
+
+def plot_histograms(result: EvaluationResult, path: Path) -> Path:
+    """Histograms of error in search performance and actual search performance (Figs. 4, 5)."""
+    methods = MODES[result.mode]
+    fig, axes = plt.subplots(len(methods), 2, figsize=(8, 1.8 * len(methods)), squeeze=False, sharex="col")
+    summary = result.summary()
+    err_bins = np.linspace(0, max(np.quantile(result.error[m], 0.995) for m in methods), 40)
+    perf_all = np.concatenate([result.performance[m] for m in methods])
+    perf_bins = np.linspace(np.quantile(perf_all, 0.002), np.quantile(perf_all, 0.998), 40)
+    for row, method in enumerate(methods):
+        for col, (data, bins, key, label) in enumerate((
+                (result.error[method], err_bins, "error_mean", "error in search performance"),
+                (result.performance[method], perf_bins, "perf_mean", "actual search performance"))):
+            ax = axes[row, col]
+            weights = np.full(data.size, 100.0 / max(data.size, 1))
+            ax.hist(np.clip(data, bins[0], bins[-1]), bins=bins, weights=weights, color="C0" if col == 0 else "C2")
+            ax.axvline(summary[method][key], color="black", lw=1)
+            ax.set_ylabel(f"{method}\n% of trials", fontsize=7)
+            ax.tick_params(labelsize=6)
+            ax.text(0.98, 0.85, f"mean {summary[method][key]:.3f}", transform=ax.transAxes, ha="right", fontsize=7)
+            if row == len(methods) - 1:
+                ax.set_xlabel(label, fontsize=8)
+    fig.suptitle(f"{result.mode} mode, {result.trials} trials", fontsize=9)
+    fig.tight_layout()
+    fig.savefig(path, dpi=130)
+    plt.close(fig)
+    return path
+
+
+def plot_beliefs(scenario: Scenario, result: EvaluationResult, path: Path) -> Path:
+    """Final environment belief and object certainty ``max_x P(x|z,y)`` of trial 0, per method."""
+    methods = list(result.records)
+    fig, axes = plt.subplots(2, len(methods), figsize=(3.0 * len(methods), 6.2), squeeze=False)
+    for col, method in enumerate(methods):
+        record = result.records[method]
+        _draw_grid(axes[0, col], scenario, environment_image(scenario, record.environment_belief),
+                   f"{method}: environment belief")
+        certainty = record.object_belief.max(axis=-1).reshape(scenario.rows, scenario.cols)
+        ax = axes[1, col]
+        shown = ax.imshow(certainty, origin="lower", vmin=0, vmax=1, cmap="viridis")
+        ax.set_title(f"{method}: object certainty", fontsize=8)
+        ax.tick_params(labelsize=6)
+        searched = record.search_counts.reshape(scenario.rows, scenario.cols)
+        for (r, c), k in np.ndenumerate(searched):
+            if k:
+                ax.text(c, r, str(k), ha="center", va="center", fontsize=5, color="white")
+    fig.colorbar(shown, ax=axes[1].tolist(), shrink=0.7, label="max_x P(x | z, y)")
+    fig.suptitle(f"final beliefs of trial 0 ({result.mode} mode); numbers: search visits", fontsize=9)
+    fig.savefig(path, dpi=130)
+    plt.close(fig)
+    return path
+
+
+def evaluation_figures(scenario: Scenario, paths: dict[str, PlanResult], result: EvaluationResult,
+                       folder: Path) -> list[Path]:
+    folder.mkdir(parents=True, exist_ok=True)
+    stem = f"{scenario.name}_{result.mode}"
+    return [
+        plot_paths(scenario, paths, folder / f"{stem}_paths.png", f"{scenario.name}: {result.mode} mode paths"),
+        plot_histograms(result, folder / f"{stem}_histograms.png"),
+        plot_beliefs(scenario, result, folder / f"{stem}_beliefs.png"),
+    ]
