@@ -65,8 +65,8 @@ class EvaluationResult:
         return out
 
     def quantiles(self, q: tuple[float, ...] = (0.1, 0.25, 0.75, 0.9)) -> dict[str, dict[str, list[float]]]:
-        return {m: {"error": np.quantile(self.error[m], q).tolist(), "perf": np.quantile(self.performance[m], q).tolist()}
-                for m in MODES[self.mode]}
+        return {m: {"error": np.quantile(self.error[m], q).tolist(),
+                    "perf": np.quantile(self.performance[m], q).tolist()} for m in MODES[self.mode]}
 
     def to_json(self) -> dict[str, Any]:
         return {"methods": self.summary(), "trials": self.trials, "seconds": self.seconds}
