@@ -4,9 +4,10 @@ from __future__ import annotations
 
 import sys
 
-from . import bench_inspect, bench_planners
+from . import bench_evaluate, bench_inspect, bench_planners
 
-SUITES = {"inspect": bench_inspect.main, "planners": bench_planners.main}
+SUITES = {"inspect": bench_inspect.main, "planners": bench_planners.main,
+          "evaluate": bench_evaluate.main}
 
 
 def main(argv: list[str]) -> int:

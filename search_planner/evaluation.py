@@ -91,7 +91,7 @@ class Evaluation:
             self.paths["none"] = self.planner.plan("search", "proposed")
         self.counts = {m: p.visit_counts().ravel() for m, p in self.paths.items()}
         self._log_prior_certainty = float(np.log(np.max(scenario.object_prior)))
-        self._visits = max(m.max_visits for m in scenario.missions.values())
+        self.visits_per_cell = max(m.max_visits for m in scenario.missions.values())
 
     # ------------------------------------------------------------------ one trial
 
@@ -127,7 +127,7 @@ class Evaluation:
         """``{method: (err, perf)}`` of trial ``index`` (and its beliefs when ``keep``)."""
         rng = np.random.default_rng([seed, index])
         truth = draw_truth(rng, self.scenario)
-        tables = MeasurementTables.draw(rng, self.scenario, truth, self._visits)
+        tables = MeasurementTables.draw(rng, self.scenario, truth, self.visits_per_cell)
         out, records = {}, {}
         for method in MODES[self.mode]:
             counts, anticipated, actual, evidence = self._fly(tables, truth, method)

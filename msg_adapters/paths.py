@@ -1,0 +1,44 @@
+"""Plans <-> nav_msgs/Path: the start pose then one pose per position, at cell centres, with headings."""
+
+from __future__ import annotations
+
+import math
+
+from builtin_interfaces.msg import Time
+from geometry_msgs.msg import Point, Pose, PoseStamped, Quaternion
+from nav_msgs.msg import Path
+from std_msgs.msg import Header
+
+from search_planner.scenario import Scenario
+
+
+def yaw_quaternion(yaw: float) -> Quaternion:
+    return Quaternion(x=0.0, y=0.0, z=math.sin(yaw / 2.0), w=math.cos(yaw / 2.0))
+
+
+def quaternion_yaw(q: Quaternion) -> float:
+    return math.atan2(2.0 * (q.w * q.z + q.x * q.y), 1.0 - 2.0 * (q.y * q.y + q.z * q.z))
+
+
+def waypoints_to_path(waypoints: list[tuple[float, float, float]], frame_id: str, stamp: Time | None = None) -> Path:
+    """``(x, y, yaw)`` waypoints (the start first) as a Path in ``frame_id``."""
+    header = Header(frame_id=frame_id, stamp=stamp or Time())
+    poses = [PoseStamped(header=header, pose=Pose(position=Point(x=x, y=y, z=0.0), orientation=yaw_quaternion(yaw)))
+             for x, y, yaw in waypoints]
+    return Path(header=header, poses=poses)
+
+
+def path_cells(path: Path, scenario: Scenario) -> list[tuple[int, int]]:
+    """Cell ``(row, col)`` of every pose (outside lane cells give col -1 or cols), start included."""
+    cells = []
+    for pose in path.poses:
+        p = pose.pose.position
+        col = math.floor((p.x - scenario.origin[0]) / scenario.resolution)
+        row = math.floor((p.y - scenario.origin[1]) / scenario.resolution)
+        cells.append((row, col))
+    return cells
+
+
+def measured_cells(path: Path, scenario: Scenario) -> list[tuple[int, int]]:
+    """The in-grid cells the path measures, in order (every pose after the start inside the grid)."""
+    return [(r, c) for r, c in path_cells(path, scenario)[1:] if 0 <= r < scenario.rows and 0 <= c < scenario.cols]

@@ -1,0 +1,132 @@
+"""The per-cell belief a belief server keeps (SPEC §9), pure numpy: validated detections in,
+``P(E | y^k)`` and ``P(x | z^k, y^k)`` out, atomic persistence to a file.
+
+The state is the per-cell log-likelihood of every applied detection (:class:`CellEvidence`), so
+the belief does not depend on the order detections arrive in and a restart from the state file
+loses nothing.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import tempfile
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from .posterior import environment_posterior
+from .scenario import Scenario
+from .simulation import CellEvidence
+
+SEARCH, ENVIRONMENT = "search", "environment"
+
+
+class DetectionError(ValueError):
+    """A detection that must be dropped; the message says why."""
+
+
+@dataclass
+class BeliefCounters:
+    applied: int = 0
+    dropped: int = 0
+
+
+class BeliefState:
+    """Beliefs of every cell of one scenario, updated one detection at a time."""
+
+    def __init__(self, scenario: Scenario) -> None:
+        self.scenario = scenario
+        self.evidence = CellEvidence.empty(scenario)
+        self.counters = BeliefCounters()
+
+    # ------------------------------------------------------------------ updates
+
+    def check(self, kind: str, cell: int, value: float) -> int:
+        """The integer measurement of a detection at flat ``cell``, or :class:`DetectionError`."""
+        s = self.scenario
+        if not 0 <= cell < s.n_cells:
+            raise DetectionError(f"cell {cell} outside the grid (0..{s.n_cells - 1})")
+        if not math.isfinite(value):
+            raise DetectionError(f"value {value} is not finite")
+        if value != round(value):
+            raise DetectionError(f"value {value} is not an integer")
+        v = int(round(value))
+        if kind == SEARCH:
+            if v < 0:
+                raise DetectionError(f"search count {v} is negative")
+        elif kind == ENVIRONMENT:
+            if not 0 <= v < s.n_env:
+                raise DetectionError(f"environment index {v} outside 0..{s.n_env - 1}")
+            if s.env_sensor[v] @ self.cell_environment(cell) <= 0.0:
+                raise DetectionError(f"environment {v} is impossible under cell {cell}'s belief")
+        else:
+            raise DetectionError(f"unknown detection kind {kind!r}")
+        return v
+
+    def apply(self, kind: str, cell: int, value: float) -> None:
+        """Apply one detection, or count it as dropped and raise :class:`DetectionError`."""
+        try:
+            v = self.check(kind, cell, value)
+        except DetectionError:
+            self.counters.dropped += 1
+            raise
+        cells, values = np.array([cell]), np.array([v])
+        if kind == SEARCH:
+            self.evidence.add_search(self.scenario, cells, values)
+        else:
+            self.evidence.add_environment(self.scenario, cells, values)
+        self.counters.applied += 1
+
+    def reset(self) -> None:
+        self.evidence = CellEvidence.empty(self.scenario)
+        self.counters = BeliefCounters()
+
+    # ------------------------------------------------------------------ views
+
+    def environment(self) -> np.ndarray:
+        """``P(E | y^k)`` ``[K, m]``."""
+        return self.evidence.environment_belief(self.scenario)
+
+    def cell_environment(self, cell: int) -> np.ndarray:
+        """``P(E | y^k)`` of one cell ``[m]``."""
+        return environment_posterior(self.evidence.log_lik_y[cell], self.scenario.env_prior[cell])[0]
+
+    def objects(self) -> np.ndarray:
+        """``P(x | z^k, y^k)`` ``[K, L+1]`` with the impossible-evidence rule."""
+        return self.evidence.object_belief(self.scenario)
+
+    def object_certainty(self) -> np.ndarray:
+        """``max_x P(x | z^k, y^k)`` ``[K]``."""
+        return self.objects().max(axis=-1)
+
+    # ------------------------------------------------------------------ persistence
+
+    def save(self, path: str | Path) -> None:
+        """Write the state atomically (temporary file, fsync, rename)."""
+        path = Path(path)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(prefix=path.name, suffix=".tmp", dir=path.parent)
+        try:
+            with os.fdopen(fd, "wb") as f:
+                np.savez(f, log_lik_z=self.evidence.log_lik_z, log_lik_y=self.evidence.log_lik_y,
+                         applied=self.counters.applied, dropped=self.counters.dropped,
+                         shape=np.array([self.scenario.rows, self.scenario.cols, self.scenario.n_env,
+                                         self.scenario.max_count + 1]))
+                f.flush()
+                os.fsync(f.fileno())
+            os.replace(tmp, path)
+        except BaseException:
+            Path(tmp).unlink(missing_ok=True)
+            raise
+
+    def load(self, path: str | Path) -> None:
+        """Restore a state written by :meth:`save` for the same grid; ``ValueError`` if it does not fit."""
+        with np.load(Path(path)) as data:
+            expected = [self.scenario.rows, self.scenario.cols, self.scenario.n_env, self.scenario.max_count + 1]
+            if data["shape"].tolist() != expected:
+                raise ValueError(f"state file {path}: grid {data['shape'].tolist()} does not match the scenario's "
+                                 f"{expected}")
+            self.evidence = CellEvidence(data["log_lik_z"].copy(), data["log_lik_y"].copy())
+            self.counters = BeliefCounters(int(data["applied"]), int(data["dropped"]))
