@@ -11,15 +11,23 @@ $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/pip install --quiet --upgrade pip
 
+# ROS 2 from PyPI wheels (no apt ROS): see ../shared/ROS_NOTES.md
+ROS_WHEELS := ros-rclpy ros-rmw-fastrtps-cpp ros-std-msgs ros-geometry-msgs ros-nav-msgs ros-std-srvs \
+              ros-diagnostic-msgs
+# Isolated, quickly discovering DDS for the demo: localhost only, its own domain.
+ROS_ENV := ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST ROS_DOMAIN_ID=$${ROS_DOMAIN_ID:-77} \
+           FASTDDS_DEFAULT_PROFILES_FILE=$(CURDIR)/config/fastdds_fast_discovery.xml
+
 $(STAMP): $(BIN)/python setup.py package.xml
+	$(BIN)/pip install --quiet $(ROS_WHEELS)
 	$(BIN)/pip install --quiet -e '.[test,bench]'
 	touch $(STAMP)
 
 demo: $(STAMP)
-	$(BIN)/search-planner inspect paper
+	$(ROS_ENV) $(BIN)/bringup --ros-args -p scenario:=paper -p figure:=out/mission.png
 
 test: $(STAMP)
-	$(BIN)/ruff check search_planner msg_adapters test benchmarks
+	$(BIN)/ruff check search_planner msg_adapters test benchmarks launch
 	$(BIN)/python -m pytest
 
 lint: $(STAMP)

@@ -38,6 +38,11 @@ setup(
     entry_points={
         "console_scripts": [
             "search-planner = search_planner.cli:main",
+            "belief_server = search_planner.nodes.belief_server:main",
+            "characterization_planner = search_planner.nodes.planners:main_characterization",
+            "search_planner = search_planner.nodes.planners:main_search",
+            "simulated_sensor = search_planner.nodes.simulated_sensor:main",
+            "bringup = search_planner.nodes.bringup:main",
         ],
     },
 )

@@ -38,13 +38,13 @@ def _draw_grid(ax, scenario: Scenario, image: np.ndarray, title: str) -> None:
         ax.text(c, r, label, ha="center", va="center", fontsize=5, color="black", alpha=0.6)
 
 
-def _draw_path(ax, result: PlanResult, colour: str = "black") -> None:
+def _draw_path(ax, result: PlanResult, colour: str = "black", offset: float = 0.0, style: str = "-") -> None:
     lanes = result.lanes
     start = (lanes.start_row, lanes.outside_col(lanes.start_side))
     cells = [start, *result.positions]
-    rows = np.array([r for r, _ in cells], dtype=float)
-    cols = np.array([c for _, c in cells], dtype=float)
-    ax.plot(cols, rows, "-", color=colour, lw=1.2)
+    rows = np.array([r for r, _ in cells], dtype=float) + offset
+    cols = np.array([c for _, c in cells], dtype=float) + offset
+    ax.plot(cols, rows, style, color=colour, lw=1.2)
     ax.plot(cols[0], rows[0], "o", color=colour, ms=4)
     if len(cells) > 1:
         ax.annotate("", xy=(cols[-1], rows[-1]), xytext=(cols[-2], rows[-2]),
@@ -132,3 +132,31 @@ def evaluation_figures(scenario: Scenario, paths: dict[str, PlanResult], result:
         plot_histograms(result, folder / f"{stem}_histograms.png"),
         plot_beliefs(scenario, result, folder / f"{stem}_beliefs.png"),
     ]
+
+
+def plot_mission(scenario: Scenario, environment_belief: np.ndarray, object_belief: np.ndarray,
+                 true_environment: np.ndarray, paths: dict[str, PlanResult], path: Path) -> Path:
+    """One mission: the prior and the paths, the final environment belief, the ground truth and the
+    final object certainty ``max_x P(x | z, y)``."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig, axes = plt.subplots(1, 4, figsize=(13, 3.6))
+    _draw_grid(axes[0], scenario, environment_image(scenario, scenario.env_prior), "prior and paths")
+    for (name, result), colour, offset, style in zip(paths.items(), ("white", "black"), (0.18, 0.0), ("--", "-"),
+                                                      strict=False):
+        _draw_path(axes[0], result, colour, offset, style)
+        axes[0].plot([], [], style, color=colour, label=name)
+    axes[0].legend(fontsize=6, loc="upper right", facecolor="grey")
+    _draw_grid(axes[1], scenario, environment_image(scenario, environment_belief), "final environment belief")
+    truth = np.eye(scenario.n_env)[true_environment]
+    _draw_grid(axes[2], scenario, environment_image(scenario, truth), "true environment")
+    certainty = object_belief.max(axis=-1).reshape(scenario.rows, scenario.cols)
+    shown = axes[3].imshow(certainty, origin="lower", vmin=0, vmax=1, cmap="viridis")
+    axes[3].set_title("object certainty max_x P(x | z, y)", fontsize=8)
+    axes[3].tick_params(labelsize=6)
+    fig.colorbar(shown, ax=axes[3], shrink=0.8)
+    fig.suptitle(f"{scenario.name}: simulated mission (colours mix {', '.join(scenario.env_names)})", fontsize=9)
+    fig.tight_layout()
+    fig.savefig(path, dpi=130)
+    plt.close(fig)
+    return path

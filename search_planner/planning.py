@@ -97,7 +97,8 @@ class Planner:
                                                 s.characterization_trials, rng)
         return characterization_gain(p_y, self.model.uncertainty_reduction(env_belief), pbar, s.unsearched_weight)
 
-    def cell_values(self, vehicle: str, method: str, env_belief: np.ndarray, exact: bool = False) -> np.ndarray:
+    def cell_values(self, vehicle: str, method: str, env_belief: np.ndarray, exact: bool = False,
+                    seed: int | None = None) -> np.ndarray:
         """The per-cell value table ``g[i, k]`` that ``vehicle``/``method`` maximises."""
         if method not in METHODS_OF.get(vehicle, ()):
             raise MethodError(f"method {method!r} is not defined for the {vehicle!r} vehicle "
@@ -112,11 +113,12 @@ class Planner:
             return combined_values(self.model, env_belief, max_visits)
         if method == "entropy":
             return once_values(self.model.environment_entropy_gain(env_belief), max_visits)
-        return once_values(self.characterization_gain(env_belief, exact), max_visits)
+        return once_values(self.characterization_gain(env_belief, exact, seed), max_visits)
 
     def plan(self, vehicle: str, method: str = "proposed", env_belief: np.ndarray | None = None,
-             exact: bool = False) -> PlanResult:
-        """Plan ``vehicle``'s mission with ``method`` on ``env_belief`` (default: the prior)."""
+             exact: bool = False, seed: int | None = None) -> PlanResult:
+        """Plan ``vehicle``'s mission with ``method`` on ``env_belief`` (default: the prior);
+        ``seed`` seeds the sampled characterization gain (default: the scenario's)."""
         start = time.perf_counter()
         belief = self.scenario.env_prior if env_belief is None else np.asarray(env_belief, dtype=float)
         lanes = self.lanes(vehicle)
@@ -125,10 +127,10 @@ class Planner:
             if vehicle not in METHODS_OF:
                 raise MethodError(f"unknown vehicle {vehicle!r} (choose from {', '.join(VEHICLES)})")
             plan = lawnmower_plan(lanes)
-            values = self.cell_values(vehicle, "proposed", belief, exact).reshape(shape)
+            values = self.cell_values(vehicle, "proposed", belief, exact, seed).reshape(shape)
             objective, optimal = plan_value(lanes, values, plan), False
         else:
-            values = self.cell_values(vehicle, method, belief, exact).reshape(shape)
+            values = self.cell_values(vehicle, method, belief, exact, seed).reshape(shape)
             solution = optimise_lanes(lanes, values)
             plan, objective, optimal = solution.plan, solution.value, solution.optimal
         return PlanResult(vehicle, method, lanes, plan, objective, optimal, time.perf_counter() - start)

@@ -1,0 +1,114 @@
+"""What every node shares: QoS profiles, validated parameters, the scenario, ``main()``."""
+
+from __future__ import annotations
+
+import sys
+from collections.abc import Callable, Sequence
+from typing import Any
+
+import rclpy
+from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, SetParametersResult
+from rclpy.exceptions import InvalidParameterValueException
+from rclpy.executors import Executor, ExternalShutdownException, MultiThreadedExecutor, SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+from search_planner.scenario import Scenario, ScenarioError, load_scenario
+
+# Maps, beliefs, paths, ground truth: late joiners get the latest message.
+LATCHED_QOS = QoSProfile(depth=1, history=HistoryPolicy.KEEP_LAST, reliability=ReliabilityPolicy.RELIABLE,
+                         durability=DurabilityPolicy.TRANSIENT_LOCAL)
+# Detections: every one counts.
+DETECTION_QOS = QoSProfile(depth=1000, history=HistoryPolicy.KEEP_LAST, reliability=ReliabilityPolicy.RELIABLE,
+                           durability=DurabilityPolicy.VOLATILE)
+
+Validator = Callable[[Any], str | None]  # returns the reason a value is refused, or None
+
+
+def one_of(*choices: str) -> Validator:
+    return lambda v: None if v in choices else f"must be one of {', '.join(choices)}"
+
+
+def at_least(low: float) -> Validator:
+    return lambda v: None if v >= low else f"must be >= {low}"
+
+
+class ValidatedNode(Node):
+    """A node whose parameters are declared with descriptions and checked whenever they are set."""
+
+    def __init__(self, name: str, **kwargs: Any) -> None:
+        super().__init__(name, **kwargs)
+        self._validators: dict[str, Validator] = {}
+        self.add_on_set_parameters_callback(self._check_parameters)
+
+    def declare(self, name: str, default: Any, description: str, validator: Validator | None = None,
+                read_only: bool = False, low: float | None = None, high: float | None = None) -> Any:
+        descriptor = ParameterDescriptor(description=description, read_only=read_only)
+        if low is not None and isinstance(default, int) and not isinstance(default, bool):
+            descriptor.integer_range = [IntegerRange(from_value=int(low), to_value=int(high or 2**31 - 1), step=1)]
+        elif low is not None and isinstance(default, float):
+            descriptor.floating_point_range = [FloatingPointRange(from_value=float(low),
+                                                                  to_value=float(high or 1e9), step=0.0)]
+        if validator:
+            self._validators[name] = validator
+        return self.declare_parameter(name, default, descriptor).value
+
+    def _check_parameters(self, parameters: list[Parameter]) -> SetParametersResult:
+        for p in parameters:
+            check = self._validators.get(p.name)
+            reason = check(p.value) if check else None
+            if reason:
+                return SetParametersResult(successful=False, reason=f"{p.name} = {p.value!r}: {reason}")
+        return SetParametersResult(successful=True)
+
+    def param(self, name: str) -> Any:
+        return self.get_parameter(name).value
+
+    def declare_scenario(self) -> Scenario:
+        """The ``scenario`` parameter (path or packaged name), loaded and validated."""
+        def valid(value: str) -> str | None:
+            try:
+                load_scenario(value)
+            except ScenarioError as exc:
+                return str(exc)
+            return None
+
+        name = self.declare("scenario", "paper", "path to a scenario YAML file or a packaged scenario's name",
+                            valid, read_only=True)
+        return load_scenario(name)
+
+
+def topic_token(name: str) -> str:
+    """A string usable as one token of a ROS topic name."""
+    token = "".join(ch if ch.isalnum() or ch == "_" else "_" for ch in name)
+    return token if token and not token[0].isdigit() else f"w_{token}"
+
+
+def make_executor(threads: int) -> Executor:
+    """A single-threaded executor (fastest dispatch) or a multi-threaded one for ``threads > 1``."""
+    return SingleThreadedExecutor() if threads <= 1 else MultiThreadedExecutor(num_threads=threads)
+
+
+def run(node_factory: Callable[[], Node], args: Sequence[str] | None = None, threads: int = 1) -> int:
+    """``main()`` of a node executable: init, spin, clean shutdown on SIGINT/SIGTERM.
+
+    A node that cannot start (bad scenario or parameter) reports why and exits with code 2.
+    """
+    rclpy.init(args=args)
+    nodes: list[Node] = []
+    try:
+        nodes = [node_factory()]
+        executor = make_executor(threads)
+        executor.add_node(nodes[0])
+        executor.spin()
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except (ScenarioError, ValueError, InvalidParameterValueException) as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    finally:
+        for node in nodes:
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return 0
