@@ -13,7 +13,7 @@ INSTALL_REQUIRES = [
     "matplotlib>=3.6,<4",
 ]
 EXTRAS = {
-    "test": ["pytest>=7.4,<9", "hypothesis>=6.80,<7", "ruff>=0.4"],
+    "test": ["pytest>=7.4,<9", "hypothesis>=6.80,<7", "ruff>=0.4", "colcon-common-extensions>=0.3"],
     "bench": ["scipy>=1.10,<2"],
 }
 
@@ -26,6 +26,8 @@ setup(
         ("share/ament_index/resource_index/packages", [f"resource/{PACKAGE}"]),
         (f"share/{PACKAGE}", ["package.xml"]),
         (f"share/{PACKAGE}/scenarios", glob(f"{PACKAGE}/scenarios/*.yaml")),
+        (f"share/{PACKAGE}/config", glob("config/*")),
+        (f"share/{PACKAGE}/launch", glob("launch/*.launch.py")),
     ],
     install_requires=INSTALL_REQUIRES,
     extras_require=EXTRAS,

@@ -104,7 +104,8 @@ class PlannerNode(ValidatedNode):
 
     def destroy_node(self) -> None:
         self._closing = True
-        self._replan.set()
+        if hasattr(self, "_replan"):  # absent when construction failed
+            self._replan.set()
         super().destroy_node()
 
     def _on_trigger(self, _request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
