@@ -7,7 +7,7 @@ import sys
 from . import bench_evaluate, bench_inspect, bench_planners
 
 SUITES = {"inspect": bench_inspect.main, "planners": bench_planners.main,
-          "evaluate": bench_evaluate.main}
+          "evaluate": bench_evaluate.main, "nodes": lambda: __import__("benchmarks.bench_nodes").bench_nodes.main()}
 
 
 def main(argv: list[str]) -> int:

@@ -16,6 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .likelihood import search_likelihood
 from .posterior import environment_posterior
 from .scenario import Scenario
 from .simulation import CellEvidence
@@ -40,6 +41,19 @@ class BeliefState:
         self.scenario = scenario
         self.evidence = CellEvidence.empty(scenario)
         self.counters = BeliefCounters()
+        self._log_lik_z: dict[int, np.ndarray] = {}  # z -> log P(z | x, w) [m, X], computed once
+        with np.errstate(divide="ignore"):
+            self._log_lik_y = np.log(scenario.env_sensor)  # [y, w]
+
+    def _search_log_likelihood(self, z: int) -> np.ndarray:
+        table = self._log_lik_z.get(z)
+        if table is None:
+            s = self.scenario
+            with np.errstate(divide="ignore"):
+                table = np.log(search_likelihood(z, s.detection, s.false_alarm, s.max_count))
+            if len(self._log_lik_z) < 4096:
+                self._log_lik_z[z] = table
+        return table
 
     # ------------------------------------------------------------------ updates
 
@@ -72,11 +86,10 @@ class BeliefState:
         except DetectionError:
             self.counters.dropped += 1
             raise
-        cells, values = np.array([cell]), np.array([v])
         if kind == SEARCH:
-            self.evidence.add_search(self.scenario, cells, values)
+            self.evidence.log_lik_z[cell] += self._search_log_likelihood(v)
         else:
-            self.evidence.add_environment(self.scenario, cells, values)
+            self.evidence.log_lik_y[cell] += self._log_lik_y[v]
         self.counters.applied += 1
 
     def reset(self) -> None:

@@ -1,0 +1,170 @@
+"""Targets (issue 5), with the nodes in their own processes:
+
+- belief_server sustains >= 2,000 detections/s while publishing after each batch; baseline: the
+  core's BeliefState.apply alone (no ROS), measured in the same run;
+- from a belief change to the new Path published <= 100 ms on the paper scenario
+  (search_planner, replan_on_update); baseline: the plan computation alone.
+"""
+
+from __future__ import annotations
+
+import os
+import random
+import signal
+import subprocess
+import sys
+import threading
+import time
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+os.environ.setdefault("ROS_DOMAIN_ID", str(random.Random(os.getpid()).randint(1, 101)))
+os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+os.environ.setdefault("FASTDDS_DEFAULT_PROFILES_FILE", str(ROOT / "config" / "fastdds_fast_discovery.xml"))
+
+import rclpy  # noqa: E402
+import rclpy.exceptions  # noqa: E402
+from diagnostic_msgs.msg import DiagnosticArray  # noqa: E402
+from geometry_msgs.msg import PointStamped  # noqa: E402
+from nav_msgs.msg import Path as PathMsg  # noqa: E402
+from rclpy.executors import SingleThreadedExecutor  # noqa: E402
+from rclpy.node import Node  # noqa: E402
+from std_msgs.msg import Float64MultiArray  # noqa: E402
+
+from msg_adapters.arrays import to_multiarray  # noqa: E402
+from msg_adapters.detections import detection_msg  # noqa: E402
+from search_planner.belief import BeliefState  # noqa: E402
+from search_planner.nodes.common import DETECTION_QOS, LATCHED_QOS  # noqa: E402
+from search_planner.planning import Planner  # noqa: E402
+from search_planner.scenario import load_scenario  # noqa: E402
+
+from .timing import table  # noqa: E402
+
+BIN = Path(sys.executable).parent
+
+
+class Bench(Node):
+    def __init__(self) -> None:
+        super().__init__("bench")
+        self.applied = 0
+        self.paths: list[float] = []
+        self.pub = self.create_publisher(PointStamped, "detections/search", DETECTION_QOS)
+        self.pub_belief = self.create_publisher(Float64MultiArray, "belief/environment", LATCHED_QOS)
+        self.create_subscription(DiagnosticArray, "diagnostics", self._on_diag, 10)
+        self.create_subscription(PathMsg, "search/path", lambda _m: self.paths.append(time.perf_counter()),
+                                 LATCHED_QOS)
+
+    def _on_diag(self, msg: DiagnosticArray) -> None:
+        for status in msg.status:
+            for kv in status.values:
+                if kv.key == "applied":
+                    self.applied = int(kv.value)
+
+
+def _start(name: str, *params: str) -> subprocess.Popen:
+    args = [str(BIN / name), "--ros-args"]
+    for p in params:
+        args += ["-p", p]
+    return subprocess.Popen(args, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+
+
+def _stop(process: subprocess.Popen) -> None:
+    process.send_signal(signal.SIGINT)
+    try:
+        process.wait(timeout=10)
+    except subprocess.TimeoutExpired:
+        process.kill()
+
+
+def _wait(condition, timeout: float) -> bool:
+    deadline = time.perf_counter() + timeout
+    while not condition():
+        if time.perf_counter() > deadline:
+            return False
+        time.sleep(0.001)
+    return True
+
+
+def throughput(bench: Bench, scenario, rate: float | None, count: int) -> tuple[float, int, float]:
+    """(detections/s applied, applied, seconds): publish ``count`` detections at ``rate`` (None: flat out)."""
+    start_applied = bench.applied
+    rng = np.random.default_rng(0)
+    cells = rng.integers(0, scenario.n_cells, count)
+    msgs = [detection_msg(scenario, int(c) // scenario.cols, int(c) % scenario.cols, int(rng.integers(0, 3)))
+            for c in cells]
+    start = time.perf_counter()
+    for i, msg in enumerate(msgs):
+        if rate:
+            target = start + i / rate
+            while time.perf_counter() < target:
+                pass
+        try:
+            bench.pub.publish(msg)
+        except rclpy.exceptions.RCLError:  # the reliable writer's history is full: the reader is behind
+            pass
+    _wait(lambda: bench.applied - start_applied >= count, 10.0)
+    seconds = time.perf_counter() - start
+    done = bench.applied - start_applied
+    return done / seconds, done, seconds
+
+
+def main() -> None:
+    scenario = load_scenario("paper")
+    rclpy.init()
+    bench = Bench()
+    executor = SingleThreadedExecutor()
+    executor.add_node(bench)
+    threading.Thread(target=executor.spin, daemon=True).start()
+    rows = []
+    server = _start("belief_server", "scenario:=paper")
+    try:
+        _wait(lambda: bench.count_publishers("diagnostics") > 0 and bench.count_subscribers("detections/search") > 0,
+              20)
+        time.sleep(1.0)
+        core = BeliefState(scenario)
+        start = time.perf_counter()
+        for i in range(5000):
+            core.apply("search", i % scenario.n_cells, i % 3)
+        core_rate = 5000 / (time.perf_counter() - start)
+        for label, rate, count in (("2,500/s for 4 s", 2500.0, 10_000), ("5,000/s for 2 s", 5000.0, 10_000),
+                                   ("10,000/s for 1 s", 10000.0, 10_000)):
+            per_s, done, seconds = throughput(bench, scenario, rate, count)
+            rows.append([f"belief_server, {label}", f"{per_s:,.0f} det/s", f"{done:,}/{count:,} applied",
+                         f"core alone {core_rate:,.0f} det/s ({core_rate / per_s:.0f}x)", ">= 2,000 det/s",
+                         ("yes" if per_s >= 2000 and done == count else "NO") if rate == 2500.0 else
+                         ("no loss" if done == count else "overloaded")])
+            time.sleep(0.5)
+    finally:
+        _stop(server)
+    planner = _start("search_planner", "scenario:=paper", "replan_on_update:=true")
+    try:
+        _wait(lambda: bench.count_subscribers("belief/environment") > 0, 20)
+        time.sleep(1.0)
+        rng = np.random.default_rng(1)
+        latencies, computing = [], []
+        reference = Planner(scenario)
+        for _ in range(20):
+            belief = rng.dirichlet(np.ones(scenario.n_env), scenario.n_cells)
+            seen = len(bench.paths)
+            start = time.perf_counter()
+            bench.pub_belief.publish(to_multiarray(belief.reshape(scenario.rows, scenario.cols, -1),
+                                                   ("rows", "cols", "environments")))
+            if _wait(lambda seen=seen: len(bench.paths) > seen, 5.0):
+                latencies.append(bench.paths[-1] - start)
+            t = time.perf_counter()
+            reference.plan("search", "proposed", env_belief=belief)
+            computing.append(time.perf_counter() - t)
+            time.sleep(0.05)
+        med, worst, plan_ms = np.median(latencies) * 1e3, np.max(latencies) * 1e3, np.median(computing) * 1e3
+        rows.append(["belief change -> new search/path (paper)", f"median {med:.1f} ms, max {worst:.1f} ms",
+                     f"{len(latencies)}/20 paths", f"plan alone {plan_ms:.1f} ms ({med / plan_ms:.1f}x)",
+                     "<= 100 ms", "yes" if worst <= 100 and len(latencies) == 20 else "NO"])
+    finally:
+        _stop(planner)
+        executor.shutdown()
+        bench.destroy_node()
+        rclpy.try_shutdown()
+    print(table("benchmark: ROS 2 nodes (issue 5)", ["case", "measured", "delivered", "baseline", "target", "met"],
+                rows))
