@@ -2,13 +2,11 @@
 
 from __future__ import annotations
 
-import math
-
 from builtin_interfaces.msg import Time
 from geometry_msgs.msg import Point, PointStamped
 from std_msgs.msg import Header
 
-from search_planner.belief import DetectionError
+from search_planner.belief import locate_detection
 from search_planner.scenario import Scenario
 
 
@@ -22,13 +20,4 @@ def detection_msg(scenario: Scenario, row: int, col: int, value: float, stamp: T
 def detection_cell(msg: PointStamped, scenario: Scenario) -> tuple[int, float]:
     """(flat cell index, value) of a detection; :class:`DetectionError` if it is in another frame,
     non-finite or outside the grid (outside lane cells included). The value is checked by the belief."""
-    if msg.header.frame_id != scenario.frame_id:
-        raise DetectionError(f"frame {msg.header.frame_id!r} is not the grid's frame {scenario.frame_id!r}")
-    x, y, z = msg.point.x, msg.point.y, msg.point.z
-    if not all(math.isfinite(v) for v in (x, y, z)):
-        raise DetectionError(f"non-finite point ({x}, {y}, {z})")
-    col = math.floor((x - scenario.origin[0]) / scenario.resolution)
-    row = math.floor((y - scenario.origin[1]) / scenario.resolution)
-    if not (0 <= row < scenario.rows and 0 <= col < scenario.cols):
-        raise DetectionError(f"({x:.3f}, {y:.3f}) is outside the grid (cell row {row}, col {col})")
-    return row * scenario.cols + col, z
+    return locate_detection(scenario, msg.header.frame_id, msg.point.x, msg.point.y, msg.point.z)

@@ -30,13 +30,7 @@ def waypoints_to_path(waypoints: list[tuple[float, float, float]], frame_id: str
 
 def path_cells(path: Path, scenario: Scenario) -> list[tuple[int, int]]:
     """Cell ``(row, col)`` of every pose (outside lane cells give col -1 or cols), start included."""
-    cells = []
-    for pose in path.poses:
-        p = pose.pose.position
-        col = math.floor((p.x - scenario.origin[0]) / scenario.resolution)
-        row = math.floor((p.y - scenario.origin[1]) / scenario.resolution)
-        cells.append((row, col))
-    return cells
+    return [scenario.cell_of(pose.pose.position.x, pose.pose.position.y) for pose in path.poses]
 
 
 def measured_cells(path: Path, scenario: Scenario) -> list[tuple[int, int]]:

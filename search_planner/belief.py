@@ -28,6 +28,20 @@ class DetectionError(ValueError):
     """A detection that must be dropped; the message says why."""
 
 
+def locate_detection(scenario: Scenario, frame_id: str, x: float, y: float, z: float) -> tuple[int, float]:
+    """(flat cell index, value) of a detection at ``(x, y)`` in ``frame_id`` (SPEC §9), or
+    :class:`DetectionError` if it is in another frame, non-finite or outside the grid (outside lane
+    cells included). The value itself is checked by :meth:`BeliefState.check`."""
+    if frame_id != scenario.frame_id:
+        raise DetectionError(f"frame {frame_id!r} is not the grid's frame {scenario.frame_id!r}")
+    if not all(math.isfinite(v) for v in (x, y, z)):
+        raise DetectionError(f"non-finite point ({x}, {y}, {z})")
+    row, col = scenario.cell_of(x, y)
+    if not (0 <= row < scenario.rows and 0 <= col < scenario.cols):
+        raise DetectionError(f"({x:.3f}, {y:.3f}) is outside the grid (cell row {row}, col {col})")
+    return row * scenario.cols + col, z
+
+
 @dataclass
 class BeliefCounters:
     applied: int = 0
@@ -78,6 +92,15 @@ class BeliefState:
         else:
             raise DetectionError(f"unknown detection kind {kind!r}")
         return v
+
+    def apply_located(self, kind: str, frame_id: str, x: float, y: float, z: float) -> None:
+        """Locate and apply a detection; a drop is counted and raises :class:`DetectionError`."""
+        try:
+            cell, value = locate_detection(self.scenario, frame_id, x, y, z)
+        except DetectionError:
+            self.counters.dropped += 1
+            raise
+        self.apply(kind, cell, value)
 
     def apply(self, kind: str, cell: int, value: float) -> None:
         """Apply one detection, or count it as dropped and raise :class:`DetectionError`."""

@@ -73,6 +73,22 @@ def _cmd_evaluate(args: argparse.Namespace) -> None:
     _emit(args, result.to_json(), lambda: format_evaluation(scenario, result, written))
 
 
+def _bag_command(name: str) -> Callable[[argparse.Namespace], None]:
+    def run(args: argparse.Namespace) -> None:
+        from . import bag_commands
+        from .bags import BagError
+
+        try:
+            payload, text = getattr(bag_commands, name)(args)
+        except BagError as exc:
+            raise UsageError(str(exc)) from None
+        except ImportError as exc:
+            raise UsageError(f"{name} needs ROS 2 (rclpy) installed: {exc}") from None
+        _emit(args, payload, lambda: text)
+
+    return run
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="search-planner",
@@ -81,10 +97,12 @@ def build_parser() -> argparse.ArgumentParser:
     )
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
 
-    def command(name: str, help_: str, func: Callable[[argparse.Namespace], None]) -> argparse.ArgumentParser:
+    def command(name: str, help_: str, func: Callable[[argparse.Namespace], None],
+                scenario: bool = True) -> argparse.ArgumentParser:
         p = sub.add_parser(name, help=help_, description=help_)
-        p.add_argument("scenario", metavar="SCENARIO",
-                       help="a scenario YAML file or a packaged scenario's name (e.g. 'paper')")
+        if scenario:
+            p.add_argument("scenario", metavar="SCENARIO",
+                           help="a scenario YAML file or a packaged scenario's name (e.g. 'paper')")
         p.add_argument("--json", action="store_true", help="print exactly one JSON object on stdout")
         p.set_defaults(func=func)
         return p
@@ -105,6 +123,27 @@ def build_parser() -> argparse.ArgumentParser:
     evaluate.add_argument("--seed", type=int, default=0, help="seed of the trials (default 0)")
     evaluate.add_argument("--jobs", type=int, default=1, help="worker processes (results do not depend on it)")
     evaluate.add_argument("--figures", metavar="DIR", help="write the paths, histograms and belief maps as PNGs")
+    replay = command("replay", "rebuild the belief from a bag's detections without a ROS graph, and re-plan",
+                     _bag_command("replay"), scenario=False)
+    replay.add_argument("bag", metavar="BAG", help="a rosbag2 folder (MCAP or sqlite3)")
+    replay.add_argument("--scenario", help="scenario file or packaged name (default: the one recorded in the bag)")
+    replay.add_argument("--figures", metavar="DIR", help="write replay.png: final beliefs and the re-planned path")
+    record = command("record", "record the mission topics of a running graph to a rosbag2 bag",
+                     _bag_command("record"), scenario=False)
+    record.add_argument("bag", metavar="BAG", help="the bag folder to create")
+    record.add_argument("--storage", choices=("mcap", "sqlite3"), default="mcap", help="storage format (mcap)")
+    record.add_argument("--scenario", help="scenario to store in the bag (so replay needs no --scenario)")
+    record.add_argument("--mode", choices=("separate", "combined"), default="separate", help="the mission's mode")
+    record.add_argument("--duration", type=float, help="seconds to record (default: until Ctrl-C)")
+    record.add_argument("--ros-args", dest="ros_args", nargs=argparse.REMAINDER, default=[],
+                        help="ROS arguments, e.g. --ros-args -r __ns:=/auv1")
+    play = command("play", "publish a bag's detections into a running graph at the recorded (or a scaled) rate",
+                   _bag_command("play"), scenario=False)
+    play.add_argument("bag", metavar="BAG", help="a rosbag2 folder")
+    play.add_argument("--rate", type=float, default=1.0, help="speed-up of the recorded timing; 0: at once")
+    play.add_argument("--wait", type=float, default=5.0, help="seconds to wait for subscribers")
+    play.add_argument("--ros-args", dest="ros_args", nargs=argparse.REMAINDER, default=[],
+                      help="ROS arguments, e.g. --ros-args -r __ns:=/auv1")
     return parser
 
 
@@ -116,6 +155,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     except (ScenarioError, UsageError) as exc:
         print(f"search-planner: error: {exc}", file=sys.stderr)
         return 2
+    except BrokenPipeError:  # e.g. piped into head
+        sys.stderr.close()
+        return 0
     return 0
 
 

@@ -135,9 +135,9 @@ def evaluation_figures(scenario: Scenario, paths: dict[str, PlanResult], result:
 
 
 def plot_mission(scenario: Scenario, environment_belief: np.ndarray, object_belief: np.ndarray,
-                 true_environment: np.ndarray, paths: dict[str, PlanResult], path: Path) -> Path:
-    """One mission: the prior and the paths, the final environment belief, the ground truth and the
-    final object certainty ``max_x P(x | z, y)``."""
+                 true_environment: np.ndarray | None, paths: dict[str, PlanResult], path: Path) -> Path:
+    """One mission: the prior and the paths, the final environment belief, the ground truth (when
+    known) and the final object certainty ``max_x P(x | z, y)``."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     fig, axes = plt.subplots(1, 4, figsize=(13, 3.6))
@@ -148,8 +148,12 @@ def plot_mission(scenario: Scenario, environment_belief: np.ndarray, object_beli
         axes[0].plot([], [], style, color=colour, label=name)
     axes[0].legend(fontsize=6, loc="upper right", facecolor="grey")
     _draw_grid(axes[1], scenario, environment_image(scenario, environment_belief), "final environment belief")
-    truth = np.eye(scenario.n_env)[true_environment]
-    _draw_grid(axes[2], scenario, environment_image(scenario, truth), "true environment")
+    if true_environment is None:
+        axes[2].axis("off")
+        axes[2].text(0.5, 0.5, "ground truth\nnot known", ha="center", va="center", transform=axes[2].transAxes)
+    else:
+        truth = np.eye(scenario.n_env)[true_environment]
+        _draw_grid(axes[2], scenario, environment_image(scenario, truth), "true environment")
     certainty = object_belief.max(axis=-1).reshape(scenario.rows, scenario.cols)
     shown = axes[3].imshow(certainty, origin="lower", vmin=0, vmax=1, cmap="viridis")
     axes[3].set_title("object certainty max_x P(x | z, y)", fontsize=8)

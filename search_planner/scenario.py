@@ -77,6 +77,10 @@ class Scenario:
     def mission(self, vehicle: str) -> Mission:
         return self.missions[vehicle]
 
+    def cell_of(self, x: float, y: float) -> tuple[int, int]:
+        """``(row, col)`` of the cell holding map-frame point ``(x, y)`` (may lie outside the grid)."""
+        return (math.floor((y - self.origin[1]) / self.resolution), math.floor((x - self.origin[0]) / self.resolution))
+
     def cell_centre(self, row: int, col: int) -> tuple[float, float]:
         """Map-frame position of the centre of cell (row, col) (SPEC §1); col may be -1 or cols."""
         return (

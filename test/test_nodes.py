@@ -57,7 +57,7 @@ def listening_probe(ros, name="probe"):
 def test_belief_server_applies_detections_like_the_core(ros):
     start_server(ros)
     probe = listening_probe(ros)
-    wait_for(lambda: probe.received["belief/objects"], what="the prior")
+    wait_for(lambda: probe.received["belief/objects"] and probe.received["belief/environment"], what="the prior")
     np.testing.assert_allclose(from_multiarray(probe.received["belief/environment"][-1]).reshape(-1, 2),
                                SMALL.env_prior)
     detections = [("search", 0, 2, 1), ("environment", 0, 2, 1), ("search", 1, 1, 0), ("search", 0, 2, 3),

@@ -21,7 +21,6 @@ from std_msgs.msg import Float64MultiArray
 from std_srvs.srv import Trigger
 
 from msg_adapters.arrays import to_multiarray
-from msg_adapters.detections import detection_cell
 from msg_adapters.diagnostics import counters_status
 from msg_adapters.grids import probability_grid
 from search_planner.belief import ENVIRONMENT, SEARCH, BeliefState, DetectionError
@@ -69,15 +68,10 @@ class BeliefServer(ValidatedNode):
     def _on_detection(self, kind: str, msg: PointStamped) -> None:
         with self.lock:
             try:
-                cell, value = detection_cell(msg, self.scenario)
+                p = msg.point
+                self.state.apply_located(kind, msg.header.frame_id, p.x, p.y, p.z)  # counts a drop itself
             except DetectionError as exc:
-                self.state.counters.dropped += 1
                 self._warn(kind, exc)
-            else:
-                try:
-                    self.state.apply(kind, cell, value)  # counts a drop itself
-                except DetectionError as exc:
-                    self._warn(kind, exc)
             self._dirty = True
 
     def _warn(self, kind: str, exc: DetectionError) -> None:

@@ -14,6 +14,7 @@ import threading
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 import rclpy
@@ -72,6 +73,8 @@ class Mission(ValidatedNode):
                      one_of("separate", "combined"))
         self.declare("figure", "out/mission.png", "where to write the PNG of beliefs and paths; empty: none")
         self.declare("timeout", 120.0, "seconds to wait for each step", at_least(1.0), low=1.0, high=1e5)
+        self.declare("record", "", "record the mission's topics to this rosbag2 folder; empty: no bag")
+        self.declare("storage", "mcap", "bag storage format: mcap or sqlite3", one_of("mcap", "sqlite3"))
         self.applied = self.dropped = 0
         self._changed = threading.Condition()
         self.create_subscription(DiagnosticArray, "diagnostics", self._on_diagnostics, 10)
@@ -106,6 +109,12 @@ class Mission(ValidatedNode):
         if not result.success:
             raise RuntimeError(f"{prefix}/plan failed: {result.message}")
         return result.message
+
+
+def _packaged_text(name: str) -> str:
+    from importlib import resources
+
+    return (resources.files("search_planner") / "scenarios" / f"{name}.yaml").read_text()
 
 
 def _wait(condition, timeout: float, what: str) -> None:
@@ -168,13 +177,34 @@ def main(args: Sequence[str] | None = None) -> int:
         search = SearchPlanner(parameter_overrides=overrides)
         sensor = SimulatedSensor(parameter_overrides=overrides)
         nodes = [mission, server, characterization, search, sensor]
-        for node, count in zip(nodes, (1, 1, 2, 2, 1), strict=True):  # one executor per node
+        recorder = None
+        if mission.param("record"):
+            from search_planner.scenario import load_scenario
+
+            from .recorder import BagRecorder
+
+            source = server.get_parameter("scenario").value
+            text = Path(source).read_text() if Path(source).is_file() else _packaged_text(source)
+            load_scenario(source)
+            recorder = BagRecorder(mission.param("record"), mission.param("storage"), text, mode)
+            nodes.append(recorder)
+        for node, count in zip(nodes, (1, 1, 2, 2, 1, 1), strict=False):  # one executor per node
             executor = make_executor(count)
             executor.add_node(node)
             executors.append(executor)
             threads.append(threading.Thread(target=executor.spin, name=f"{node.get_name()}_spin", daemon=True))
             threads[-1].start()
+        if recorder:
+            _wait(lambda: all(recorder.count_publishers(t) for t in ("detections/search", "belief/objects")),
+                  mission.param("timeout"), "the recorder did not discover the mission topics")
         summary = fly_mission(mission, server, characterization, search, sensor)
+        if recorder:
+            expected = summary.characterization_cells + summary.search_cells * (2 if mode == "combined" else 1)
+            _wait(lambda: sum(n for t, n in recorder.counts.items() if "detections" in t) >= expected,
+                  mission.param("timeout"), "the recorder missed detections")
+            time.sleep(0.2)  # the last belief publication
+            counts = recorder.close()
+            mission.get_logger().info(f"bag {mission.param('record')}: {sum(counts.values())} messages")
         for line in summary.lines():
             mission.get_logger().info(line)
         figure = mission.param("figure")
