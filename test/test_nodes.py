@@ -111,7 +111,8 @@ def test_late_joiner_gets_latest_belief_and_reset(ros):
     probe = listening_probe(ros)
     wait_for(lambda: probe.received["belief/objects"], what="the prior")
     probe.publish(PointStamped, "detections/search", detection_msg(SMALL, 1, 2, 2))
-    wait_for(lambda: counters(probe) == (1, 0), what="one applied detection")
+    wait_for(lambda: counters(probe) == (1, 0) and len(probe.received["belief/objects"]) >= 2,
+             what="one applied detection")  # topics are not ordered with each other: wait for both
     latest = from_multiarray(probe.received["belief/objects"][-1])
     late = listening_probe(ros, "late")
     wait_for(lambda: late.received["belief/objects"], what="the latched belief")
@@ -127,10 +128,15 @@ def test_state_file_survives_a_restart(ros, tmp_path):
     state = tmp_path / "belief.npz"
     server = start_server(ros, state_file=str(state))
     probe = listening_probe(ros)
+    core = BeliefState(SMALL)
     for r, c, v in [(0, 0, 1), (2, 3, 0), (1, 1, 2)]:
         probe.publish(PointStamped, "detections/search", detection_msg(SMALL, r, c, v))
+        core.apply("search", r * SMALL.cols + c, v)
     probe.publish(PointStamped, "detections/environment", detection_msg(SMALL, 2, 3, 1))
+    core.apply("environment", 2 * SMALL.cols + 3, 1)
     wait_for(lambda: counters(probe) == (4, 0), what="4 applied detections")
+    wait_for(lambda: np.allclose(from_multiarray(probe.received["belief/objects"][-1]).reshape(-1, 2),
+                                 core.objects(), atol=1e-12), what="the updated belief")
     wait_for(lambda: state.exists(), what="the state file")
     before = from_multiarray(probe.received["belief/objects"][-1]).copy()
     ros.remove(server)
