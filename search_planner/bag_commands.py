@@ -8,7 +8,7 @@ from pathlib import Path
 from typing import Any
 
 from .bags import BagError, ReplayResult, detection_messages, replay_bag
-from .scenario import load_scenario
+from .scenario import load_scenario, scenario_text
 
 
 def replay(args: argparse.Namespace) -> tuple[dict[str, Any], str]:
@@ -49,9 +49,8 @@ def record(args: argparse.Namespace) -> tuple[dict[str, Any], str]:
 
     text = None
     if args.scenario:
-        source = Path(args.scenario)
         load_scenario(args.scenario)  # validate
-        text = source.read_text() if source.is_file() else _packaged_text(args.scenario)
+        text = scenario_text(args.scenario)
     rclpy.init(args=_ros_args(args.ros_args))
     recorder = BagRecorder(args.bag, args.storage, text, args.mode)
     executor = SingleThreadedExecutor()
@@ -69,12 +68,6 @@ def record(args: argparse.Namespace) -> tuple[dict[str, Any], str]:
     total = sum(counts.values())
     return ({"bag": str(args.bag), "messages": counts, "total": total, "seconds": time.monotonic() - start},
             f"recorded {total} messages to {args.bag}: " + ", ".join(f"{t} {n}" for t, n in counts.items() if n))
-
-
-def _packaged_text(name: str) -> str:
-    from importlib import resources
-
-    return (resources.files("search_planner") / "scenarios" / f"{name}.yaml").read_text()
 
 
 def play(args: argparse.Namespace) -> tuple[dict[str, Any], str]:

@@ -312,19 +312,23 @@ def packaged_scenarios() -> list[str]:
     return sorted(p.name[:-5] for p in folder.iterdir() if p.name.endswith(".yaml"))
 
 
-def load_scenario(source: str | Path) -> Scenario:
-    """Load a scenario from a YAML path or a packaged scenario's name (e.g. ``paper``)."""
+def scenario_text(source: str | Path) -> str:
+    """The YAML text of a scenario file or of a packaged scenario's name."""
     path = Path(source)
     if path.is_file():
-        text, default_name = path.read_text(), path.stem
-    elif str(source) in packaged_scenarios():
-        text = (resources.files("search_planner") / "scenarios" / f"{source}.yaml").read_text()
-        default_name = str(source)
-    else:
-        raise ScenarioError(
-            f"scenario = {str(source)!r}: no such file and no packaged scenario of that name "
-            f"(packaged: {', '.join(packaged_scenarios())})"
-        )
+        return path.read_text()
+    if str(source) in packaged_scenarios():
+        return (resources.files("search_planner") / "scenarios" / f"{source}.yaml").read_text()
+    raise ScenarioError(
+        f"scenario = {str(source)!r}: no such file and no packaged scenario of that name "
+        f"(packaged: {', '.join(packaged_scenarios())})"
+    )
+
+
+def load_scenario(source: str | Path) -> Scenario:
+    """Load a scenario from a YAML path or a packaged scenario's name (e.g. ``paper``)."""
+    text = scenario_text(source)
+    default_name = Path(source).stem if Path(source).is_file() else str(source)
     try:
         data = yaml.safe_load(text)
     except yaml.YAMLError as exc:

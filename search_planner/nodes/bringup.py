@@ -14,7 +14,6 @@ import threading
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass
-from pathlib import Path
 
 import numpy as np
 import rclpy
@@ -111,12 +110,6 @@ class Mission(ValidatedNode):
         return result.message
 
 
-def _packaged_text(name: str) -> str:
-    from importlib import resources
-
-    return (resources.files("search_planner") / "scenarios" / f"{name}.yaml").read_text()
-
-
 def _wait(condition, timeout: float, what: str) -> None:
     deadline = time.monotonic() + timeout
     while not condition():
@@ -179,13 +172,11 @@ def main(args: Sequence[str] | None = None) -> int:
         nodes = [mission, server, characterization, search, sensor]
         recorder = None
         if mission.param("record"):
-            from search_planner.scenario import load_scenario
+            from search_planner.scenario import scenario_text
 
             from .recorder import BagRecorder
 
-            source = server.get_parameter("scenario").value
-            text = Path(source).read_text() if Path(source).is_file() else _packaged_text(source)
-            load_scenario(source)
+            text = scenario_text(server.get_parameter("scenario").value)
             recorder = BagRecorder(mission.param("record"), mission.param("storage"), text, mode)
             nodes.append(recorder)
         for node, count in zip(nodes, (1, 1, 2, 2, 1, 1), strict=False):  # one executor per node

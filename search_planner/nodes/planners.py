@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import math
 import threading
-import time
 from collections.abc import Sequence
 
 import numpy as np
@@ -46,7 +45,6 @@ class PlannerNode(ValidatedNode):
         self._planning = threading.Lock()  # one plan at a time
         self._replan = threading.Event()
         self._closing = False
-        self.belief_received_at = 0.0
         self.pub_path = self.create_publisher(Path, f"{self.prefix}/path", LATCHED_QOS)
         self.create_subscription(Float64MultiArray, "belief/environment", self._on_belief, LATCHED_QOS,
                                  callback_group=MutuallyExclusiveCallbackGroup())
@@ -87,7 +85,6 @@ class PlannerNode(ValidatedNode):
             return
         with self._lock:
             self.belief = belief.reshape(s.n_cells, s.n_env)
-            self.belief_received_at = time.perf_counter()
         if self.param("replan_on_update"):
             self._replan.set()
 

@@ -86,10 +86,6 @@ class SimulatedSensor(ValidatedNode):
                 self.pub[kind].publish(msg)
                 self.emitted[kind] += 1
 
-    @property
-    def idle(self) -> bool:
-        return not self.queue
-
 
 def main(args: Sequence[str] | None = None) -> int:
     return run(SimulatedSensor, args)
