@@ -28,7 +28,7 @@ demo: $(STAMP)
 
 test: $(STAMP)
 	$(BIN)/ruff check search_planner msg_adapters test benchmarks launch
-	$(BIN)/python -m pytest
+	SEARCH_PLANNER_REQUIRE_ROS=1 $(BIN)/python -m pytest
 
 lint: $(STAMP)
 	$(BIN)/ruff check search_planner msg_adapters test benchmarks

@@ -16,7 +16,6 @@ import pytest  # noqa: E402
 @pytest.fixture
 def ros():
     """The nodes of one test on a fresh rclpy context and a background executor."""
-    pytest.importorskip("rclpy")
     from test.ros_helpers import RosHarness
 
     harness = RosHarness()

@@ -6,9 +6,9 @@ import threading
 import time
 from collections.abc import Callable
 
-import pytest
+from test.optional import need
 
-rclpy = pytest.importorskip("rclpy")
+rclpy = need("rclpy")
 from rclpy.context import Context  # noqa: E402
 from rclpy.executors import MultiThreadedExecutor  # noqa: E402
 from rclpy.node import Node  # noqa: E402

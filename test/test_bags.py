@@ -11,8 +11,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-pytest.importorskip("rclpy")
-pytest.importorskip("rosbags")
+from test.optional import need
+
+need("rclpy")
+need("rosbags")
 
 from geometry_msgs.msg import PointStamped  # noqa: E402
 from rclpy.parameter import Parameter  # noqa: E402

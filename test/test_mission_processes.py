@@ -1,5 +1,6 @@
 """All four nodes as separate processes complete a mission; the colcon-installed executables start."""
 
+import os
 import shutil
 import signal
 import subprocess
@@ -10,7 +11,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-pytest.importorskip("rclpy")
+from test.optional import need
+
+need("rclpy")
 
 from diagnostic_msgs.msg import DiagnosticArray  # noqa: E402
 from geometry_msgs.msg import PointStamped  # noqa: E402
@@ -105,7 +108,10 @@ def test_bad_parameter_stops_a_node_with_the_reason():
     assert run.returncode == 2 and "mode = 'upside'" in run.stderr and "Traceback" not in run.stderr
 
 
-@pytest.mark.skipif(shutil.which("colcon", path=str(BIN)) is None, reason="colcon is not installed")
+COLCON_OPTIONAL = os.environ.get("SEARCH_PLANNER_REQUIRE_ROS") != "1"
+
+
+@pytest.mark.skipif(shutil.which("colcon", path=str(BIN)) is None and COLCON_OPTIONAL, reason="colcon is not installed")
 def test_colcon_build_installs_runnable_executables(ros, tmp_path):
     source = tmp_path / "src" / "search_planner"
     shutil.copytree(ROOT, source, ignore=shutil.ignore_patterns(".venv", ".git", "build", "install", "log", "out",
@@ -123,8 +129,7 @@ def test_colcon_build_installs_runnable_executables(ros, tmp_path):
     assert (share / "search_planner" / "launch" / "search_planner.launch.py").is_file()
     lookup = subprocess.run([sys.executable, "-c", "from ament_index_python.packages import "
                              "get_package_share_directory as g; print(g('search_planner'))"],
-                            capture_output=True, text=True, env={**__import__("os").environ,
-                                                                 "AMENT_PREFIX_PATH": str(prefix)})
+                            capture_output=True, text=True, env={**os.environ, "AMENT_PREFIX_PATH": str(prefix)})
     assert lookup.stdout.strip() == str(share / "search_planner")
     node = start(prefix / "lib" / "search_planner" / "belief_server", "scenario:=small")
     try:

@@ -5,7 +5,9 @@ import math
 import numpy as np
 import pytest
 
-pytest.importorskip("rclpy")
+from test.optional import need
+
+need("rclpy")
 
 from geometry_msgs.msg import PointStamped  # noqa: E402
 

@@ -7,7 +7,9 @@ import math
 import numpy as np
 import pytest
 
-pytest.importorskip("rclpy")
+from test.optional import need
+
+need("rclpy")
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus  # noqa: E402
 from geometry_msgs.msg import PointStamped  # noqa: E402
