@@ -213,3 +213,15 @@ def test_simulated_sensor_flies_a_path_once(ros):
     assert not search
     assert all(0 <= m.point.z < 2 and m.point.z == int(m.point.z) for m in env)
     assert sensor.paths_flown == 1
+
+
+def test_names_are_relative_so_namespaces_work(ros):
+    ros.add(BeliefServer(context=ros.context, namespace="auv2", parameter_overrides=SCENARIO))
+    inside = ros.add(Probe(ros.context, "inside", namespace="auv2"))
+    outside = ros.add(Probe(ros.context, "outside"))
+    got_inside = inside.listen(Float64MultiArray, "belief/objects")
+    got_outside = outside.listen(Float64MultiArray, "belief/objects")
+    wait_for(lambda: got_inside, what="/auv2/belief/objects")
+    assert inside.call(Trigger, "belief/reset").success  # /auv2/belief/reset
+    assert not got_outside and not outside.count_publishers("/belief/objects")
+    assert inside.count_publishers("/auv2/belief/objects") == 1
