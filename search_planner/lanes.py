@@ -40,12 +40,17 @@ class LanePlan:
 
 
 class MotionModel(Protocol):
-    """What planners and nodes need from a motion model."""
+    """What planners and nodes need from a motion model. A new model (e.g. 4-connected moves)
+    implements this, including its own ``optimise``; the planners only call these methods."""
 
     rows: int
     cols: int
     budget: int
     max_visits: int
+
+    def optimise(self, values: np.ndarray): ...
+
+    def waypoints(self, plan: LanePlan, scenario: Scenario) -> list[tuple[float, float, float]]: ...
 
     def positions(self, plan: LanePlan) -> list[tuple[int, int]]: ...
 
@@ -151,6 +156,12 @@ class LanesModel:
         most = int(self.visit_counts(plan).max(initial=0))
         if most > self.max_visits:
             raise PlanError(f"a cell is measured {most} times, max_visits = {self.max_visits}")
+
+    def optimise(self, values: np.ndarray):
+        """The proven-optimal plan for per-cell values ``values[r, c, k]`` (see :mod:`lane_optimizer`)."""
+        from .lane_optimizer import optimise_lanes
+
+        return optimise_lanes(self, values)
 
     # ------------------------------------------------------------------ map frame
 

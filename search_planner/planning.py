@@ -14,7 +14,7 @@ from .characterization_gain import (
     measured_probability_sampled,
     measurement_predictive,
 )
-from .lane_optimizer import optimise_lanes, plan_value
+from .lane_optimizer import plan_value
 from .lanes import LanePlan, LanesModel
 from .lawnmower import lawnmower_plan
 from .model import SensorModel
@@ -131,6 +131,6 @@ class Planner:
             objective, optimal = plan_value(lanes, values, plan), False
         else:
             values = self.cell_values(vehicle, method, belief, exact, seed).reshape(shape)
-            solution = optimise_lanes(lanes, values)
+            solution = lanes.optimise(values)
             plan, objective, optimal = solution.plan, solution.value, solution.optimal
         return PlanResult(vehicle, method, lanes, plan, objective, optimal, time.perf_counter() - start)

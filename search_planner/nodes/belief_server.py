@@ -35,7 +35,7 @@ class BeliefServer(ValidatedNode):
         self.state_file = self.declare("state_file", "", "where the belief is persisted (atomically, after each "
                                        "batch) and restored from at start; empty: not persisted", read_only=True)
         period = self.declare("publish_period", 0.02, "seconds between publications of a batch of detections",
-                              at_least(0.001), low=0.001, high=10.0)
+                              at_least(0.001), read_only=True, low=0.001, high=10.0)
         self.state = BeliefState(self.scenario)
         self.lock = threading.Lock()
         self._dirty = True
