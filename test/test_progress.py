@@ -1,0 +1,29 @@
+"""The progress bar: drawn on a terminal, silent otherwise (and never with --json)."""
+
+import io
+import subprocess
+import sys
+
+from search_planner.progress import ProgressBar
+
+
+class FakeTty(io.StringIO):
+    def isatty(self) -> bool:
+        return True
+
+
+def test_bar_on_a_terminal():
+    stream = FakeTty()
+    assert ProgressBar.wanted(stream)
+    bar = ProgressBar("evaluate", stream)
+    bar(250, 1000)
+    bar(1000, 1000)
+    text = stream.getvalue()
+    assert "25%" in text and "250/1000" in text and "100%" in text and text.endswith("\n")
+
+
+def test_no_bar_when_not_a_terminal():
+    assert not ProgressBar.wanted(io.StringIO())
+    run = subprocess.run([sys.executable, "-m", "search_planner", "evaluate", "small", "--mode", "combined",
+                          "--trials", "400"], capture_output=True, text=True)  # stderr is a pipe, not a TTY
+    assert run.returncode == 0 and run.stderr == ""
