@@ -27,3 +27,17 @@ def test_no_bar_when_not_a_terminal():
     run = subprocess.run([sys.executable, "-m", "search_planner", "evaluate", "small", "--mode", "combined",
                           "--trials", "400"], capture_output=True, text=True)  # stderr is a pipe, not a TTY
     assert run.returncode == 0 and run.stderr == ""
+
+
+def test_bar_on_a_real_terminal_but_never_with_json():
+    import shutil
+
+    import pytest
+
+    if shutil.which("script") is None:
+        pytest.skip("util-linux 'script' (a pseudo-terminal) is not installed")
+    command = f"{sys.executable} -m search_planner evaluate small --mode combined --trials 400"
+    shown = subprocess.run(["script", "-qfec", command, "/dev/null"], capture_output=True, text=True)
+    assert "evaluate combined [" in shown.stdout and "100% 400/400" in shown.stdout
+    silent = subprocess.run(["script", "-qfec", command + " --json", "/dev/null"], capture_output=True, text=True)
+    assert "evaluate combined [" not in silent.stdout and silent.stdout.lstrip().startswith("{")
