@@ -4,6 +4,7 @@
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import sys
 from pathlib import Path
 
@@ -12,10 +13,12 @@ import numpy as np
 from .environment_loss import bayes_environment_estimate
 from .evaluation import BASELINE, Evaluation, EvaluationResult
 from .figures import evaluation_figures
+from .likelihood import environment_sensor_from_accuracy
 from .progress import ProgressBar
 from .scenario import load_scenario
 from .simulation import CellEvidence, MeasurementTables, draw_truth
 
+SHARP = 0.99
 PAPER_REDUCTION = {"combined": {"proposed": 0.85, "entropy": 0.56, "lawnmower": 0.60},
                    "separate": {"proposed": 0.60, "entropy": 0.16}}
 
@@ -64,6 +67,12 @@ def write_page(out: Path, trials: int, seed: int, jobs: int) -> Path:
         results[mode] = (evaluation, result)
         paths = evaluation_figures(scenario, evaluation.paths, result, figures)
         sections.append((mode, result, [p.relative_to(out) for p in paths]))
+    sharp = dataclasses.replace(scenario, name="paper, environment sensor 0.99",
+                                env_sensor=environment_sensor_from_accuracy(np.full(scenario.n_env, SHARP)))
+    sharp_results = {}
+    for mode in ("combined", "separate"):
+        progress = ProgressBar(f"sensitivity {mode}") if ProgressBar.wanted() else None
+        sharp_results[mode] = Evaluation(sharp, mode).run(trials, seed, jobs=jobs, progress=progress)
     evaluation, combined = results["combined"]
     miss = environment_miss_rate(evaluation, "proposed", min(trials, 2000), seed)
     n_searched = int(np.count_nonzero(evaluation.counts["proposed"]))
@@ -112,8 +121,9 @@ def write_page(out: Path, trials: int, seed: int, jobs: int) -> Path:
         f"`δ*_W` misses the true environment in {miss:.1%} of the cells the proposed path searches "
         f"(measured here over {min(trials, 2000):,} trials), i.e. {miss * n_searched:.1f} of its {n_searched} "
         f"searched cells per trial; all of them are right in only about {(1 - miss) ** n_searched:.0%} of the "
-        "trials. The paper's remark that the error is 'very close to zero' in many trials is therefore not "
-        "reproducible under these definitions. The paper's figures plot 'the negative log of the results' of "
+        "trials. With the paper's sensor accuracies, its remark that the error is 'very close to zero' in many "
+        "trials is therefore not reproduced under these definitions; with a sharper sensor it is (the "
+        "sensitivity study below). The paper's figures plot 'the negative log of the results' of "
         "products of accuracies and do not define the error more precisely; a signed or product-scale error "
         "would give different reductions.",
         "- The reduction a path achieves scales with how many *uncertain* cells it searches: the proposed "
@@ -122,6 +132,23 @@ def write_page(out: Path, trials: int, seed: int, jobs: int) -> Path:
         "layout decisive, and ours is a reconstruction (docs/scenarios.md): the paper's figure is not "
         "available.",
         "- Separate vehicles: our reductions are smaller than the paper's, for the same two reasons.",
+        "",
+        f"## Sensitivity: a sharper environment sensor ({SHARP})",
+        "",
+        f"The same study with every `a_ii = {SHARP}` instead of 0.90/0.92/0.94 (all else equal), "
+        f"{trials:,} trials per mode. It tests the explanation above: if the combined gap is the "
+        "environment sensor's error rate, a sharper sensor should close it.",
+        "",
+        *_table(sharp_results["combined"]),
+        "",
+        *_table(sharp_results["separate"]),
+        "",
+        f"With the sharper sensor the combined proposed method reaches "
+        f"{sharp_results['combined'].summary()['proposed']['error_reduction']:.0%} (paper: 85 %), and its "
+        f"median error is {sharp_results['combined'].summary()['proposed']['error_median']:.3f}, which is the "
+        "paper's 'very close to zero in many trials'. The combined results are governed by the environment "
+        "sensor's accuracy more than by the choice of path. The separate-vehicle ordering (proposed well ahead "
+        "of entropy) holds at both accuracies.",
     ]
     out.mkdir(parents=True, exist_ok=True)
     page = out / "results.md"
