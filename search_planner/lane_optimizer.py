@@ -12,7 +12,8 @@ is an Eulerian trail of the path graph with edge multiplicities ``m_r`` (between
 row can host as many passes as it is occupied. So the optimum is a chain dynamic programme over
 rows whose state is ``m_(r-1)``, whether the end row is placed, the parity of the passes so far
 (which fixes the side the partial pass enters from) and the cost used, with the exact value.
-``m_r <= 2 max_visits + 2`` loses nothing. The result is proven optimal.
+``m_r <= 2 max_visits + 1`` loses nothing (two fewer moves over an edge lower both ends' occupancy
+by one, and an occupancy of ``max_visits`` is all a row can use). The result is proven optimal.
 """
 
 from __future__ import annotations
@@ -86,7 +87,6 @@ class _LaneDP:
         self._partial_gains = gains[:, sides, :, 1:].transpose(0, 2, 3, 1)[..., None, None]
         self._option_cache: dict[tuple, list[tuple]] = {}
 
-
     # ------------------------------------------------------------------ forward pass
     #
     # The state array ``S[m, mode, end placed, parity, cost]`` holds, for ``m >= 1``, walks whose
@@ -126,7 +126,7 @@ class _LaneDP:
             self._option_cache[key] = options
         return self._option_cache[key]
 
-    def _sources(self, state: np.ndarray, r: int) -> tuple[np.ndarray, np.ndarray]:
+    def _sources(self, state: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """``suffix[q, t]``: best over incoming ``m_in >= t`` of parity ``q`` (edge cost charged)."""
         suffix = np.full((2, self.mmax + 2, *state.shape[1:]), NEG)
         for t in range(self.mmax, 0, -1):
@@ -140,7 +140,7 @@ class _LaneDP:
         new = np.full_like(state, NEG)
         if r != self.s:
             np.maximum(new[0], state[0] + self.full[r, 0], out=new[0])
-        suffix, alive = self._sources(state, r)
+        suffix, alive = self._sources(state)
         before = None
         if r <= self.s:
             before = np.full(state.shape[1:], NEG)
