@@ -36,7 +36,7 @@ from std_msgs.msg import Float64MultiArray  # noqa: E402
 from msg_adapters.arrays import to_multiarray  # noqa: E402
 from msg_adapters.detections import detection_msg  # noqa: E402
 from search_planner.belief import BeliefState  # noqa: E402
-from search_planner.nodes.common import DETECTION_QOS, LATCHED_QOS  # noqa: E402
+from search_planner.nodes.common import DETECTION_QOS, LATCHED_QOS, wait_until  # noqa: E402
 from search_planner.planning import Planner  # noqa: E402
 from search_planner.scenario import load_scenario  # noqa: E402
 
@@ -78,15 +78,6 @@ def _stop(process: subprocess.Popen) -> None:
         process.kill()
 
 
-def _wait(condition, timeout: float) -> bool:
-    deadline = time.perf_counter() + timeout
-    while not condition():
-        if time.perf_counter() > deadline:
-            return False
-        time.sleep(0.001)
-    return True
-
-
 def throughput(bench: Bench, scenario, rate: float | None, count: int) -> tuple[float, int, float]:
     """(detections/s applied, applied, seconds): publish ``count`` detections at ``rate`` (None: flat out)."""
     start_applied = bench.applied
@@ -104,7 +95,7 @@ def throughput(bench: Bench, scenario, rate: float | None, count: int) -> tuple[
             bench.pub.publish(msg)
         except rclpy.exceptions.RCLError:  # the reliable writer's history is full: the reader is behind
             pass
-    _wait(lambda: bench.applied - start_applied >= count, 10.0)
+    wait_until(lambda: bench.applied - start_applied >= count, 10.0)
     seconds = time.perf_counter() - start
     done = bench.applied - start_applied
     return done / seconds, done, seconds
@@ -120,8 +111,8 @@ def main() -> None:
     rows = []
     server = _start("belief_server", "scenario:=paper")
     try:
-        _wait(lambda: bench.count_publishers("diagnostics") > 0 and bench.count_subscribers("detections/search") > 0,
-              20)
+        wait_until(lambda: bench.count_publishers("diagnostics") > 0
+                   and bench.count_subscribers("detections/search") > 0, 20)
         time.sleep(1.0)
         core = BeliefState(scenario)
         start = time.perf_counter()
@@ -140,7 +131,7 @@ def main() -> None:
         _stop(server)
     planner = _start("search_planner", "scenario:=paper", "replan_on_update:=true")
     try:
-        _wait(lambda: bench.count_subscribers("belief/environment") > 0, 20)
+        wait_until(lambda: bench.count_subscribers("belief/environment") > 0, 20)
         time.sleep(1.0)
         rng = np.random.default_rng(1)
         latencies, computing = [], []
@@ -151,7 +142,7 @@ def main() -> None:
             start = time.perf_counter()
             bench.pub_belief.publish(to_multiarray(belief.reshape(scenario.rows, scenario.cols, -1),
                                                    ("rows", "cols", "environments")))
-            if _wait(lambda seen=seen: len(bench.paths) > seen, 5.0):
+            if wait_until(lambda seen=seen: len(bench.paths) > seen, 5.0):
                 latencies.append(bench.paths[-1] - start)
             t = time.perf_counter()
             reference.plan("search", "proposed", env_belief=belief)

@@ -35,4 +35,4 @@ def path_cells(path: Path, scenario: Scenario) -> list[tuple[int, int]]:
 
 def measured_cells(path: Path, scenario: Scenario) -> list[tuple[int, int]]:
     """The in-grid cells the path measures, in order (every pose after the start inside the grid)."""
-    return [(r, c) for r, c in path_cells(path, scenario)[1:] if 0 <= r < scenario.rows and 0 <= c < scenario.cols]
+    return scenario.measured_cells([(p.pose.position.x, p.pose.position.y) for p in path.poses])

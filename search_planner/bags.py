@@ -147,8 +147,7 @@ def replay_bag(path: str | Path, scenario: Scenario | None = None, method: str =
     search_vehicle = "combined" if mode == "combined" else "search"
     store = typestore()
     state = BeliefState(scenario)
-    planner = Planner(scenario)
-    recorded: list[RecordedPath] = []
+    flown: list[tuple[str, str, list[tuple[int, int]], np.ndarray]] = []  # paths and the belief then
     try:
         with Reader(path) as reader:
             kinds = {c.id: _suffix(c.topic, DETECTION_SUFFIXES) for c in reader.connections}
@@ -168,15 +167,16 @@ def replay_bag(path: str | Path, scenario: Scenario | None = None, method: str =
                     except DetectionError:
                         pass  # counted as dropped, like the live belief server
                 else:
-                    vehicle = search_vehicle if vehicle == "search" else vehicle
-                    cells = [scenario.cell_of(p.pose.position.x, p.pose.position.y) for p in msg.poses[1:]]
-                    measured = [(r, c) for r, c in cells if 0 <= r < scenario.rows and 0 <= c < scenario.cols]
-                    replanned = planner.plan(vehicle, method, env_belief=state.environment())
-                    recorded.append(RecordedPath(connection.topic, vehicle, measured, replanned))
+                    measured = scenario.measured_cells([(p.pose.position.x, p.pose.position.y) for p in msg.poses])
+                    flown.append((connection.topic, search_vehicle if vehicle == "search" else vehicle, measured,
+                                  state.environment()))
     except BagError:
         raise
     except Exception as exc:  # rosbags raises many kinds for truncated or corrupt files
         raise BagError(f"bag {path}: cannot be read ({type(exc).__name__}: {exc})") from None
+    planner = Planner(scenario)
+    recorded = [RecordedPath(topic, vehicle, measured, planner.plan(vehicle, method, env_belief=belief))
+                for topic, vehicle, measured, belief in flown]
     search_plan = planner.plan(search_vehicle, method, env_belief=state.environment())
     return ReplayResult(scenario, state, search_plan, recorded)
 

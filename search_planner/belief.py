@@ -37,7 +37,7 @@ def locate_detection(scenario: Scenario, frame_id: str, x: float, y: float, z: f
     if not all(math.isfinite(v) for v in (x, y, z)):
         raise DetectionError(f"non-finite point ({x}, {y}, {z})")
     row, col = scenario.cell_of(x, y)
-    if not (0 <= row < scenario.rows and 0 <= col < scenario.cols):
+    if not scenario.contains(row, col):
         raise DetectionError(f"({x:.3f}, {y:.3f}) is outside the grid (cell row {row}, col {col})")
     return row * scenario.cols + col, z
 
@@ -132,6 +132,10 @@ class BeliefState:
     def objects(self) -> np.ndarray:
         """``P(x | z^k, y^k)`` ``[K, L+1]`` with the impossible-evidence rule."""
         return self.evidence.object_belief(self.scenario)
+
+    def beliefs(self) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`environment` and :meth:`objects` together (one posterior computation)."""
+        return self.evidence.beliefs(self.scenario)
 
     def object_certainty(self) -> np.ndarray:
         """``max_x P(x | z^k, y^k)`` ``[K]``."""

@@ -95,7 +95,13 @@ class Evaluation:
 
     # ------------------------------------------------------------------ one trial
 
-    def _fly(self, tables: MeasurementTables, truth: Truth, method: str
+    def draws(self, index: int, seed: int) -> tuple[Truth, MeasurementTables]:
+        """Trial ``index``'s truth and the measurement of every possible visit (from ``[seed, index]``)."""
+        rng = np.random.default_rng([seed, index])
+        truth = draw_truth(rng, self.scenario)
+        return truth, MeasurementTables.draw(rng, self.scenario, truth, self.visits_per_cell)
+
+    def fly(self, tables: MeasurementTables, truth: Truth, method: str
              ) -> tuple[np.ndarray, np.ndarray, np.ndarray, CellEvidence]:
         """Fly ``method``: (search visit counts, anticipated accuracy, actual accuracy, evidence)."""
         s = self.scenario
@@ -125,12 +131,10 @@ class Evaluation:
     def trial(self, index: int, seed: int, keep: bool = False) -> tuple[dict[str, tuple[float, float]],
                                                                          dict[str, TrialRecord]]:
         """``{method: (err, perf)}`` of trial ``index`` (and its beliefs when ``keep``)."""
-        rng = np.random.default_rng([seed, index])
-        truth = draw_truth(rng, self.scenario)
-        tables = MeasurementTables.draw(rng, self.scenario, truth, self.visits_per_cell)
+        truth, tables = self.draws(index, seed)
         out, records = {}, {}
         for method in MODES[self.mode]:
-            counts, anticipated, actual, evidence = self._fly(tables, truth, method)
+            counts, anticipated, actual, evidence = self.fly(tables, truth, method)
             searched = counts > 0
             log_a = np.log(np.maximum(actual[searched], ACCURACY_FLOOR))
             log_hat = np.log(np.maximum(anticipated[searched], ACCURACY_FLOOR))

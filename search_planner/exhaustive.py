@@ -35,10 +35,11 @@ def _extend(model: LanesModel, passes: tuple[Pass, ...], counts: np.ndarray) -> 
 
 def best_plan(model: LanesModel, values: np.ndarray) -> tuple[LanePlan, float]:
     """The best plan by brute force (first found on ties)."""
+    from .lane_optimizer import plan_value
+
     best: tuple[LanePlan, float] | None = None
     for plan in enumerate_plans(model):
-        counts = model.visit_counts(plan)
-        value = float(np.take_along_axis(values, counts[..., None], axis=-1).sum())
+        value = plan_value(model, values, plan)
         if best is None or value > best[1] + 1e-12:
             best = (plan, value)
     assert best is not None

@@ -70,7 +70,6 @@ class _LaneDP:
 
     def __init__(self, model: LanesModel, full: np.ndarray, gains: np.ndarray,
                  partial_rows: np.ndarray | None = None, free_partial_row: int | None = None) -> None:
-        self.model = model
         self.rows, self.cols, self.s = model.rows, model.cols, model.start_row
         self.max_visits = model.max_visits
         self.mmax = 2 * model.max_visits + 1

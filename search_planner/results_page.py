@@ -16,7 +16,6 @@ from .figures import evaluation_figures
 from .likelihood import environment_sensor_from_accuracy
 from .progress import ProgressBar
 from .scenario import load_scenario
-from .simulation import CellEvidence, MeasurementTables, draw_truth
 
 SHARP = 0.99
 PAPER_REDUCTION = {"combined": {"proposed": 0.85, "entropy": 0.56, "lawnmower": 0.60},
@@ -24,17 +23,13 @@ PAPER_REDUCTION = {"combined": {"proposed": 0.85, "entropy": 0.56, "lawnmower": 
 
 
 def environment_miss_rate(evaluation: Evaluation, method: str, trials: int, seed: int) -> float:
-    """Fraction of searched cells where the combined vehicle's ``delta*_W`` is not the true environment."""
+    """Fraction of searched cells where the combined vehicle's ``delta*_W`` is not the true environment,
+    over the evaluation's own trials."""
     s = evaluation.scenario
-    counts = evaluation.counts[method]
     misses = searched = 0
     for t in range(trials):
-        rng = np.random.default_rng([seed, t])
-        truth = draw_truth(rng, s)
-        tables = MeasurementTables.draw(rng, s, truth, evaluation.visits_per_cell)
-        evidence = CellEvidence.empty(s)
-        evidence.add_search(s, *tables.visits(counts, tables.z))
-        evidence.add_environment(s, *tables.visits(counts, tables.y))
+        truth, tables = evaluation.draws(t, seed)
+        counts, _, _, evidence = evaluation.fly(tables, truth, method)
         post, _ = evidence.object_posteriors(s)
         estimate = bayes_environment_estimate(evidence.environment_belief(s), post.max(axis=-1), s.over, s.under)
         mask = counts > 0

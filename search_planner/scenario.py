@@ -81,6 +81,14 @@ class Scenario:
         """``(row, col)`` of the cell holding map-frame point ``(x, y)`` (may lie outside the grid)."""
         return (math.floor((y - self.origin[1]) / self.resolution), math.floor((x - self.origin[0]) / self.resolution))
 
+    def contains(self, row: int, col: int) -> bool:
+        """Whether ``(row, col)`` is a grid cell (outside lane cells are not)."""
+        return 0 <= row < self.rows and 0 <= col < self.cols
+
+    def measured_cells(self, points: list[tuple[float, float]]) -> list[tuple[int, int]]:
+        """The grid cells of a path's poses after the start, in order: what the path measures (SPEC §9)."""
+        return [cell for cell in (self.cell_of(x, y) for x, y in points[1:]) if self.contains(*cell)]
+
     def cell_centre(self, row: int, col: int) -> tuple[float, float]:
         """Map-frame position of the centre of cell (row, col) (SPEC §1); col may be -1 or cols."""
         return (

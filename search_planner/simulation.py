@@ -111,7 +111,13 @@ class CellEvidence:
         """``P(x | z^k, w_j)`` ``[K, m, X]`` and ``P(z^k | w_j)`` ``[K, m]`` (eq. updated_search)."""
         return object_posterior_given_environment(self.log_lik_z, scenario.object_prior)
 
-    def object_belief(self, scenario: Scenario) -> np.ndarray:
-        """``P(x | z^k, y^k) = sum_j P(x|z^k,w_j) P(w_j|y^k)`` ``[K, X]`` with the impossible-evidence rule."""
+    def beliefs(self, scenario: Scenario) -> tuple[np.ndarray, np.ndarray]:
+        """``P(E | y^k)`` ``[K, m]`` and ``P(x | z^k, y^k) = sum_j P(x|z^k,w_j) P(w_j|y^k)`` ``[K, X]``
+        (impossible-evidence rule), computed together."""
+        environment = self.environment_belief(scenario)
         post, evidence = self.object_posteriors(scenario)
-        return mixture_object_posterior(post, evidence, self.environment_belief(scenario), scenario.object_prior)
+        return environment, mixture_object_posterior(post, evidence, environment, scenario.object_prior)
+
+    def object_belief(self, scenario: Scenario) -> np.ndarray:
+        """``P(x | z^k, y^k)`` ``[K, X]`` (see :meth:`beliefs`)."""
+        return self.beliefs(scenario)[1]

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import threading
-import time
 from collections.abc import Callable
 
 from test.optional import need
@@ -13,7 +12,7 @@ from rclpy.context import Context  # noqa: E402
 from rclpy.executors import MultiThreadedExecutor  # noqa: E402
 from rclpy.node import Node  # noqa: E402
 
-from search_planner.nodes.common import DETECTION_QOS, LATCHED_QOS  # noqa: E402
+from search_planner.nodes.common import DETECTION_QOS, LATCHED_QOS, wait_until  # noqa: E402
 
 
 class RosHarness:
@@ -48,11 +47,8 @@ class RosHarness:
 
 
 def wait_for(condition: Callable[[], bool], timeout: float = 10.0, what: str = "condition") -> None:
-    deadline = time.monotonic() + timeout
-    while not condition():
-        if time.monotonic() > deadline:
-            raise AssertionError(f"timed out waiting for {what}")
-        time.sleep(0.01)
+    if not wait_until(condition, timeout, poll=0.01):
+        raise AssertionError(f"timed out waiting for {what}")
 
 
 class Probe(Node):

@@ -102,8 +102,7 @@ class BeliefServer(ValidatedNode):
         s = self.scenario
         with self.lock:
             self._dirty = False
-            env = self.state.environment()
-            objects = self.state.objects()
+            env, objects = self.state.beliefs()
             counters = {"applied": self.state.counters.applied, "dropped": self.state.counters.dropped}
             if self.state_file:
                 try:

@@ -24,7 +24,7 @@ from std_srvs.srv import Trigger
 from search_planner.evaluation import ACCURACY_FLOOR
 
 from .belief_server import BeliefServer
-from .common import ValidatedNode, at_least, make_executor, one_of
+from .common import ValidatedNode, at_least, make_executor, one_of, wait_until
 from .planners import CharacterizationPlanner, SearchPlanner
 from .simulated_sensor import SimulatedSensor
 
@@ -111,11 +111,8 @@ class Mission(ValidatedNode):
 
 
 def _wait(condition, timeout: float, what: str) -> None:
-    deadline = time.monotonic() + timeout
-    while not condition():
-        if time.monotonic() > deadline:
-            raise TimeoutError(what)
-        time.sleep(0.005)
+    if not wait_until(condition, timeout):
+        raise TimeoutError(what)
 
 
 def fly_mission(mission: Mission, server: BeliefServer, characterization: CharacterizationPlanner,

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import sys
+import time
 from collections.abc import Callable, Sequence
 from typing import Any
 
@@ -67,16 +68,28 @@ class ValidatedNode(Node):
 
     def declare_scenario(self) -> Scenario:
         """The ``scenario`` parameter (path or packaged name), loaded and validated."""
+        loaded: dict[str, Scenario] = {}
+
         def valid(value: str) -> str | None:
             try:
-                load_scenario(value)
+                loaded[value] = load_scenario(value)
             except ScenarioError as exc:
                 return str(exc)
             return None
 
         name = self.declare("scenario", "paper", "path to a scenario YAML file or a packaged scenario's name",
                             valid, read_only=True)
-        return load_scenario(name)
+        return loaded[name]
+
+
+def wait_until(condition: Callable[[], bool], timeout: float, poll: float = 0.005) -> bool:
+    """Poll ``condition`` until it holds (True) or ``timeout`` seconds pass (False)."""
+    deadline = time.monotonic() + timeout
+    while not condition():
+        if time.monotonic() > deadline:
+            return False
+        time.sleep(poll)
+    return True
 
 
 def topic_token(name: str) -> str:
