@@ -25,7 +25,6 @@ os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
 os.environ.setdefault("FASTDDS_DEFAULT_PROFILES_FILE", str(ROOT / "config" / "fastdds_fast_discovery.xml"))
 
 import rclpy  # noqa: E402
-import rclpy.exceptions  # noqa: E402
 from diagnostic_msgs.msg import DiagnosticArray  # noqa: E402
 from geometry_msgs.msg import PointStamped  # noqa: E402
 from nav_msgs.msg import Path as PathMsg  # noqa: E402
@@ -36,7 +35,7 @@ from std_msgs.msg import Float64MultiArray  # noqa: E402
 from msg_adapters.arrays import to_multiarray  # noqa: E402
 from msg_adapters.detections import detection_msg  # noqa: E402
 from search_planner.belief import BeliefState  # noqa: E402
-from search_planner.nodes.common import DETECTION_QOS, LATCHED_QOS, wait_until  # noqa: E402
+from search_planner.nodes.common import DETECTION_QOS, LATCHED_QOS, RCLError, wait_until  # noqa: E402
 from search_planner.planning import Planner  # noqa: E402
 from search_planner.scenario import load_scenario  # noqa: E402
 
@@ -93,7 +92,7 @@ def throughput(bench: Bench, scenario, rate: float | None, count: int) -> tuple[
                 pass
         try:
             bench.pub.publish(msg)
-        except rclpy.exceptions.RCLError:  # the reliable writer's history is full: the reader is behind
+        except RCLError:  # the reliable writer's history is full: the reader is behind
             pass
     wait_until(lambda: bench.applied - start_applied >= count, 10.0)
     seconds = time.perf_counter() - start

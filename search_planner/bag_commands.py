@@ -51,8 +51,14 @@ def record(args: argparse.Namespace) -> tuple[dict[str, Any], str]:
     if args.scenario:
         load_scenario(args.scenario)  # validate
         text = scenario_text(args.scenario)
+    from .nodes.common import RCLError
+
     rclpy.init(args=_ros_args(args.ros_args))
-    recorder = BagRecorder(args.bag, args.storage, text, args.mode)
+    try:
+        recorder = BagRecorder(args.bag, args.storage, text, args.mode)
+    except RCLError as exc:
+        rclpy.try_shutdown()
+        raise BagError(f"record {args.bag}: ROS 2 error: {exc}") from None
     executor = SingleThreadedExecutor()
     executor.add_node(recorder)
     start = time.monotonic()
@@ -70,11 +76,26 @@ def record(args: argparse.Namespace) -> tuple[dict[str, Any], str]:
             f"recorded {total} messages to {args.bag}: " + ", ".join(f"{t} {n}" for t, n in counts.items() if n))
 
 
+def _publish(publisher, raw: bytes, topic: str, patience: float = 1.0) -> None:
+    """Publish, waiting up to ``patience`` s while the reliable writer's history is full."""
+    from .nodes.common import RCLError
+
+    deadline = time.monotonic() + patience
+    while True:
+        try:
+            publisher.publish(raw)
+            return
+        except RCLError as exc:
+            if time.monotonic() > deadline:
+                raise BagError(f"cannot publish on {topic}: the subscribers are not keeping up ({exc})") from None
+            time.sleep(0.01)
+
+
 def play(args: argparse.Namespace) -> tuple[dict[str, Any], str]:
     import rclpy
     from geometry_msgs.msg import PointStamped
 
-    from .nodes.common import DETECTION_QOS
+    from .nodes.common import DETECTION_QOS, RCLError
 
     if args.rate < 0:
         raise BagError(f"--rate = {args.rate}: must be >= 0 (0: as fast as possible)")
@@ -93,8 +114,10 @@ def play(args: argparse.Namespace) -> tuple[dict[str, Any], str]:
                 due = start + (stamp - first) / 1e9 / args.rate
                 while time.monotonic() < due:
                     time.sleep(min(0.005, due - time.monotonic()))
-            publishers[topic].publish(raw)
+            _publish(publishers[topic], raw, topic)
         time.sleep(0.2)
+    except RCLError as exc:
+        raise BagError(f"play {args.bag}: ROS 2 error: {exc}") from None
     finally:
         node.destroy_node()
         rclpy.try_shutdown()
