@@ -11,7 +11,7 @@ $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/pip install --quiet --upgrade pip
 
-# ROS 2 from PyPI wheels (no apt ROS): see ../shared/ROS_NOTES.md
+# ROS 2 from PyPI wheels (no apt ROS): docs/ros.md, "Installing ROS 2 from PyPI"
 ROS_WHEELS := ros-rclpy ros-rmw-fastrtps-cpp ros-std-msgs ros-geometry-msgs ros-nav-msgs ros-std-srvs \
               ros-diagnostic-msgs
 # Isolated, quickly discovering DDS for the demo: localhost only, its own domain.
@@ -37,7 +37,7 @@ bench: $(STAMP)
 	$(BIN)/python -m benchmarks
 
 results: $(STAMP)
-	$(BIN)/python -m search_planner.results_page --trials 10000 --jobs 2 --out docs
+	$(BIN)/python -m search_planner.evaluation.results_page --trials 10000 --jobs 2 --out docs
 
 clean:
 	rm -rf $(VENV) build install log *.egg-info

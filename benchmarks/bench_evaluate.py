@@ -10,8 +10,8 @@ from __future__ import annotations
 import time
 import tracemalloc
 
-from search_planner.evaluation import Evaluation
-from search_planner.scenario import load_scenario
+from search_planner.evaluation.monte_carlo import Evaluation
+from search_planner.model.scenario import load_scenario
 
 from .timing import table
 

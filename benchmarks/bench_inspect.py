@@ -10,12 +10,12 @@ import itertools
 
 import numpy as np
 
-from search_planner.environment_loss import bayes_environment_estimate
-from search_planner.evidence import environment_evidence
-from search_planner.inspect_report import inspect_scenario
-from search_planner.likelihood import search_likelihood, truncation_point
-from search_planner.model import SensorModel
-from search_planner.scenario import load_scenario
+from search_planner.cli.inspect_report import inspect_scenario
+from search_planner.model.environment_loss import bayes_environment_estimate
+from search_planner.model.evidence import environment_evidence
+from search_planner.model.likelihood import search_likelihood, truncation_point
+from search_planner.model.scenario import load_scenario
+from search_planner.model.sensor_model import SensorModel
 
 from .timing import best_of, table
 

@@ -34,10 +34,10 @@ from std_msgs.msg import Float64MultiArray  # noqa: E402
 
 from msg_adapters.arrays import to_multiarray  # noqa: E402
 from msg_adapters.detections import detection_msg  # noqa: E402
-from search_planner.belief import BeliefState  # noqa: E402
+from search_planner.model.belief import BeliefState  # noqa: E402
+from search_planner.model.scenario import load_scenario  # noqa: E402
 from search_planner.nodes.common import DETECTION_QOS, LATCHED_QOS, RCLError, wait_until  # noqa: E402
-from search_planner.planning import Planner  # noqa: E402
-from search_planner.scenario import load_scenario  # noqa: E402
+from search_planner.planning.planner import Planner  # noqa: E402
 
 from .timing import table  # noqa: E402
 

@@ -13,10 +13,11 @@ import time
 
 import numpy as np
 
-from search_planner.exhaustive import enumerate_plans
-from search_planner.lane_optimizer import optimise_lanes, plan_value
-from search_planner.planning import Planner
-from search_planner.scenario import load_scenario
+from search_planner.model.scenario import load_scenario
+from search_planner.planning.base import plan_value
+from search_planner.planning.exhaustive import enumerate_plans
+from search_planner.planning.lane_optimizer import optimise_lanes
+from search_planner.planning.planner import Planner
 
 from .milp_baseline import solve_milp
 from .timing import best_of, table

@@ -1,6 +1,6 @@
 """The general-purpose baseline: the lanes planning problem as a MILP, solved by HiGHS.
 
-Same problem as :mod:`search_planner.lane_optimizer` (maximise ``sum_i g_i(k_i)`` over lane
+Same problem as :mod:`search_planner.planning.lane_optimizer` (maximise ``sum_i g_i(k_i)`` over lane
 plans within the budget), formulated independently with integer variables:
 
 - ``x[r, n]``: row ``r`` gets exactly ``n`` full passes; ``y[r, side, n, p]``: the path ends with a
@@ -19,8 +19,8 @@ import numpy as np
 from scipy.optimize import Bounds, LinearConstraint, milp
 from scipy.sparse import lil_matrix
 
-from search_planner.lane_optimizer import row_tables
-from search_planner.lanes import LanesModel
+from search_planner.planning.lane_optimizer import row_tables
+from search_planner.planning.lanes import LanesModel
 
 
 class _Vars:

@@ -1,4 +1,4 @@
-"""Detections <-> geometry_msgs/PointStamped: ``point.x, point.y`` where, ``point.z`` the value (SPEC §9)."""
+"""Detections <-> geometry_msgs/PointStamped: ``point.x, point.y`` where, ``point.z`` the value (docs/ros.md)."""
 
 from __future__ import annotations
 
@@ -6,8 +6,8 @@ from builtin_interfaces.msg import Time
 from geometry_msgs.msg import Point, PointStamped
 from std_msgs.msg import Header
 
-from search_planner.belief import locate_detection
-from search_planner.scenario import Scenario
+from search_planner.model.belief import locate_detection
+from search_planner.model.scenario import Scenario
 
 
 def detection_msg(scenario: Scenario, row: int, col: int, value: float, stamp: Time | None = None) -> PointStamped:

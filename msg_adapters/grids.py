@@ -8,7 +8,7 @@ from geometry_msgs.msg import Point, Pose, Quaternion
 from nav_msgs.msg import MapMetaData, OccupancyGrid
 from std_msgs.msg import Header
 
-from search_planner.scenario import Scenario
+from search_planner.model.scenario import Scenario
 
 
 def map_metadata(scenario: Scenario, stamp: Time | None = None) -> MapMetaData:

@@ -9,7 +9,7 @@ from geometry_msgs.msg import Point, Pose, PoseStamped, Quaternion
 from nav_msgs.msg import Path
 from std_msgs.msg import Header
 
-from search_planner.scenario import Scenario
+from search_planner.model.scenario import Scenario
 
 
 def yaw_quaternion(yaw: float) -> Quaternion:

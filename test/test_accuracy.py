@@ -7,11 +7,11 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from search_planner.accuracy import accuracy_given_environment, anticipated_accuracy
-from search_planner.environment_loss import bayes_environment_estimate
-from search_planner.likelihood import class_likelihood
-from search_planner.model import SensorModel
-from search_planner.scenario import load_scenario
+from search_planner.model.accuracy import accuracy_given_environment, anticipated_accuracy
+from search_planner.model.environment_loss import bayes_environment_estimate
+from search_planner.model.likelihood import class_likelihood
+from search_planner.model.scenario import load_scenario
+from search_planner.model.sensor_model import SensorModel
 from test.reference import bayes_estimate, lik, v_k
 
 PAPER = [(0.65, 0.40), (0.80, 0.30), (0.95, 0.05)]

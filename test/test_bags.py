@@ -21,10 +21,10 @@ from rclpy.parameter import Parameter  # noqa: E402
 from rosbags.rosbag2 import Reader, StoragePlugin, Writer  # noqa: E402
 
 from msg_adapters.detections import detection_msg  # noqa: E402
-from search_planner.bags import BagError, belief_equal, replay_bag, typestore  # noqa: E402
-from search_planner.belief import BeliefState  # noqa: E402
+from search_planner.io.bags import BagError, belief_equal, replay_bag, typestore  # noqa: E402
+from search_planner.model.belief import BeliefState  # noqa: E402
+from search_planner.model.scenario import load_scenario  # noqa: E402
 from search_planner.nodes.belief_server import BeliefServer  # noqa: E402
-from search_planner.scenario import load_scenario  # noqa: E402
 from test.ros_helpers import Probe, wait_for  # noqa: E402
 
 BIN = Path(sys.executable).parent

@@ -6,16 +6,16 @@ import math
 import numpy as np
 import pytest
 
-from search_planner.characterization_gain import (
+from search_planner.model.scenario import parse_scenario
+from search_planner.planning.characterization_gain import (
     characterization_gain,
     measured_probability_exact,
     measured_probability_sampled,
     measurement_predictive,
 )
-from search_planner.lane_optimizer import optimise_lanes
-from search_planner.objectives import search_values
-from search_planner.planning import Planner
-from search_planner.scenario import parse_scenario
+from search_planner.planning.lane_optimizer import optimise_lanes
+from search_planner.planning.objectives import search_values
+from search_planner.planning.planner import Planner
 
 # A sensor whose third column is the mean of the first two: every cell with a prior
 # (a, a, 1 - 2a) then has the uniform predictive P(y) = (c0 + c1) / 2 = (1/3, 1/3, 1/3).

@@ -1,4 +1,4 @@
-"""``search-planner inspect`` (SPEC §8) and the command line's help."""
+"""``search-planner inspect`` (docs/cli.md) and the command line's help."""
 
 import json
 import subprocess
@@ -8,9 +8,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from search_planner.cli import main
-from search_planner.model import SensorModel
-from search_planner.scenario import load_scenario
+from search_planner.cli.main import main
+from search_planner.model.scenario import load_scenario
+from search_planner.model.sensor_model import SensorModel
 
 
 def test_inspect_json_shapes_and_values(capsys):

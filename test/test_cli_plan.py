@@ -1,4 +1,4 @@
-"""``search-planner plan`` (SPEC §8), checked against ``inspect``'s tables and the motion rules."""
+"""``search-planner plan`` (docs/cli.md), checked against ``inspect``'s tables and the motion rules."""
 
 import json
 import math
@@ -8,7 +8,7 @@ from collections import Counter
 
 import pytest
 
-from search_planner.cli import main
+from search_planner.cli.main import main
 
 
 def run_json(capsys, *argv):
@@ -35,7 +35,7 @@ def test_plan_objective_matches_inspect(capsys, vehicle, table):
 
 def test_paper_facts_of_the_reconstructed_layout(capsys):
     """docs/scenarios.md: the facts the paper states about its (unpublished) layout."""
-    from search_planner.scenario import load_scenario
+    from search_planner.model.scenario import load_scenario
 
     regions = load_scenario("paper").region_names
 

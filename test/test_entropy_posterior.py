@@ -7,9 +7,9 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from search_planner.entropy import entropy, environment_entropy_gain, object_entropy_gain
-from search_planner.likelihood import class_likelihood, search_likelihood
-from search_planner.posterior import (
+from search_planner.model.entropy import entropy, environment_entropy_gain, object_entropy_gain
+from search_planner.model.likelihood import class_likelihood, search_likelihood
+from search_planner.model.posterior import (
     environment_posterior,
     mixture_object_posterior,
     object_posterior_given_environment,

@@ -5,7 +5,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from search_planner.environment_loss import (
+from search_planner.model.environment_loss import (
     bayes_environment_estimate,
     expected_loss,
     linear_loss,

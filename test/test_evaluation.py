@@ -1,4 +1,4 @@
-"""Monte Carlo evaluation (SPEC §6): means against exact expectations by enumeration (CLT bound),
+"""Monte Carlo evaluation (docs/evaluation.md): means against exact expectations by enumeration (CLT bound),
 reproducibility across seeds and job counts, figures."""
 
 import itertools
@@ -10,9 +10,9 @@ import sys
 import numpy as np
 import pytest
 
-from search_planner.evaluation import MODES, Evaluation
-from search_planner.planning import Planner
-from search_planner.scenario import parse_scenario
+from search_planner.evaluation.monte_carlo import MODES, Evaluation
+from search_planner.model.scenario import parse_scenario
+from search_planner.planning.planner import Planner
 from test.reference import bayes_estimate, lik
 
 Z_MAX = 14  # F <= 0.3 and L = 1: the dropped tail is below 0.3**14 ~ 5e-8
@@ -47,7 +47,7 @@ def _env_posterior(ys, prior, scn):
 
 
 def _cell_outcome(zs, ys, e, prior, scn, estimator):
-    """(log anticipated, log actual) of one searched cell, written from SPEC §6 by hand."""
+    """(log anticipated, log actual) of one searched cell, written from docs/evaluation.md by hand."""
     actual = max(_posterior_x(zs, e, scn))
     per_env = [_posterior_x(zs, j, scn) for j in range(scn.n_env)]
     belief = _env_posterior(ys, prior, scn)
@@ -142,7 +142,7 @@ def test_same_seed_same_json_for_any_jobs(mode):
 def test_same_path_gives_same_performance():
     # combined proposed and no-env fly the same path on the paper scenario: with common random
     # numbers their actual performance is identical trial by trial (paper Figs. 4 b.1 and b.4)
-    from search_planner.scenario import load_scenario
+    from search_planner.model.scenario import load_scenario
 
     evaluation = Evaluation(load_scenario("paper"), "combined")
     assert np.array_equal(evaluation.counts["proposed"], evaluation.counts["no-env"])

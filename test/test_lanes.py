@@ -1,12 +1,12 @@
-"""The lanes motion model of SPEC §4, checked by hand."""
+"""The lanes motion model of docs/planning.md §Motion, checked by hand."""
 
 import math
 
 import numpy as np
 import pytest
 
-from search_planner.lanes import EAST, WEST, LanePlan, LanesModel, Pass, PlanError
-from search_planner.scenario import load_scenario
+from search_planner.model.scenario import load_scenario
+from search_planner.planning.lanes import EAST, WEST, LanePlan, LanesModel, Pass, PlanError
 
 
 def full(*rows, cols=10):

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from search_planner.likelihood import (
+from search_planner.model.likelihood import (
     class_likelihood,
     environment_sensor_from_accuracy,
     search_likelihood,

@@ -24,9 +24,9 @@ from std_srvs.srv import Trigger  # noqa: E402
 from msg_adapters.arrays import from_multiarray  # noqa: E402
 from msg_adapters.detections import detection_cell  # noqa: E402
 from msg_adapters.paths import measured_cells  # noqa: E402
-from search_planner.belief import BeliefState  # noqa: E402
-from search_planner.planning import Planner  # noqa: E402
-from search_planner.scenario import load_scenario  # noqa: E402
+from search_planner.model.belief import BeliefState  # noqa: E402
+from search_planner.model.scenario import load_scenario  # noqa: E402
+from search_planner.planning.planner import Planner  # noqa: E402
 from test.ros_helpers import Probe, wait_for  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]

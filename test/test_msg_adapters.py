@@ -1,4 +1,4 @@
-"""msg_adapters: every conversion round-trips; detections are validated per SPEC §9."""
+"""msg_adapters: every conversion round-trips; detections are validated per docs/ros.md."""
 
 import math
 
@@ -16,9 +16,9 @@ from msg_adapters.detections import detection_cell, detection_msg  # noqa: E402
 from msg_adapters.diagnostics import counters_status  # noqa: E402
 from msg_adapters.grids import grid_probability, probability_grid  # noqa: E402
 from msg_adapters.paths import measured_cells, path_cells, quaternion_yaw, waypoints_to_path  # noqa: E402
-from search_planner.belief import DetectionError  # noqa: E402
-from search_planner.lanes import LanePlan, LanesModel, Pass  # noqa: E402
-from search_planner.scenario import load_scenario  # noqa: E402
+from search_planner.model.belief import DetectionError  # noqa: E402
+from search_planner.model.scenario import load_scenario  # noqa: E402
+from search_planner.planning.lanes import LanePlan, LanesModel, Pass  # noqa: E402
 
 SMALL = load_scenario("small")  # 3 x 4, resolution 5, origin (0, 0)
 

@@ -22,12 +22,12 @@ from std_srvs.srv import Trigger  # noqa: E402
 from msg_adapters.arrays import from_multiarray, to_multiarray  # noqa: E402
 from msg_adapters.detections import detection_msg  # noqa: E402
 from msg_adapters.paths import measured_cells  # noqa: E402
-from search_planner.belief import BeliefState  # noqa: E402
+from search_planner.model.belief import BeliefState  # noqa: E402
+from search_planner.model.scenario import load_scenario  # noqa: E402
 from search_planner.nodes.belief_server import BeliefServer  # noqa: E402
 from search_planner.nodes.planners import CharacterizationPlanner, SearchPlanner  # noqa: E402
 from search_planner.nodes.simulated_sensor import SimulatedSensor  # noqa: E402
-from search_planner.planning import Planner  # noqa: E402
-from search_planner.scenario import load_scenario  # noqa: E402
+from search_planner.planning.planner import Planner  # noqa: E402
 from test.ros_helpers import Probe, wait_for  # noqa: E402
 
 SMALL = load_scenario("small")

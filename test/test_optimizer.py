@@ -5,12 +5,12 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from search_planner.exhaustive import best_plan, enumerate_plans
-from search_planner.lane_optimizer import decompose_row, optimise_lanes
-from search_planner.lanes import LanePlan, LanesModel, Pass, PlanError
-from search_planner.lawnmower import lawnmower_plan
-from search_planner.planning import METHODS_OF, Planner
-from search_planner.scenario import load_scenario, parse_scenario
+from search_planner.model.scenario import load_scenario, parse_scenario
+from search_planner.planning.exhaustive import best_plan, enumerate_plans
+from search_planner.planning.lane_optimizer import decompose_row, optimise_lanes
+from search_planner.planning.lanes import LanePlan, LanesModel, Pass, PlanError
+from search_planner.planning.lawnmower import lawnmower_plan
+from search_planner.planning.planner import METHODS_OF, Planner
 
 
 @st.composite

@@ -4,7 +4,7 @@ import io
 import subprocess
 import sys
 
-from search_planner.progress import ProgressBar
+from search_planner.evaluation.progress import ProgressBar
 
 
 class FakeTty(io.StringIO):

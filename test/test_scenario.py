@@ -1,4 +1,4 @@
-"""Scenario loading and every validation error of SPEC §7."""
+"""Scenario loading and every validation error of docs/scenario-file.md."""
 
 import copy
 import subprocess
@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 import yaml
 
-from search_planner.scenario import ScenarioError, load_scenario, packaged_scenarios, parse_scenario
+from search_planner.model.scenario import ScenarioError, load_scenario, packaged_scenarios, parse_scenario
 
 PAPER_YAML = Path(__file__).resolve().parents[1] / "search_planner" / "scenarios" / "paper.yaml"
 

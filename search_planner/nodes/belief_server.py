@@ -1,4 +1,4 @@
-"""belief_server: per-cell beliefs from detections (SPEC §9).
+"""belief_server: per-cell beliefs from detections (docs/ros.md).
 
 Subscribes ``detections/search`` and ``detections/environment``; publishes ``belief/environment``,
 ``belief/objects`` (Float64MultiArray), ``belief/environment/<name>`` and
@@ -23,7 +23,7 @@ from std_srvs.srv import Trigger
 from msg_adapters.arrays import to_multiarray
 from msg_adapters.diagnostics import counters_status
 from msg_adapters.grids import probability_grid
-from search_planner.belief import ENVIRONMENT, SEARCH, BeliefState, DetectionError
+from search_planner.model.belief import ENVIRONMENT, SEARCH, BeliefState, DetectionError
 
 from .common import DETECTION_QOS, LATCHED_QOS, ValidatedNode, at_least, run, topic_token
 

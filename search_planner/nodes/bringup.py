@@ -3,7 +3,7 @@
 separate mode: characterization path -> environment detections -> belief update -> search path
 re-planned on the updated belief -> search detections -> final belief. combined mode: one
 vehicle's path, yielding z and y. Progress goes to the log; at the end a summary compares the
-anticipated accuracy with the actual one (SPEC §6 definitions) and a PNG shows beliefs and paths.
+anticipated accuracy with the actual one (docs/evaluation.md definitions) and a PNG shows beliefs and paths.
 
     bringup --ros-args -p scenario:=paper -p mode:=separate -p figure:=out/mission.png
 """
@@ -21,7 +21,7 @@ from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.parameter import Parameter
 from std_srvs.srv import Trigger
 
-from search_planner.evaluation import ACCURACY_FLOOR
+from search_planner.evaluation.monte_carlo import ACCURACY_FLOOR
 
 from .belief_server import BeliefServer
 from .common import ValidatedNode, at_least, make_executor, one_of, wait_until
@@ -169,7 +169,7 @@ def main(args: Sequence[str] | None = None) -> int:
         nodes = [mission, server, characterization, search, sensor]
         recorder = None
         if mission.param("record"):
-            from search_planner.scenario import scenario_text
+            from search_planner.model.scenario import scenario_text
 
             from .recorder import BagRecorder
 
@@ -197,7 +197,7 @@ def main(args: Sequence[str] | None = None) -> int:
             mission.get_logger().info(line)
         figure = mission.param("figure")
         if figure:
-            from search_planner.figures import plot_mission
+            from search_planner.evaluation.figures import plot_mission
 
             paths = {"characterization": characterization.last} if characterization.last else {}
             paths["search"] = search.last

@@ -16,7 +16,7 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
-from search_planner.scenario import Scenario, ScenarioError, load_scenario
+from search_planner.model.scenario import Scenario, ScenarioError, load_scenario
 
 # Maps, beliefs, paths, ground truth: late joiners get the latest message.
 LATCHED_QOS = QoSProfile(depth=1, history=HistoryPolicy.KEEP_LAST, reliability=ReliabilityPolicy.RELIABLE,

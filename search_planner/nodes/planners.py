@@ -1,4 +1,4 @@
-"""characterization_planner and search_planner: plan on the belief they last received (SPEC §9).
+"""characterization_planner and search_planner: plan on the belief they last received (docs/ros.md).
 
 Each subscribes ``belief/environment``, publishes its path (nav_msgs/Path, transient-local) and
 plans on its trigger service, or whenever the belief changes when ``replan_on_update`` is set.
@@ -19,8 +19,8 @@ from std_srvs.srv import Trigger
 
 from msg_adapters.arrays import from_multiarray
 from msg_adapters.paths import waypoints_to_path
-from search_planner.lanes import PlanError
-from search_planner.planning import METHODS_OF, MethodError, Planner, PlanResult
+from search_planner.planning.lanes import PlanError
+from search_planner.planning.planner import METHODS_OF, MethodError, Planner, PlanResult
 
 from .common import LATCHED_QOS, ValidatedNode, at_least, one_of, run
 
@@ -35,7 +35,7 @@ class PlannerNode(ValidatedNode):
         self.scenario = self.declare_scenario()
         self.planner = Planner(self.scenario)
         self._declare_own()
-        self.declare("method", "proposed", "planning method: proposed, entropy, lawnmower or no-env (SPEC §5)",
+        self.declare("method", "proposed", "planning method: proposed, entropy, lawnmower or no-env",
                      self._check_method)
         self.declare("replan_on_update", False, "re-plan whenever the belief changes (otherwise only on "
                      f"{self.prefix}/plan)")

@@ -14,7 +14,7 @@ from pathlib import Path
 
 from rclpy.node import Node
 
-from search_planner.bags import RECORDED_TOPICS, bag_qos, open_writer, typestore
+from search_planner.io.bags import RECORDED_TOPICS, bag_qos, open_writer, typestore
 
 from .common import DETECTION_QOS, LATCHED_QOS
 

@@ -1,4 +1,4 @@
-"""simulated_sensor: seeded ground truth; flies every new path as detections (SPEC §9).
+"""simulated_sensor: seeded ground truth; flies every new path as detections (docs/ros.md).
 
 A characterization path yields one environment detection ``y`` per measured cell; a search path
 one search detection ``z`` per measured cell (and ``y`` too in ``combined`` mode). Detections are
@@ -20,7 +20,7 @@ from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
 from msg_adapters.detections import detection_msg
 from msg_adapters.grids import probability_grid
 from msg_adapters.paths import measured_cells
-from search_planner.simulation import draw_environment, draw_search, draw_truth
+from search_planner.evaluation.simulation import draw_environment, draw_search, draw_truth
 
 from .common import DETECTION_QOS, LATCHED_QOS, ValidatedNode, at_least, one_of, run
 

@@ -1,4 +1,4 @@
-"""Per-cell value tables ``g[i, k]`` of the planning objectives of SPEC §5.
+"""Per-cell value tables ``g[i, k]`` of the planning objectives of docs/planning.md §Objectives.
 
 Each objective is a sum over cells of a function of the cell's visit count, so one optimiser
 serves them all: it maximises ``sum_i g[i, k_i]``.
@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .model import SensorModel
+from search_planner.model.sensor_model import SensorModel
 
 LOG_FLOOR = 1e-300
 

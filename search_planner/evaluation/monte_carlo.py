@@ -1,4 +1,4 @@
-"""Monte Carlo evaluation of the planning methods (SPEC §6, paper §VII).
+"""Monte Carlo evaluation of the planning methods (docs/evaluation.md, paper §VII).
 
 Every trial draws the truth and the measurement of every possible visit once, from its own
 generator ``default_rng([seed, trial])``; all methods read the same draws (common random
@@ -17,11 +17,12 @@ from typing import Any
 
 import numpy as np
 
-from .accuracy import estimated_accuracy_combined
-from .planning import Planner, PlanResult
-from .posterior import mixture_object_posterior
-from .scenario import Scenario
-from .simulation import CellEvidence, MeasurementTables, Truth, draw_truth
+from search_planner.evaluation.simulation import MeasurementTables, Truth, draw_truth
+from search_planner.model.accuracy import estimated_accuracy_combined
+from search_planner.model.cell_evidence import CellEvidence
+from search_planner.model.posterior import mixture_object_posterior
+from search_planner.model.scenario import Scenario
+from search_planner.planning.planner import Planner, PlanResult
 
 MODES = {"separate": ("proposed", "entropy", "none"), "combined": ("proposed", "entropy", "lawnmower", "no-env")}
 BASELINE = {"separate": "none", "combined": "no-env"}

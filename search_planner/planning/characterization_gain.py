@@ -12,8 +12,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from .lane_optimizer import RowDecomposition, decompose_row
-from .lanes import LanesModel, PlanError
+from search_planner.planning.lane_optimizer import RowDecomposition, decompose_row
+from search_planner.planning.lanes import LanesModel, PlanError
 
 EXACT_COMBINATION_LIMIT = 2_000_000
 BATCH = 50_000

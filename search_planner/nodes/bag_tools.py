@@ -1,58 +1,30 @@
-"""``search-planner record | replay | play``: recording, offline replay and live replay of mission bags."""
+"""``search-planner record | play``: the ROS 2 side of the bag commands (docs/bags.md)."""
 
 from __future__ import annotations
 
 import argparse
 import time
-from pathlib import Path
 from typing import Any
 
-from .bags import BagError, ReplayResult, detection_messages, replay_bag
-from .scenario import load_scenario, scenario_text
+import rclpy
+from geometry_msgs.msg import PointStamped
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 
-
-def replay(args: argparse.Namespace) -> tuple[dict[str, Any], str]:
-    scenario = load_scenario(args.scenario) if args.scenario else None
-    result = replay_bag(args.bag, scenario)
-    if args.figures:
-        from .figures import plot_mission
-
-        plot_mission(result.scenario, result.state.environment(), result.state.objects(), None,
-                     {"search (re-planned)": result.search_plan}, Path(args.figures) / "replay.png")
-    return result.to_json(), format_replay(args.bag, result)
-
-
-def format_replay(bag: str, result: ReplayResult) -> str:
-    s, state, plan = result.scenario, result.state, result.search_plan
-    certainty = state.object_certainty()
-    lines = [f"replay of {bag} on scenario {s.name}: {state.counters.applied} detections applied, "
-             f"{state.counters.dropped} dropped",
-             f"final belief: mean object certainty {certainty.mean():.4f} (prior {s.object_prior.max():.4f}), "
-             f"cells with a detection {int((state.evidence.log_lik_z != 0).any(axis=(1, 2)).sum())}",
-             f"search plan on the final belief: cost {plan.cost}, objective {plan.objective:.6f}, "
-             f"{len(plan.measured)} measurements"]
-    for path in result.recorded_paths:
-        lines.append(f"recorded {path.topic}: {len(path.measured)} measured cells; re-planned at that point: "
-                     f"{'identical' if path.matches else 'DIFFERENT'}")
-    return "\n".join(lines)
+from search_planner.io.bags import BagError, detection_messages
+from search_planner.model.scenario import load_scenario, scenario_text
+from search_planner.nodes.common import DETECTION_QOS, RCLError
+from search_planner.nodes.recorder import BagRecorder
 
 
 def _ros_args(argv_ros: list[str]) -> list[str]:
     return ["search-planner", "--ros-args", *argv_ros] if argv_ros else ["search-planner"]
 
 
-def record(args: argparse.Namespace) -> tuple[dict[str, Any], str]:
-    import rclpy
-    from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
-
-    from .nodes.recorder import BagRecorder
-
+def record_bag(args: argparse.Namespace) -> tuple[dict[str, Any], str]:
     text = None
     if args.scenario:
         load_scenario(args.scenario)  # validate
         text = scenario_text(args.scenario)
-    from .nodes.common import RCLError
-
     rclpy.init(args=_ros_args(args.ros_args))
     try:
         recorder = BagRecorder(args.bag, args.storage, text, args.mode)
@@ -78,8 +50,6 @@ def record(args: argparse.Namespace) -> tuple[dict[str, Any], str]:
 
 def _publish(publisher, raw: bytes, topic: str, patience: float = 1.0) -> None:
     """Publish, waiting up to ``patience`` s while the reliable writer's history is full."""
-    from .nodes.common import RCLError
-
     deadline = time.monotonic() + patience
     while True:
         try:
@@ -91,12 +61,7 @@ def _publish(publisher, raw: bytes, topic: str, patience: float = 1.0) -> None:
             time.sleep(0.01)
 
 
-def play(args: argparse.Namespace) -> tuple[dict[str, Any], str]:
-    import rclpy
-    from geometry_msgs.msg import PointStamped
-
-    from .nodes.common import DETECTION_QOS, RCLError
-
+def play_bag(args: argparse.Namespace) -> tuple[dict[str, Any], str]:
     if args.rate < 0:
         raise BagError(f"--rate = {args.rate}: must be >= 0 (0: as fast as possible)")
     messages = detection_messages(args.bag)

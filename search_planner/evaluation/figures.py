@@ -11,9 +11,9 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from .evaluation import MODES, EvaluationResult  # noqa: E402
-from .planning import PlanResult  # noqa: E402
-from .scenario import Scenario  # noqa: E402
+from search_planner.evaluation.monte_carlo import MODES, EvaluationResult  # noqa: E402
+from search_planner.model.scenario import Scenario  # noqa: E402
+from search_planner.planning.planner import PlanResult  # noqa: E402
 
 ENV_COLOURS = np.array([[0.85, 0.35, 0.25], [0.95, 0.8, 0.3], [0.25, 0.55, 0.85], [0.4, 0.75, 0.4],
                         [0.6, 0.45, 0.75]])

@@ -2,9 +2,9 @@
 
 from __future__ import annotations
 
-from .lanes import WEST
-from .planning import PlanResult
-from .scenario import Scenario
+from search_planner.model.scenario import Scenario
+from search_planner.planning.lanes import WEST
+from search_planner.planning.planner import PlanResult
 
 
 def format_plan(scenario: Scenario, result: PlanResult) -> str:

@@ -7,11 +7,11 @@ from functools import cached_property
 
 import numpy as np
 
-from .accuracy import accuracy_given_environment, anticipated_accuracy, combined_accuracy
-from .entropy import environment_entropy_gain, object_entropy_gain
-from .environment_loss import bayes_environment_estimate, uncertainty_reduction
-from .likelihood import class_likelihood, search_likelihood, truncation_point
-from .scenario import Scenario
+from search_planner.model.accuracy import accuracy_given_environment, anticipated_accuracy, combined_accuracy
+from search_planner.model.entropy import environment_entropy_gain, object_entropy_gain
+from search_planner.model.environment_loss import bayes_environment_estimate, uncertainty_reduction
+from search_planner.model.likelihood import class_likelihood, search_likelihood, truncation_point
+from search_planner.model.scenario import Scenario
 
 
 @dataclass(frozen=True, eq=False)

@@ -1,5 +1,5 @@
 """Mission bags (rosbag2, MCAP or sqlite3) through the pure-Python ``rosbags`` library: what a
-recording holds, and the offline replay that rebuilds the belief without a ROS graph (SPEC §8
+recording holds, and the offline replay that rebuilds the belief without a ROS graph (docs/cli.md
 ``replay``).
 
 Bags use standard ROS 2 type names and message definitions (rosbags' ROS 2 type store), so
@@ -17,9 +17,9 @@ from typing import Any
 import numpy as np
 import yaml
 
-from .belief import ENVIRONMENT, SEARCH, BeliefState, DetectionError
-from .planning import Planner, PlanResult
-from .scenario import Scenario, ScenarioError, parse_scenario
+from search_planner.model.belief import ENVIRONMENT, SEARCH, BeliefState, DetectionError
+from search_planner.model.scenario import Scenario, ScenarioError, parse_scenario
+from search_planner.planning.planner import Planner, PlanResult
 
 # (relative topic, ROS 2 type, latched): what a mission recording holds
 RECORDED_TOPICS = (
@@ -34,7 +34,7 @@ RECORDED_TOPICS = (
 )
 DETECTION_SUFFIXES = {"detections/search": SEARCH, "detections/environment": ENVIRONMENT}
 PATH_SUFFIXES = {"characterization/path": "characterization", "search/path": "search"}
-SCENARIO_KEY, MODE_KEY = "search_planner.scenario", "search_planner.mode"
+SCENARIO_KEY, MODE_KEY = "search_planner.model.scenario", "search_planner.mode"
 STORAGE = ("mcap", "sqlite3")
 
 

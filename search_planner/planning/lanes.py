@@ -1,4 +1,4 @@
-"""The ``lanes`` motion model of a side-scan AUV (SPEC §4, paper §VII).
+"""The ``lanes`` motion model of a side-scan AUV (docs/planning.md §Motion, paper §VII).
 
 A plan is a sequence of passes over rows. A full pass enters a row from the side the vehicle is
 on, measures every cell once and steps onto the far outside cell; between passes the vehicle
@@ -10,57 +10,17 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Protocol
 
 import numpy as np
 
-from .scenario import Mission, Scenario
+from search_planner.model.scenario import Mission, Scenario
+from search_planner.planning.base import LanePlan, MotionModel, Pass, PlanError, plan_value
+from search_planner.planning.lane_optimizer import Solution, optimise_lanes
+
+__all__ = ["EAST", "WEST", "LanePlan", "LanesModel", "MotionModel", "Pass", "PlanError", "plan_value"]
 
 WEST, EAST = 0, 1
 SIDE_INDEX = {"west": WEST, "east": EAST}
-
-
-class PlanError(ValueError):
-    """A plan that breaks the motion model or the mission's limits; the message says which."""
-
-
-@dataclass(frozen=True)
-class Pass:
-    """One pass over ``row`` measuring its first ``cells`` cells from the entering side."""
-
-    row: int
-    cells: int
-
-
-@dataclass(frozen=True)
-class LanePlan:
-    """A sequence of passes; every pass but the last is full."""
-
-    passes: tuple[Pass, ...] = ()
-
-
-class MotionModel(Protocol):
-    """What planners and nodes need from a motion model. A new model (e.g. 4-connected moves)
-    implements this, including its own ``optimise``; the planners only call these methods."""
-
-    rows: int
-    cols: int
-    budget: int
-    max_visits: int
-
-    def optimise(self, values: np.ndarray): ...
-
-    def waypoints(self, plan: LanePlan, scenario: Scenario) -> list[tuple[float, float, float]]: ...
-
-    def positions(self, plan: LanePlan) -> list[tuple[int, int]]: ...
-
-    def measured(self, plan: LanePlan) -> list[tuple[int, int]]: ...
-
-    def visit_counts(self, plan: LanePlan) -> np.ndarray: ...
-
-    def cost(self, plan: LanePlan) -> int: ...
-
-    def validate(self, plan: LanePlan) -> None: ...
 
 
 @dataclass(frozen=True)
@@ -112,7 +72,7 @@ class LanesModel:
         return [(r, col) for r in range(row + step, to_row + step, step)]
 
     def positions(self, plan: LanePlan) -> list[tuple[int, int]]:
-        """Every position after the start, outside cells included (SPEC §8 ``positions``)."""
+        """Every position after the start, outside cells included (docs/cli.md ``positions``)."""
         out: list[tuple[int, int]] = []
         row, side = self.start_row, self.start_side
         for index, p in enumerate(plan.passes):
@@ -157,16 +117,14 @@ class LanesModel:
         if most > self.max_visits:
             raise PlanError(f"a cell is measured {most} times, max_visits = {self.max_visits}")
 
-    def optimise(self, values: np.ndarray):
+    def optimise(self, values: np.ndarray) -> Solution:
         """The proven-optimal plan for per-cell values ``values[r, c, k]`` (see :mod:`lane_optimizer`)."""
-        from .lane_optimizer import optimise_lanes
-
         return optimise_lanes(self, values)
 
     # ------------------------------------------------------------------ map frame
 
     def waypoints(self, plan: LanePlan, scenario: Scenario) -> list[tuple[float, float, float]]:
-        """``(x, y, yaw)`` of the start and of every position, at cell centres (SPEC §9).
+        """``(x, y, yaw)`` of the start and of every position, at cell centres (docs/ros.md).
 
         yaw is the heading of the move into the pose (0 east, pi west, +-pi/2 along the outside
         column); a move in place keeps the previous heading; the start takes the first move's.

@@ -1,4 +1,4 @@
-"""``search-planner`` command line (SPEC §8). Every subcommand takes ``--json``."""
+"""``search-planner`` command line (docs/cli.md). Every subcommand takes ``--json``."""
 
 from __future__ import annotations
 
@@ -8,7 +8,7 @@ import sys
 from collections.abc import Callable, Sequence
 from typing import Any
 
-from .scenario import ScenarioError, load_scenario
+from search_planner.model.scenario import ScenarioError, load_scenario
 
 
 class UsageError(ValueError):
@@ -24,7 +24,7 @@ def _emit(args: argparse.Namespace, payload: dict[str, Any], text: Callable[[], 
 
 
 def _cmd_inspect(args: argparse.Namespace) -> None:
-    from .inspect_report import format_inspection, inspect_scenario
+    from search_planner.cli.inspect_report import format_inspection, inspect_scenario
 
     scenario = load_scenario(args.scenario)
     report = inspect_scenario(scenario)
@@ -32,9 +32,9 @@ def _cmd_inspect(args: argparse.Namespace) -> None:
 
 
 def _cmd_plan(args: argparse.Namespace) -> None:
-    from .lanes import PlanError
-    from .plan_report import format_plan
-    from .planning import MethodError, Planner
+    from search_planner.cli.plan_report import format_plan
+    from search_planner.planning.lanes import PlanError
+    from search_planner.planning.planner import MethodError, Planner
 
     scenario = load_scenario(args.scenario)
     try:
@@ -47,9 +47,9 @@ def _cmd_plan(args: argparse.Namespace) -> None:
 def _cmd_evaluate(args: argparse.Namespace) -> None:
     import time
 
-    from .evaluation import Evaluation
-    from .evaluation_report import format_evaluation
-    from .progress import ProgressBar
+    from search_planner.evaluation.monte_carlo import Evaluation
+    from search_planner.evaluation.progress import ProgressBar
+    from search_planner.evaluation.report import format_evaluation
 
     if args.trials < 1:
         raise UsageError(f"--trials = {args.trials}: must be >= 1")
@@ -66,7 +66,7 @@ def _cmd_evaluate(args: argparse.Namespace) -> None:
     if args.figures:
         from pathlib import Path
 
-        from .figures import evaluation_figures
+        from search_planner.evaluation.figures import evaluation_figures
 
         written = evaluation_figures(scenario, evaluation.paths, result, Path(args.figures))
     result.seconds = time.perf_counter() - start
@@ -75,8 +75,8 @@ def _cmd_evaluate(args: argparse.Namespace) -> None:
 
 def _bag_command(name: str) -> Callable[[argparse.Namespace], None]:
     def run(args: argparse.Namespace) -> None:
-        from . import bag_commands
-        from .bags import BagError
+        import search_planner.cli.bag_commands as bag_commands
+        from search_planner.io.bags import BagError
 
         try:
             payload, text = getattr(bag_commands, name)(args)
@@ -109,14 +109,14 @@ def build_parser() -> argparse.ArgumentParser:
 
     command("inspect", "show the model tables of a scenario: likelihoods, V_k, A_i(k), C_i(k), R_i(y), J(E)",
             _cmd_inspect)
-    plan = command("plan", "plan a vehicle's path (exact optimum of its objective, SPEC §5)", _cmd_plan)
+    plan = command("plan", "plan a vehicle's path (the proven optimum of its objective)", _cmd_plan)
     plan.add_argument("--vehicle", choices=("search", "characterization", "combined"), default="search",
                       help="which mission to plan (default: search)")
     plan.add_argument("--method", choices=("proposed", "entropy", "lawnmower", "no-env"), default="proposed",
                       help="planning objective (default: proposed)")
     plan.add_argument("--exact", action="store_true",
                       help="characterization gain with exact Pbar (enumeration) instead of sampling")
-    evaluate = command("evaluate", "Monte Carlo study of the planning methods (SPEC §6, paper §VII)", _cmd_evaluate)
+    evaluate = command("evaluate", "Monte Carlo study of the planning methods (paper §VII)", _cmd_evaluate)
     evaluate.add_argument("--mode", choices=("separate", "combined"), required=True,
                           help="separate: characterization vehicle then search vehicle; combined: one vehicle")
     evaluate.add_argument("--trials", type=int, required=True, help="number of Monte Carlo trials")

@@ -1,4 +1,4 @@
-"""``search-planner inspect``: the model tables of a scenario (SPEC §8)."""
+"""``search-planner inspect``: the model tables of a scenario (docs/cli.md)."""
 
 from __future__ import annotations
 
@@ -6,8 +6,8 @@ from typing import Any
 
 import numpy as np
 
-from .model import SensorModel
-from .scenario import Scenario
+from search_planner.model.scenario import Scenario
+from search_planner.model.sensor_model import SensorModel
 
 
 def inspect_scenario(scenario: Scenario) -> dict[str, Any]:

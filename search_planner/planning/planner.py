@@ -1,4 +1,4 @@
-"""Planning front end: one call per (vehicle, method) of SPEC §5, on any environment belief."""
+"""Planning front end: one call per (vehicle, method) of docs/planning.md §Objectives, on any environment belief."""
 
 from __future__ import annotations
 
@@ -8,18 +8,18 @@ from typing import Any
 
 import numpy as np
 
-from .characterization_gain import (
+from search_planner.model.scenario import Scenario
+from search_planner.model.sensor_model import SensorModel
+from search_planner.planning.base import plan_value
+from search_planner.planning.characterization_gain import (
     characterization_gain,
     measured_probability_exact,
     measured_probability_sampled,
     measurement_predictive,
 )
-from .lane_optimizer import plan_value
-from .lanes import LanePlan, LanesModel
-from .lawnmower import lawnmower_plan
-from .model import SensorModel
-from .objectives import combined_entropy_values, combined_values, once_values, search_values
-from .scenario import Scenario
+from search_planner.planning.lanes import LanePlan, LanesModel
+from search_planner.planning.lawnmower import lawnmower_plan
+from search_planner.planning.objectives import combined_entropy_values, combined_values, once_values, search_values
 
 VEHICLES = ("search", "characterization", "combined")
 METHODS = ("proposed", "entropy", "lawnmower", "no-env")
@@ -31,12 +31,12 @@ METHODS_OF = {
 
 
 class MethodError(ValueError):
-    """A vehicle/method pair SPEC §5 does not define."""
+    """A vehicle/method pair docs/planning.md §Objectives does not define."""
 
 
 @dataclass(frozen=True)
 class PlanResult:
-    """A planned path with its objective (SPEC §8 ``plan`` object)."""
+    """A planned path with its objective (docs/cli.md ``plan`` object)."""
 
     vehicle: str
     method: str

@@ -1,4 +1,4 @@
-"""Scenario files (SPEC §7): loading, validation and the packaged scenarios.
+"""Scenario files (docs/scenario-file.md): loading, validation and the packaged scenarios.
 
 Every rejection raises :class:`ScenarioError` whose message names the offending key path
 and value, so command-line tools and nodes can report it without a traceback.
@@ -15,7 +15,7 @@ from typing import Any
 import numpy as np
 import yaml
 
-from .likelihood import environment_sensor_from_accuracy
+from search_planner.model.likelihood import environment_sensor_from_accuracy
 
 ROW_SUM_TOLERANCE = 1e-9
 SIDES = ("west", "east")
@@ -24,7 +24,7 @@ DEFAULT_MAX_VISITS = {"search": 3, "characterization": 1, "combined": 3}
 
 
 class ScenarioError(ValueError):
-    """A scenario file that does not meet SPEC §7; the message names key and value."""
+    """A scenario file that does not meet docs/scenario-file.md; the message names key and value."""
 
 
 @dataclass(frozen=True)
@@ -86,11 +86,11 @@ class Scenario:
         return 0 <= row < self.rows and 0 <= col < self.cols
 
     def measured_cells(self, points: list[tuple[float, float]]) -> list[tuple[int, int]]:
-        """The grid cells of a path's poses after the start, in order: what the path measures (SPEC §9)."""
+        """The grid cells of a path's poses after the start, in order: what the path measures (docs/ros.md)."""
         return [cell for cell in (self.cell_of(x, y) for x, y in points[1:]) if self.contains(*cell)]
 
     def cell_centre(self, row: int, col: int) -> tuple[float, float]:
-        """Map-frame position of the centre of cell (row, col) (SPEC §1); col may be -1 or cols."""
+        """Map-frame position of the centre of cell (row, col) (docs/model.md §World); col may be -1 or cols."""
         return (
             self.origin[0] + (col + 0.5) * self.resolution,
             self.origin[1] + (row + 0.5) * self.resolution,
@@ -166,7 +166,7 @@ _TOP_REQUIRED = {"grid", "objects", "environments", "environment_sensor", "regio
 
 
 def parse_scenario(data: Any, default_name: str = "scenario") -> Scenario:
-    """Validate a parsed YAML document against SPEC §7 and build a :class:`Scenario`."""
+    """Validate a parsed YAML document against docs/scenario-file.md and build a :class:`Scenario`."""
     doc = _mapping(data, "", _TOP_KEYS, _TOP_REQUIRED)
     name = doc.get("name", default_name)
     if not isinstance(name, str) or not name:

@@ -1,4 +1,4 @@
-"""Regenerate ``docs/results.md`` and its figures: ``python -m search_planner.results_page``
+"""Regenerate ``docs/results.md`` and its figures: ``python -m search_planner.evaluation.results_page``
 (``make results``). Runs the Monte Carlo study of the paper scenario in both modes."""
 
 from __future__ import annotations
@@ -10,12 +10,12 @@ from pathlib import Path
 
 import numpy as np
 
-from .environment_loss import bayes_environment_estimate
-from .evaluation import BASELINE, Evaluation, EvaluationResult
-from .figures import evaluation_figures
-from .likelihood import environment_sensor_from_accuracy
-from .progress import ProgressBar
-from .scenario import load_scenario
+from search_planner.evaluation.figures import evaluation_figures
+from search_planner.evaluation.monte_carlo import BASELINE, Evaluation, EvaluationResult
+from search_planner.evaluation.progress import ProgressBar
+from search_planner.model.environment_loss import bayes_environment_estimate
+from search_planner.model.likelihood import environment_sensor_from_accuracy
+from search_planner.model.scenario import load_scenario
 
 SHARP = 0.99
 PAPER_REDUCTION = {"combined": {"proposed": 0.85, "entropy": 0.56, "lawnmower": 0.60},
@@ -75,10 +75,10 @@ def write_page(out: Path, trials: int, seed: int, jobs: int) -> Path:
     lines = [
         "# Results: the paper's Monte Carlo study",
         "",
-        "Regenerate with `make results` (`python -m search_planner.results_page`): the packaged `paper`",
+        "Regenerate with `make results` (`python -m search_planner.evaluation.results_page`): the packaged `paper`",
         f"scenario, {trials:,} trials per mode, seed {seed}; the same numbers come from",
         f"`search-planner evaluate paper --mode MODE --trials {trials} --seed {seed}` for any `--jobs`.",
-        "Definitions: SPEC §6. Error reduction = 1 − mean error / mean error of the baseline",
+        "Definitions: docs/evaluation.md. Error reduction = 1 − mean error / mean error of the baseline",
         "(`no-env` for combined, `none` for separate); the paper's figures are in the last column.",
         "",
     ]
@@ -109,7 +109,7 @@ def write_page(out: Path, trials: int, seed: int, jobs: int) -> Path:
         "",
         f"- **Combined, proposed error reduction**: {s_comb['proposed']['error_reduction']:.0%} here against 85 % "
         f"in the paper, and below entropy ({s_comb['entropy']['error_reduction']:.0%}) and lawnmower "
-        f"({s_comb['lawnmower']['error_reduction']:.0%}). The error is SPEC §6's "
+        f"({s_comb['lawnmower']['error_reduction']:.0%}). The error is docs/evaluation.md "
         "`|Σ log â − Σ log a|` over the searched cells. It is zero in a trial only if `δ*_W` picks the "
         "true environment in every searched cell. With one environment measurement per cell and "
         "sensor accuracies 0.90–0.94, "
@@ -152,7 +152,7 @@ def write_page(out: Path, trials: int, seed: int, jobs: int) -> Path:
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m search_planner.results_page", description=__doc__)
+    parser = argparse.ArgumentParser(prog="python -m search_planner.evaluation.results_page", description=__doc__)
     parser.add_argument("--trials", type=int, default=10_000)
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--jobs", type=int, default=2)

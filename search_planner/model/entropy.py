@@ -1,6 +1,6 @@
 """Entropy-change values of the baselines (paper §IV-A and §VII): ``J(E)``, ``J^E(k)``, ``J^X(k)``.
 
-Natural logarithms. SPEC §3 decision: ``J(E) = H(p) - sum_y P(y) H(P(.|y))`` (the expectation
+Natural logarithms. docs/model.md §Values decision: ``J(E) = H(p) - sum_y P(y) H(P(.|y))`` (the expectation
 the paper means; its formula drops ``P(y)``).
 """
 
@@ -8,9 +8,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from .accuracy import search_terms
-from .evidence import environment_evidence
-from .posterior import mixture_object_posterior
+from search_planner.model.accuracy import search_terms
+from search_planner.model.evidence import environment_evidence
+from search_planner.model.posterior import mixture_object_posterior
 
 
 def entropy(p: np.ndarray, axis: int = -1) -> np.ndarray:

@@ -1,4 +1,4 @@
-"""The per-cell belief a belief server keeps (SPEC §9), pure numpy: validated detections in,
+"""The per-cell belief a belief server keeps (docs/ros.md), pure numpy: validated detections in,
 ``P(E | y^k)`` and ``P(x | z^k, y^k)`` out, atomic persistence to a file.
 
 The state is the per-cell log-likelihood of every applied detection (:class:`CellEvidence`), so
@@ -16,10 +16,10 @@ from pathlib import Path
 
 import numpy as np
 
-from .likelihood import search_likelihood
-from .posterior import environment_posterior
-from .scenario import Scenario
-from .simulation import CellEvidence
+from search_planner.model.cell_evidence import CellEvidence
+from search_planner.model.likelihood import search_likelihood
+from search_planner.model.posterior import environment_posterior
+from search_planner.model.scenario import Scenario
 
 SEARCH, ENVIRONMENT = "search", "environment"
 
@@ -29,7 +29,7 @@ class DetectionError(ValueError):
 
 
 def locate_detection(scenario: Scenario, frame_id: str, x: float, y: float, z: float) -> tuple[int, float]:
-    """(flat cell index, value) of a detection at ``(x, y)`` in ``frame_id`` (SPEC §9), or
+    """(flat cell index, value) of a detection at ``(x, y)`` in ``frame_id`` (docs/ros.md), or
     :class:`DetectionError` if it is in another frame, non-finite or outside the grid (outside lane
     cells included). The value itself is checked by :meth:`BeliefState.check`."""
     if frame_id != scenario.frame_id:

@@ -7,8 +7,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from .environment_loss import bayes_environment_estimate
-from .evidence import environment_evidence, search_evidence
+from search_planner.model.environment_loss import bayes_environment_estimate
+from search_planner.model.evidence import environment_evidence, search_evidence
 
 
 def search_terms(class_lik: np.ndarray, object_prior: np.ndarray, k: int) -> tuple[np.ndarray, np.ndarray]:

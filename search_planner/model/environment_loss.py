@@ -2,7 +2,7 @@
 ``delta*`` (paper eq. optimalEhat) and the reduction of uncertainty ``R(y)``.
 
 ``L_V`` (eq. lossFunction) and ``L_W`` (eq. lossFunctionCompound) are the same function of the
-environment *values* (``V_1(w)`` for ``L_V``, ``W(w) = max_x P(x|z,w)`` for ``L_W``); SPEC §3
+environment *values* (``V_1(w)`` for ``L_V``, ``W(w) = max_x P(x|z,w)`` for ``L_W``); docs/model.md §Values
 names the costs by meaning: ``over`` when the estimate is better than the truth, ``under`` when
 it is worse.
 """

@@ -1,7 +1,7 @@
 """Exact optimiser for the ``lanes`` model: maximise ``sum_i g_i(k_i)`` within the budget.
 
 Works for any per-cell value table ``g[r, c, k]`` (``k = 0..max_visits``), concave in ``k`` or
-not, so it serves every objective of SPEC §5.
+not, so it serves every objective of docs/planning.md §Objectives.
 
 Idea. Between passes the vehicle only walks along the outside column, one row per move, so a
 plan is a lattice walk ``w_0 = start_row, w_1, ..., w_N`` plus, at some of its time steps, a
@@ -19,10 +19,15 @@ by one, and an occupancy of ``max_visits`` is all a row can use). The result is 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
-from .lanes import LanePlan, LanesModel, Pass, PlanError
+from search_planner.planning.base import LanePlan, Pass, PlanError, plan_value
+from search_planner.planning.exhaustive import best_plan
+
+if TYPE_CHECKING:
+    from search_planner.planning.lanes import LanesModel
 
 NEG = -np.inf
 NONE, PARTIAL_EVEN, PARTIAL_ODD = 0, 1, 2  # modes: no partial pass / partial with T even / T odd
@@ -36,12 +41,6 @@ class Solution:
     plan: LanePlan
     value: float
     optimal: bool
-
-
-def plan_value(model: LanesModel, values: np.ndarray, plan: LanePlan) -> float:
-    """``sum_i g_i(k_i)`` of a plan."""
-    counts = model.visit_counts(plan)
-    return float(np.take_along_axis(values, counts[..., None], axis=-1).sum())
 
 
 def _prefix_gains(values: np.ndarray) -> np.ndarray:
@@ -330,8 +329,6 @@ def optimise_lanes(model: LanesModel, values: np.ndarray) -> Solution:
     """
     values = _check(model, values)
     if model.rows == 1:
-        from .exhaustive import best_plan
-
         plan, value = best_plan(model, values)
         return Solution(plan, value, True)
     solution = _LaneDP(model, *row_tables(values)).solve()

@@ -3,10 +3,14 @@
 from __future__ import annotations
 
 from collections.abc import Iterator
+from typing import TYPE_CHECKING
 
 import numpy as np
 
-from .lanes import LanePlan, LanesModel, Pass
+from search_planner.planning.base import LanePlan, Pass, plan_value
+
+if TYPE_CHECKING:
+    from search_planner.planning.lanes import LanesModel
 
 
 def enumerate_plans(model: LanesModel) -> Iterator[LanePlan]:
@@ -35,8 +39,6 @@ def _extend(model: LanesModel, passes: tuple[Pass, ...], counts: np.ndarray) -> 
 
 def best_plan(model: LanesModel, values: np.ndarray) -> tuple[LanePlan, float]:
     """The best plan by brute force (first found on ties)."""
-    from .lane_optimizer import plan_value
-
     best: tuple[LanePlan, float] | None = None
     for plan in enumerate_plans(model):
         value = plan_value(model, values, plan)

@@ -1,4 +1,4 @@
-"""The mowing-the-lawn baseline (SPEC §5 decision): no optimisation.
+"""The mowing-the-lawn baseline (docs/planning.md §Objectives decision): no optimisation.
 
 Full passes over rows ``start, start+1, ..., rows-1``, then ``start-1, ..., 0``, then the same
 order again while ``max_visits`` allows; the last pass is partial where the budget runs out.
@@ -6,7 +6,7 @@ order again while ``max_visits`` allows; the last pass is partial where the budg
 
 from __future__ import annotations
 
-from .lanes import LanePlan, LanesModel, Pass
+from search_planner.planning.lanes import LanePlan, LanesModel, Pass
 
 
 def lawnmower_plan(model: LanesModel) -> LanePlan:

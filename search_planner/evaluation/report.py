@@ -4,8 +4,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from .evaluation import BASELINE, EvaluationResult
-from .scenario import Scenario
+from search_planner.evaluation.monte_carlo import BASELINE, EvaluationResult
+from search_planner.model.scenario import Scenario
 
 
 def format_evaluation(scenario: Scenario, result: EvaluationResult, figures: list[Path]) -> str:
