@@ -3,14 +3,20 @@
 from __future__ import annotations
 
 import argparse
+from collections.abc import Callable
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-from search_planner.io.bags import ReplayResult, replay_bag
+from search_planner.cli.common import UsageError, add_command, emit
 from search_planner.model.scenario import load_scenario
+
+if TYPE_CHECKING:
+    from search_planner.io.bags import ReplayResult
 
 
 def replay(args: argparse.Namespace) -> tuple[dict[str, Any], str]:
+    from search_planner.io.bags import replay_bag
+
     scenario = load_scenario(args.scenario) if args.scenario else None
     result = replay_bag(args.bag, scenario)
     if args.figures:
@@ -46,3 +52,45 @@ def play(args: argparse.Namespace) -> tuple[dict[str, Any], str]:
     from search_planner.nodes.bag_tools import play_bag
 
     return play_bag(args)
+
+
+Handler = Callable[[argparse.Namespace], tuple[dict[str, Any], str]]
+
+
+def _command(handler: Handler) -> Callable[[argparse.Namespace], None]:
+    def run(args: argparse.Namespace) -> None:
+        from search_planner.io.bags import BagError
+
+        try:
+            payload, text = handler(args)
+        except BagError as exc:
+            raise UsageError(str(exc)) from None
+        except ImportError as exc:
+            raise UsageError(f"{handler.__name__} needs ROS 2 (rclpy) installed: {exc}") from None
+        emit(args, payload, lambda: text)
+
+    return run
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = add_command(sub, "replay", "rebuild the belief from a bag's detections without a ROS graph, and re-plan",
+                    _command(replay), scenario=False)
+    p.add_argument("bag", metavar="BAG", help="a rosbag2 folder (MCAP or sqlite3)")
+    p.add_argument("--scenario", help="scenario file or packaged name (default: the one recorded in the bag)")
+    p.add_argument("--figures", metavar="DIR", help="write replay.png: final beliefs and the re-planned path")
+    p = add_command(sub, "record", "record the mission topics of a running graph to a rosbag2 bag",
+                    _command(record), scenario=False)
+    p.add_argument("bag", metavar="BAG", help="the bag folder to create")
+    p.add_argument("--storage", choices=("mcap", "sqlite3"), default="mcap", help="storage format (mcap)")
+    p.add_argument("--scenario", help="scenario to store in the bag (so replay needs no --scenario)")
+    p.add_argument("--mode", choices=("separate", "combined"), default="separate", help="the mission's mode")
+    p.add_argument("--duration", type=float, help="seconds to record (default: until Ctrl-C)")
+    p.add_argument("--ros-args", dest="ros_args", nargs=argparse.REMAINDER, default=[],
+                   help="ROS arguments, e.g. --ros-args -r __ns:=/auv1")
+    p = add_command(sub, "play", "publish a bag's detections into a running graph at the recorded (or a scaled) rate",
+                    _command(play), scenario=False)
+    p.add_argument("bag", metavar="BAG", help="a rosbag2 folder")
+    p.add_argument("--rate", type=float, default=1.0, help="speed-up of the recorded timing; 0: at once")
+    p.add_argument("--wait", type=float, default=5.0, help="seconds to wait for subscribers")
+    p.add_argument("--ros-args", dest="ros_args", nargs=argparse.REMAINDER, default=[],
+                   help="ROS arguments, e.g. --ros-args -r __ns:=/auv1")

@@ -1,0 +1,42 @@
+"""What every subcommand shares: the usage error, the JSON-or-text output, the common arguments."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from collections.abc import Callable
+from typing import Any
+
+SCENARIO_HELP = "a scenario YAML file or a packaged scenario's name (e.g. 'paper')"
+
+
+class UsageError(ValueError):
+    """A command-line value that is out of range; reported like a scenario error (exit 2)."""
+
+
+def emit(args: argparse.Namespace, payload: dict[str, Any], text: Callable[[], str]) -> None:
+    """Exactly one JSON object on stdout with ``--json``, else the readable text."""
+    if args.json:
+        json.dump(payload, sys.stdout, allow_nan=False)
+        sys.stdout.write("\n")
+    else:
+        print(text())
+
+
+def add_command(sub: argparse._SubParsersAction, name: str, help_: str,
+                func: Callable[[argparse.Namespace], None], scenario: bool = True) -> argparse.ArgumentParser:
+    """A subcommand with ``--json`` (and the positional SCENARIO unless ``scenario`` is false)."""
+    p = sub.add_parser(name, help=help_, description=help_)
+    if scenario:
+        p.add_argument("scenario", metavar="SCENARIO", help=SCENARIO_HELP)
+    p.add_argument("--json", action="store_true", help="print exactly one JSON object on stdout")
+    p.set_defaults(func=func)
+    return p
+
+
+def at_least(value: int, minimum: int, flag: str) -> int:
+    """``value`` if ``value >= minimum``, else a :class:`UsageError` naming the flag."""
+    if value < minimum:
+        raise UsageError(f"{flag} = {value}: must be >= {minimum}")
+    return value

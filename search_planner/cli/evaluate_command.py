@@ -1,0 +1,42 @@
+"""``search-planner evaluate``: the Monte Carlo study of the planning methods (docs/evaluation.md)."""
+
+from __future__ import annotations
+
+import argparse
+import time
+from pathlib import Path
+
+from search_planner.cli.common import add_command, at_least, emit
+from search_planner.model.scenario import load_scenario
+
+
+def run(args: argparse.Namespace) -> None:
+    from search_planner.evaluation.monte_carlo import Evaluation
+    from search_planner.evaluation.progress import ProgressBar
+    from search_planner.evaluation.report import format_evaluation
+
+    at_least(args.trials, 1, "--trials")
+    at_least(args.jobs, 1, "--jobs")
+    at_least(args.seed, 0, "--seed")
+    start = time.perf_counter()
+    scenario = load_scenario(args.scenario)
+    evaluation = Evaluation(scenario, args.mode)
+    progress = None if args.json or not ProgressBar.wanted() else ProgressBar(f"evaluate {args.mode}")
+    result = evaluation.run(args.trials, args.seed, jobs=args.jobs, progress=progress)
+    written = []
+    if args.figures:
+        from search_planner.evaluation.figures import evaluation_figures
+
+        written = evaluation_figures(scenario, evaluation.paths, result, Path(args.figures))
+    result.seconds = time.perf_counter() - start
+    emit(args, result.to_json(), lambda: format_evaluation(scenario, result, written))
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    evaluate = add_command(sub, "evaluate", "Monte Carlo study of the planning methods (paper §VII)", run)
+    evaluate.add_argument("--mode", choices=("separate", "combined"), required=True,
+                          help="separate: characterization vehicle then search vehicle; combined: one vehicle")
+    evaluate.add_argument("--trials", type=int, required=True, help="number of Monte Carlo trials")
+    evaluate.add_argument("--seed", type=int, default=0, help="seed of the trials (default 0)")
+    evaluate.add_argument("--jobs", type=int, default=1, help="worker processes (results do not depend on it)")
+    evaluate.add_argument("--figures", metavar="DIR", help="write the paths, histograms and belief maps as PNGs")
