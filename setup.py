@@ -13,8 +13,11 @@ INSTALL_REQUIRES = [
     "matplotlib>=3.6,<4",
     "rosbags>=0.11,<0.12",
 ]
+# "cluster": running studies on a Dask cluster (docs/cluster.md); the tests start a real one.
+CLUSTER = ["dask[distributed]>=2024.1,<2028"]
 EXTRAS = {
-    "test": ["pytest>=7.4,<9", "hypothesis>=6.80,<7", "ruff>=0.4", "colcon-common-extensions>=0.3"],
+    "cluster": CLUSTER,
+    "test": ["pytest>=7.4,<9", "hypothesis>=6.80,<7", "ruff>=0.4", "colcon-common-extensions>=0.3", *CLUSTER],
     "bench": ["scipy>=1.10,<2"],
 }
 

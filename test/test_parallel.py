@@ -1,0 +1,80 @@
+"""search_planner.parallel.map_chunks in this process and on local processes (docs/cluster.md);
+the Dask backend against a real cluster is in test_dask_cluster.py."""
+
+import math
+import socket
+import sys
+
+import numpy as np
+import pytest
+
+from search_planner import parallel
+from search_planner.parallel import ClusterError, map_chunks
+
+
+def seeded_sum(chunk: tuple[int, int]) -> float:
+    """A chunk's result that depends only on the chunk (its seed travels inside it)."""
+    seed, size = chunk
+    return float(np.random.default_rng(seed).standard_normal(size).sum())
+
+
+def fail_on_three(x: int) -> int:
+    if x == 3:
+        raise ValueError("chunk 3 is bad")
+    return x
+
+
+def _free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+CHUNKS = [(seed, 50 + 7 * seed) for seed in range(9)]
+
+
+def test_in_process_results_in_chunk_order_with_progress():
+    calls = []
+    assert map_chunks(math.factorial, [5, 0, 3, 10], progress=lambda d, n: calls.append((d, n))) == [
+        120, 1, 6, 3628800]
+    assert calls == [(1, 4), (2, 4), (3, 4), (4, 4)]
+    assert map_chunks(math.factorial, []) == []
+
+
+@pytest.mark.parametrize("jobs", [2, 3])
+def test_processes_give_the_in_process_results(jobs):
+    expected = [float(np.random.default_rng(s).standard_normal(n).sum()) for s, n in CHUNKS]
+    calls = []
+    got = map_chunks(seeded_sum, CHUNKS, jobs=jobs, progress=lambda d, n: calls.append((d, n)))
+    assert got == expected  # bit for bit, in chunk order
+    assert calls == [(d, len(CHUNKS)) for d in range(1, len(CHUNKS) + 1)]
+
+
+def test_more_jobs_than_chunks_and_a_single_chunk():
+    assert map_chunks(math.factorial, [4, 6], jobs=8) == [24, 720]
+    assert map_chunks(math.factorial, [7], jobs=2) == [5040]
+
+
+@pytest.mark.parametrize("jobs", [1, 2])
+def test_a_failing_chunk_raises_its_error(jobs):
+    with pytest.raises(ValueError, match="chunk 3 is bad"):
+        map_chunks(fail_on_three, range(6), jobs=jobs)
+
+
+def test_jobs_must_be_positive():
+    with pytest.raises(ValueError, match="jobs = 0"):
+        map_chunks(math.factorial, [1], jobs=0)
+
+
+def test_no_scheduler_at_the_address_is_a_cluster_error(monkeypatch):
+    pytest.importorskip("distributed")
+    monkeypatch.setattr(parallel, "CONNECT_TIMEOUT_S", 1.0)
+    address = f"tcp://127.0.0.1:{_free_port()}"
+    with pytest.raises(ClusterError, match="cannot connect"):
+        map_chunks(math.factorial, [1, 2], scheduler=address)
+
+
+def test_without_distributed_a_cluster_error_says_what_to_install(monkeypatch):
+    monkeypatch.setitem(sys.modules, "distributed", None)  # import distributed -> ImportError
+    with pytest.raises(ClusterError, match=r"search_planner\[cluster\]"):
+        map_chunks(math.factorial, [1], scheduler="tcp://127.0.0.1:1")
