@@ -27,6 +27,7 @@ R = TypeVar("R")
 START_METHOD = "spawn"
 RETRIES = 2
 CONNECT_TIMEOUT_S = 10.0
+WORKER_WAIT_S = 60.0
 
 
 class ClusterError(RuntimeError):
@@ -78,25 +79,40 @@ def _distributed() -> Any:
 
 def connect(scheduler: str) -> Any:
     """A ``distributed.Client`` of the scheduler at ``scheduler`` (a :class:`ClusterError` if none)."""
-    Client = _distributed().Client  # noqa: N806 (a class)
+    distributed = _distributed()
+    from distributed.comm.addressing import parse_address, parse_host_port
+
     try:
-        return Client(scheduler, timeout=CONNECT_TIMEOUT_S, set_as_default=False)
+        protocol, location = parse_address(scheduler)
+        if protocol in ("tcp", "tls"):
+            parse_host_port(location)
+    except ValueError as exc:
+        raise ClusterError(f"scheduler = {scheduler!r}: not a Dask address like tcp://host:8786 ({exc})") from None
+    try:
+        return distributed.Client(scheduler, timeout=CONNECT_TIMEOUT_S, set_as_default=False)
     except (OSError, TimeoutError, ValueError, TypeError) as exc:
         raise ClusterError(f"scheduler = {scheduler!r}: cannot connect to a Dask scheduler: {exc}") from None
 
 
 def _on_cluster(func: Callable[[T], R], chunks: list[T], scheduler: str,
                 progress: Callable[[int, int], None] | None) -> list[R]:
-    completed = _distributed().as_completed
+    distributed = _distributed()
     results: list[Any] = [None] * len(chunks)
     with connect(scheduler) as client:
+        try:
+            client.wait_for_workers(1, timeout=WORKER_WAIT_S)
+        except TimeoutError:
+            raise ClusterError(f"scheduler = {scheduler!r}: no worker joined within {WORKER_WAIT_S:g} s") from None
         run = uuid.uuid4().hex[:8]
         name = getattr(func, "__name__", "chunk")
         futures = client.map(func, chunks, key=[f"{name}-{run}-{i}" for i in range(len(chunks))],
                              retries=RETRIES, pure=False)
         index = {future.key: i for i, future in enumerate(futures)}
-        for done, future in enumerate(completed(futures, loop=client.loop), start=1):
-            results[index[future.key]] = future.result()
-            if progress:
-                progress(done, len(chunks))
+        try:
+            for done, future in enumerate(distributed.as_completed(futures, loop=client.loop), start=1):
+                results[index[future.key]] = future.result()
+                if progress:
+                    progress(done, len(chunks))
+        except distributed.KilledWorker as exc:
+            raise ClusterError(f"scheduler = {scheduler!r}: a chunk's workers kept dying: {exc}") from None
     return results

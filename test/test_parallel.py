@@ -3,6 +3,7 @@ the Dask backend against a real cluster is in test_dask_cluster.py."""
 
 import math
 import socket
+import subprocess
 import sys
 
 import numpy as np
@@ -78,3 +79,12 @@ def test_without_distributed_a_cluster_error_says_what_to_install(monkeypatch):
     monkeypatch.setitem(sys.modules, "distributed", None)  # import distributed -> ImportError
     with pytest.raises(ClusterError, match=r"search_planner\[cluster\]"):
         map_chunks(math.factorial, [1], scheduler="tcp://127.0.0.1:1")
+
+
+@pytest.mark.parametrize("address", ["bogus::", "tcp://host-without-port"])
+def test_evaluate_with_a_malformed_scheduler_address_exits_2(address):
+    run = subprocess.run([sys.executable, "-m", "search_planner", "evaluate", "small", "--mode", "combined",
+                          "--trials", "5", "--scheduler", address], capture_output=True, text=True, timeout=60)
+    assert run.returncode == 2, run.stderr
+    assert run.stderr.count("\n") == 1 and f"scheduler = {address!r}" in run.stderr
+    assert "Traceback" not in run.stderr

@@ -6,7 +6,7 @@ import argparse
 import time
 from pathlib import Path
 
-from search_planner.cli.common import add_command, at_least, emit
+from search_planner.cli.common import UsageError, add_command, at_least, emit
 from search_planner.model.scenario import load_scenario
 
 
@@ -14,6 +14,7 @@ def run(args: argparse.Namespace) -> None:
     from search_planner.evaluation.monte_carlo import Evaluation
     from search_planner.evaluation.progress import ProgressBar
     from search_planner.evaluation.report import format_evaluation
+    from search_planner.parallel import ClusterError
 
     at_least(args.trials, 1, "--trials")
     at_least(args.jobs, 1, "--jobs")
@@ -22,7 +23,10 @@ def run(args: argparse.Namespace) -> None:
     scenario = load_scenario(args.scenario)
     evaluation = Evaluation(scenario, args.mode)
     progress = None if args.json or not ProgressBar.wanted() else ProgressBar(f"evaluate {args.mode}")
-    result = evaluation.run(args.trials, args.seed, jobs=args.jobs, progress=progress)
+    try:
+        result = evaluation.run(args.trials, args.seed, jobs=args.jobs, progress=progress, scheduler=args.scheduler)
+    except ClusterError as exc:
+        raise UsageError(str(exc)) from None
     written = []
     if args.figures:
         from search_planner.evaluation.figures import evaluation_figures
@@ -39,4 +43,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     evaluate.add_argument("--trials", type=int, required=True, help="number of Monte Carlo trials")
     evaluate.add_argument("--seed", type=int, default=0, help="seed of the trials (default 0)")
     evaluate.add_argument("--jobs", type=int, default=1, help="worker processes (results do not depend on it)")
+    evaluate.add_argument("--scheduler", metavar="ADDRESS",
+                          help="run the trials on the Dask cluster at ADDRESS, e.g. tcp://10.0.0.5:8786 "
+                               "(docs/cluster.md; results as with --jobs 1)")
     evaluate.add_argument("--figures", metavar="DIR", help="write the paths, histograms and belief maps as PNGs")

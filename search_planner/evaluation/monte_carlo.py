@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable
-from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -22,6 +21,7 @@ from search_planner.model.accuracy import estimated_accuracy_combined
 from search_planner.model.cell_evidence import CellEvidence
 from search_planner.model.posterior import mixture_object_posterior
 from search_planner.model.scenario import Scenario
+from search_planner.parallel import map_chunks
 from search_planner.planning.planner import Planner, PlanResult
 
 MODES = {"separate": ("proposed", "entropy", "none"), "combined": ("proposed", "entropy", "lawnmower", "no-env")}
@@ -159,28 +159,16 @@ class Evaluation:
     # ------------------------------------------------------------------ many trials
 
     def run(self, trials: int, seed: int, jobs: int = 1,
-            progress: Callable[[int, int], None] | None = None) -> EvaluationResult:
-        """``trials`` trials on ``jobs`` processes; identical results for any ``jobs``."""
+            progress: Callable[[int, int], None] | None = None, scheduler: str | None = None) -> EvaluationResult:
+        """``trials`` trials on ``jobs`` local processes or the Dask cluster at ``scheduler``
+        (docs/cluster.md); identical results for any backend and worker count."""
         start_time = time.perf_counter()
         methods = MODES[self.mode]
         table = np.empty((len(methods), trials, 2))
-        ranges = [(a, min(a + CHUNK, trials)) for a in range(0, trials, CHUNK)]
-        done = 0
-        if jobs <= 1 or len(ranges) <= 1:
-            for a, b in ranges:
-                table[:, a:b] = self.run_range(a, b, seed)[1]
-                done += b - a
-                if progress:
-                    progress(done, trials)
-        else:
-            with ProcessPoolExecutor(max_workers=jobs) as pool:
-                futures = {pool.submit(self.run_range, a, b, seed): b - a for a, b in ranges}
-                for future in as_completed(futures):
-                    a, block = future.result()
-                    table[:, a : a + block.shape[1]] = block
-                    done += futures[future]
-                    if progress:
-                        progress(done, trials)
+        chunks = [(self, a, min(a + CHUNK, trials), seed) for a in range(0, trials, CHUNK)]
+        report = None if progress is None else lambda done, total: progress(min(done * CHUNK, trials), trials)
+        for a, block in map_chunks(_run_chunk, chunks, jobs=jobs, scheduler=scheduler, progress=report):
+            table[:, a : a + block.shape[1]] = block
         _, records = self.trial(0, seed, keep=True) if trials else ({}, {})
         return EvaluationResult(
             mode=self.mode, trials=trials, seed=seed,
@@ -188,3 +176,9 @@ class Evaluation:
             performance={m: table[i, :, 1] for i, m in enumerate(methods)},
             seconds=time.perf_counter() - start_time, records=records,
         )
+
+
+def _run_chunk(chunk: tuple[Evaluation, int, int, int]) -> tuple[int, np.ndarray]:
+    """One chunk of trials (a module-level function, so any backend can ship it)."""
+    evaluation, start, stop, seed = chunk
+    return evaluation.run_range(start, stop, seed)
