@@ -109,7 +109,7 @@ def write_page(out: Path, trials: int, seed: int, jobs: int) -> Path:
         "",
         f"- **Combined, proposed error reduction**: {s_comb['proposed']['error_reduction']:.0%} here against 85 % "
         f"in the paper, and below entropy ({s_comb['entropy']['error_reduction']:.0%}) and lawnmower "
-        f"({s_comb['lawnmower']['error_reduction']:.0%}). The error is docs/evaluation.md "
+        f"({s_comb['lawnmower']['error_reduction']:.0%}). The error is the "
         "`|Σ log â − Σ log a|` over the searched cells. It is zero in a trial only if `δ*_W` picks the "
         "true environment in every searched cell. With one environment measurement per cell and "
         "sensor accuracies 0.90–0.94, "
