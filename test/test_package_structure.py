@@ -131,3 +131,19 @@ def test_nothing_points_outside_the_repository(pattern):
     done = subprocess.run(["git", "grep", "-n", "-E", pattern, "--", ".", ":!*.png"], cwd=ROOT,
                           capture_output=True, text=True)
     assert done.stdout == "", done.stdout
+
+
+def test_public_names_are_re_exported():
+    import search_planner
+    from search_planner.evaluation.monte_carlo import Evaluation
+    from search_planner.model.scenario import load_scenario
+    from search_planner.planning.planner import Planner
+
+    assert search_planner.Planner is Planner
+    assert search_planner.load_scenario is load_scenario
+    assert search_planner.Evaluation is Evaluation
+    assert sorted(search_planner.__all__) == search_planner.__all__
+    for name in search_planner.__all__:
+        assert getattr(search_planner, name) is not None
+    with pytest.raises(AttributeError):
+        search_planner.no_such_name  # noqa: B018
