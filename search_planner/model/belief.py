@@ -111,8 +111,10 @@ class BeliefState:
             raise
         if kind == SEARCH:
             self.evidence.log_lik_z[cell] += self._search_log_likelihood(v)
+            self.evidence.search_visits[cell] += 1
         else:
             self.evidence.log_lik_y[cell] += self._log_lik_y[v]
+            self.evidence.environment_visits[cell] += 1
         self.counters.applied += 1
 
     def reset(self) -> None:

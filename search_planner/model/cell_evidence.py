@@ -6,7 +6,7 @@ Monte Carlo evaluation and bag replay all fold measurements into one :class:`Cel
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -22,10 +22,21 @@ from search_planner.model.scenario import Scenario
 @dataclass
 class CellEvidence:
     """Per-cell log-likelihoods of all measurements so far: ``log P(z^k | x, w)`` ``[K, m, X]``
-    and ``log P(y^k | w)`` ``[K, m]``. Order-free and exact, so beliefs can be rebuilt from them."""
+    and ``log P(y^k | w)`` ``[K, m]``. Order-free and exact, so beliefs can be rebuilt from them.
+    ``search_visits`` / ``environment_visits`` ``[K]`` count the measurements (``|Z_i|``, ``|Y_i|``:
+    the past visits a re-plan's visit caps count, docs/replanning.md); zeros when not given."""
 
     log_lik_z: np.ndarray
     log_lik_y: np.ndarray
+    search_visits: np.ndarray = field(default=None)  # type: ignore[assignment]
+    environment_visits: np.ndarray = field(default=None)  # type: ignore[assignment]
+
+    def __post_init__(self) -> None:
+        k = self.log_lik_y.shape[0]
+        if self.search_visits is None:
+            self.search_visits = np.zeros(k, dtype=np.int64)
+        if self.environment_visits is None:
+            self.environment_visits = np.zeros(k, dtype=np.int64)
 
     @classmethod
     def empty(cls, scenario: Scenario) -> CellEvidence:
@@ -36,14 +47,32 @@ class CellEvidence:
         lik = search_likelihood(np.asarray(z), scenario.detection, scenario.false_alarm, scenario.max_count)
         with np.errstate(divide="ignore"):
             np.add.at(self.log_lik_z, np.asarray(cells), np.log(lik).transpose(2, 0, 1))
+        np.add.at(self.search_visits, np.asarray(cells), 1)
 
     def add_environment(self, scenario: Scenario, cells: np.ndarray, y: np.ndarray) -> None:
         with np.errstate(divide="ignore"):
             np.add.at(self.log_lik_y, np.asarray(cells), np.log(scenario.env_sensor[np.asarray(y)]))
+        np.add.at(self.environment_visits, np.asarray(cells), 1)
+
+    def copy(self) -> CellEvidence:
+        return CellEvidence(self.log_lik_z.copy(), self.log_lik_y.copy(), self.search_visits.copy(),
+                            self.environment_visits.copy())
+
+    def search_only(self) -> CellEvidence:
+        """The same search evidence without the environment measurements (the ``no-env`` planner's view)."""
+        return CellEvidence(self.log_lik_z, np.zeros_like(self.log_lik_y), self.search_visits,
+                            np.zeros_like(self.environment_visits))
 
     def environment_belief(self, scenario: Scenario) -> np.ndarray:
         """``P(E | y^k)`` ``[K, m]`` (eq. updated_environment)."""
         return environment_posterior(self.log_lik_y, scenario.env_prior)[0]
+
+    def environment_belief_on(self, prior: np.ndarray) -> np.ndarray:
+        """``P(E | y^k)`` ``[K, m]`` from the prior ``prior`` ``[K, m]``; cells without environment
+        evidence keep ``prior`` exactly."""
+        prior = np.asarray(prior, dtype=float)
+        informed = np.any(self.log_lik_y != 0.0, axis=1)
+        return np.where(informed[:, None], environment_posterior(self.log_lik_y, prior)[0], prior)
 
     def object_posteriors(self, scenario: Scenario) -> tuple[np.ndarray, np.ndarray]:
         """``P(x | z^k, w_j)`` ``[K, m, X]`` and ``P(z^k | w_j)`` ``[K, m]`` (eq. updated_search)."""

@@ -2,14 +2,23 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 from functools import cached_property
 
 import numpy as np
 
 from search_planner.model.accuracy import accuracy_given_environment, anticipated_accuracy, combined_accuracy
+from search_planner.model.cell_evidence import CellEvidence
 from search_planner.model.entropy import environment_entropy_gain, object_entropy_gain
 from search_planner.model.environment_loss import bayes_environment_estimate, uncertainty_reduction
+from search_planner.model.evidence_values import (
+    EvidenceGroups,
+    conditioned_anticipated_accuracy,
+    conditioned_combined_accuracy,
+    conditioned_environment_entropy_gain,
+    conditioned_object_entropy_gain,
+)
 from search_planner.model.likelihood import class_likelihood, search_likelihood, truncation_point
 from search_planner.model.scenario import Scenario
 
@@ -76,3 +85,40 @@ class SensorModel:
         """``J^X(k)`` per cell ``[K]``."""
         s = self.scenario
         return object_entropy_gain(env_belief, self.class_lik, s.object_prior, s.env_sensor, k)
+
+    # ------------------------------------------------------------ conditioned on evidence
+    # docs/replanning.md §Values: the same tables for a mission in flight. Cells without evidence
+    # keep today's values exactly; the others are computed once per distinct evidence state.
+
+    def evidence_groups(self, evidence: CellEvidence, env_belief: np.ndarray) -> EvidenceGroups:
+        """The distinct evidence states of the cells, ``env_belief`` ``[K, m]`` as the prior ``p(i)``."""
+        return EvidenceGroups.build(evidence, env_belief, self.scenario.object_prior)
+
+    @staticmethod
+    def _merge(groups: EvidenceGroups, general: np.ndarray, today: Callable[[], np.ndarray]) -> np.ndarray:
+        out = groups.expand(general)
+        if groups.empty.any():
+            out[groups.empty] = today()[groups.empty]
+        return out
+
+    def anticipated_accuracy_given(self, groups: EvidenceGroups, env_belief: np.ndarray) -> np.ndarray:
+        """``A_i(k | Z, Y)`` ``[K, k_max+1]``."""
+        general = conditioned_anticipated_accuracy(groups, self.class_lik, self.k_max)
+        return self._merge(groups, general, lambda: self.anticipated_accuracy(env_belief))
+
+    def combined_accuracy_given(self, groups: EvidenceGroups, env_belief: np.ndarray, k_max: int) -> np.ndarray:
+        """``C_i(k | Z, Y)`` ``[K, k_max+1]``."""
+        s = self.scenario
+        general = conditioned_combined_accuracy(groups, self.class_lik, s.env_sensor, k_max, s.over, s.under)
+        return self._merge(groups, general, lambda: self.combined_accuracy(env_belief, k_max))
+
+    def object_entropy_gain_given(self, groups: EvidenceGroups, env_belief: np.ndarray, k: int) -> np.ndarray:
+        """``J^X(k | Z, Y)`` per cell ``[K]``."""
+        s = self.scenario
+        general = conditioned_object_entropy_gain(groups, self.class_lik, s.object_prior, s.env_sensor, k)
+        return self._merge(groups, general, lambda: self.object_entropy_gain(env_belief, k))
+
+    def environment_entropy_gain_given(self, groups: EvidenceGroups, env_belief: np.ndarray, k: int) -> np.ndarray:
+        """``J^E(k | Y)`` per cell ``[K]`` (expectation over ``P(y^k | Z, Y)``)."""
+        general = conditioned_environment_entropy_gain(groups, self.scenario.env_sensor, k)
+        return self._merge(groups, general, lambda: self.environment_entropy_gain(env_belief, k))

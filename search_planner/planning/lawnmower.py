@@ -6,7 +6,12 @@ order again while ``max_visits`` allows; the last pass is partial where the budg
 
 from __future__ import annotations
 
-from search_planner.planning.lanes import LanePlan, LanesModel, Pass
+from typing import TYPE_CHECKING
+
+from search_planner.planning.lanes import LanePlan, LanesModel, Pass, PlanError
+
+if TYPE_CHECKING:
+    from search_planner.planning.lanes import LaneState
 
 
 def lawnmower_plan(model: LanesModel) -> LanePlan:
@@ -23,3 +28,28 @@ def lawnmower_plan(model: LanesModel) -> LanePlan:
                 return partial
         break
     return LanePlan(passes)
+
+
+def lawnmower_rest(mission: LanesModel, continuation: LanesModel, state: LaneState) -> LanePlan:
+    """The rest of ``mission``'s lawnmower path from ``state`` as a plan of ``continuation``
+    (docs/replanning.md: the lawnmower is not re-planned); :class:`PlanError` if ``state`` is off it."""
+    from search_planner.planning.flight_state import describe, same_position, state_on_path
+
+    full = lawnmower_plan(mission)
+    total = mission.cost(full)
+    if state.used > total:
+        raise PlanError(f"used = {state.used}: the lawnmower path has only {total} moves")
+    on_path = state_on_path(mission, full, state.used)
+    if not same_position(on_path, state):
+        raise PlanError(f"position: the state ({describe(state)}) is not on the lawnmower path, "
+                        f"which is at {describe(on_path)}")
+    rest = mission.positions(full)[state.used:]
+    for first in range(len(full.passes) + 1):
+        for lead in range(mission.cols + 1):
+            candidate = LanePlan(full.passes[first:], lead)
+            try:
+                if continuation.positions(candidate) == rest:
+                    return candidate
+            except PlanError:
+                continue
+    raise PlanError(f"position: no continuation from ({describe(state)}) follows the lawnmower path")

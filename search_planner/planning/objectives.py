@@ -1,32 +1,53 @@
 """Per-cell value tables ``g[i, k]`` of the planning objectives of docs/planning.md §Objectives.
 
 Each objective is a sum over cells of a function of the cell's visit count, so one optimiser
-serves them all: it maximises ``sum_i g[i, k_i]``.
+serves them all: it maximises ``sum_i g[i, k_i]``. With ``evidence`` (a mission in flight,
+docs/replanning.md §Values) the tables are conditioned on every measurement so far and ``k``
+counts the further visits; ``evidence=None`` gives the mission-start tables.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
+from search_planner.model.cell_evidence import CellEvidence
 from search_planner.model.sensor_model import SensorModel
 
 LOG_FLOOR = 1e-300
 
 
-def search_values(model: SensorModel, env_belief: np.ndarray, max_visits: int) -> np.ndarray:
-    """``log A_i(k)`` (eq. pathutility), ``k = 0..max_visits``."""
-    return np.log(np.maximum(model.anticipated_accuracy(env_belief)[:, : max_visits + 1], LOG_FLOOR))
+def search_values(model: SensorModel, env_belief: np.ndarray, max_visits: int,
+                  evidence: CellEvidence | None = None) -> np.ndarray:
+    """``log A_i(k)`` (eq. pathutility), or ``log A_i(k | Z, Y)``, ``k = 0..max_visits``."""
+    if evidence is None:
+        table = model.anticipated_accuracy(env_belief)
+    else:
+        table = model.anticipated_accuracy_given(model.evidence_groups(evidence, env_belief), env_belief)
+    return np.log(np.maximum(table[:, : max_visits + 1], LOG_FLOOR))
 
 
-def combined_values(model: SensorModel, env_belief: np.ndarray, max_visits: int) -> np.ndarray:
-    """``log C_i(k)`` (eq. expUtilPathCompound)."""
-    return np.log(np.maximum(model.combined_accuracy(env_belief, max_visits), LOG_FLOOR))
+def combined_values(model: SensorModel, env_belief: np.ndarray, max_visits: int,
+                    evidence: CellEvidence | None = None) -> np.ndarray:
+    """``log C_i(k)`` (eq. expUtilPathCompound), or ``log C_i(k | Z, Y)``."""
+    if evidence is None:
+        table = model.combined_accuracy(env_belief, max_visits)
+    else:
+        table = model.combined_accuracy_given(model.evidence_groups(evidence, env_belief), env_belief, max_visits)
+    return np.log(np.maximum(table, LOG_FLOOR))
 
 
-def combined_entropy_values(model: SensorModel, env_belief: np.ndarray, max_visits: int, beta: float) -> np.ndarray:
-    """``J^X_i(k) + beta J^E_i(k)`` (paper §VII, the entropy baseline of the combined vehicle)."""
-    columns = [model.object_entropy_gain(env_belief, k) + beta * model.environment_entropy_gain(env_belief, k)
-               for k in range(max_visits + 1)]
+def combined_entropy_values(model: SensorModel, env_belief: np.ndarray, max_visits: int, beta: float,
+                            evidence: CellEvidence | None = None) -> np.ndarray:
+    """``J^X_i(k) + beta J^E_i(k)`` (paper §VII, the entropy baseline of the combined vehicle), or
+    ``J^X(k | Z, Y) + beta J^E(k | Y)``."""
+    if evidence is None:
+        columns = [model.object_entropy_gain(env_belief, k) + beta * model.environment_entropy_gain(env_belief, k)
+                   for k in range(max_visits + 1)]
+    else:
+        groups = model.evidence_groups(evidence, env_belief)
+        columns = [model.object_entropy_gain_given(groups, env_belief, k)
+                   + beta * model.environment_entropy_gain_given(groups, env_belief, k)
+                   for k in range(max_visits + 1)]
     return np.stack(columns, axis=1)
 
 

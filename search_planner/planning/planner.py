@@ -3,11 +3,12 @@
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass
-from typing import Any
+from dataclasses import dataclass, replace
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from search_planner.model.cell_evidence import CellEvidence
 from search_planner.model.scenario import Scenario
 from search_planner.model.sensor_model import SensorModel
 from search_planner.planning.base import plan_value
@@ -17,9 +18,13 @@ from search_planner.planning.characterization_gain import (
     measured_probability_sampled,
     measurement_predictive,
 )
-from search_planner.planning.lanes import LanePlan, LanesModel
-from search_planner.planning.lawnmower import lawnmower_plan
+from search_planner.planning.flight_state import past_visits, state_on_path
+from search_planner.planning.lanes import LanesModel
+from search_planner.planning.lawnmower import lawnmower_plan, lawnmower_rest
 from search_planner.planning.objectives import combined_entropy_values, combined_values, once_values, search_values
+
+if TYPE_CHECKING:
+    from search_planner.planning.lanes import LanePlan, LaneState
 
 VEHICLES = ("search", "characterization", "combined")
 METHODS = ("proposed", "entropy", "lawnmower", "no-env")
@@ -84,7 +89,10 @@ class Planner:
 
     def characterization_gain(self, env_belief: np.ndarray, exact: bool = False,
                               seed: int | None = None) -> np.ndarray:
-        """``G_i`` on ``env_belief``: exact ``Pbar`` if asked or ``characterization_trials = 0``."""
+        """``G_i`` on ``env_belief``: exact ``Pbar`` if asked or ``characterization_trials = 0``.
+
+        In flight ``env_belief`` is ``P(.|Y)``; ``Pbar`` still plans a fresh search mission
+        (docs/replanning.md §Values)."""
         s = self.scenario
         search = self.lanes("search")
         values = search_values(self.model, env_belief, search.max_visits).reshape(s.rows, s.cols, -1)
@@ -98,39 +106,64 @@ class Planner:
         return characterization_gain(p_y, self.model.uncertainty_reduction(env_belief), pbar, s.unsearched_weight)
 
     def cell_values(self, vehicle: str, method: str, env_belief: np.ndarray, exact: bool = False,
-                    seed: int | None = None) -> np.ndarray:
-        """The per-cell value table ``g[i, k]`` that ``vehicle``/``method`` maximises."""
+                    seed: int | None = None, evidence: CellEvidence | None = None) -> np.ndarray:
+        """The per-cell value table ``g[i, k]`` that ``vehicle``/``method`` maximises; with
+        ``evidence``, conditioned on it (``k`` = further visits, ``env_belief`` = the prior it updates)."""
         if method not in METHODS_OF.get(vehicle, ()):
             raise MethodError(f"method {method!r} is not defined for the {vehicle!r} vehicle "
                               f"(choose from {', '.join(METHODS_OF.get(vehicle, METHODS))})")
         max_visits = self.scenario.mission(vehicle).max_visits
-        if method == "no-env" or vehicle == "search":
-            return search_values(self.model, self.scenario.env_prior if method == "no-env" else env_belief,
-                                 max_visits)
+        if method == "no-env":
+            return search_values(self.model, self.scenario.env_prior, max_visits,
+                                 None if evidence is None else evidence.search_only())
+        if vehicle == "search":
+            return search_values(self.model, env_belief, max_visits, evidence)
         if vehicle == "combined":
             if method == "entropy":
-                return combined_entropy_values(self.model, env_belief, max_visits, self.scenario.entropy_beta)
-            return combined_values(self.model, env_belief, max_visits)
+                return combined_entropy_values(self.model, env_belief, max_visits, self.scenario.entropy_beta,
+                                               evidence)
+            return combined_values(self.model, env_belief, max_visits, evidence)
+        belief = env_belief if evidence is None else evidence.environment_belief_on(env_belief)
         if method == "entropy":
-            return once_values(self.model.environment_entropy_gain(env_belief), max_visits)
-        return once_values(self.characterization_gain(env_belief, exact, seed), max_visits)
+            return once_values(self.model.environment_entropy_gain(belief), max_visits)
+        return once_values(self.characterization_gain(belief, exact, seed), max_visits)
 
     def plan(self, vehicle: str, method: str = "proposed", env_belief: np.ndarray | None = None,
-             exact: bool = False, seed: int | None = None) -> PlanResult:
+             exact: bool = False, seed: int | None = None, state: LaneState | None = None,
+             evidence: CellEvidence | None = None) -> PlanResult:
         """Plan ``vehicle``'s mission with ``method`` on ``env_belief`` (default: the prior);
-        ``seed`` seeds the sampled characterization gain (default: the scenario's)."""
+        ``seed`` seeds the sampled characterization gain (default: the scenario's).
+
+        In flight (docs/replanning.md): ``state`` is where the vehicle is (the plan is the
+        continuation from there) and ``evidence`` every measurement so far (the values are
+        conditioned on it). A state without ``visits`` takes the vehicle's past visits from
+        ``evidence``. The lawnmower is not re-planned: the rest of its path, if ``state`` is on it.
+        """
         start = time.perf_counter()
+        if vehicle not in METHODS_OF:
+            raise MethodError(f"unknown vehicle {vehicle!r} (choose from {', '.join(VEHICLES)})")
         belief = self.scenario.env_prior if env_belief is None else np.asarray(env_belief, dtype=float)
         lanes = self.lanes(vehicle)
+        if state is not None:
+            if state.visits is None and evidence is not None:
+                state = replace(state, visits=past_visits(evidence, vehicle, lanes))
+            lanes = lanes.continuation(state)
         shape = (self.scenario.rows, self.scenario.cols, lanes.max_visits + 1)
         if method == "lawnmower":
-            if vehicle not in METHODS_OF:
-                raise MethodError(f"unknown vehicle {vehicle!r} (choose from {', '.join(VEHICLES)})")
-            plan = lawnmower_plan(lanes)
-            values = self.cell_values(vehicle, "proposed", belief, exact, seed).reshape(shape)
+            plan = lawnmower_plan(lanes) if state is None else lawnmower_rest(self.lanes(vehicle), lanes, state)
+            values = self.cell_values(vehicle, "proposed", belief, exact, seed, evidence).reshape(shape)
             objective, optimal = plan_value(lanes, values, plan), False
         else:
-            values = self.cell_values(vehicle, method, belief, exact, seed).reshape(shape)
+            values = self.cell_values(vehicle, method, belief, exact, seed, evidence).reshape(shape)
             solution = lanes.optimise(values)
             plan, objective, optimal = solution.plan, solution.value, solution.optimal
         return PlanResult(vehicle, method, lanes, plan, objective, optimal, time.perf_counter() - start)
+
+    def state_on_path(self, result: PlanResult, moves_flown: int,
+                      evidence: CellEvidence | None = None) -> LaneState:
+        """The vehicle's state after flying the first ``moves_flown`` moves of ``result``'s path.
+
+        ``visits`` = the vehicle's past visits from ``evidence`` when given, else the path's
+        state visits plus the cells measured on the flown part."""
+        return state_on_path(result.lanes, result.plan, moves_flown,
+                             None if evidence is None else past_visits(evidence, result.vehicle, result.lanes))
