@@ -12,6 +12,7 @@ INSTALL_REQUIRES = [
     "pyyaml>=6.0,<7",
     "matplotlib>=3.6,<4",
     "rosbags>=0.11,<0.12",
+    "pydantic>=2,<3",
 ]
 EXTRAS = {
     "test": ["pytest>=7.4,<9", "hypothesis>=6.80,<7", "ruff>=0.4", "colcon-common-extensions>=0.3"],
