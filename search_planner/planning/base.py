@@ -28,9 +28,14 @@ class Pass:
 
 @dataclass(frozen=True)
 class LanePlan:
-    """A sequence of passes; every pass but the last is full."""
+    """A sequence of passes; every pass but the last is full.
+
+    ``lead`` is for continuations from an in-grid state only: the cells measured first, going on
+    along the pass the vehicle is on (docs/replanning.md, "Continuations").
+    """
 
     passes: tuple[Pass, ...] = ()
+    lead: int = 0
 
 
 class MotionModel(Protocol):

@@ -1,4 +1,8 @@
-"""Exhaustive enumeration of lane plans: the reference the optimiser is tested and benchmarked against."""
+"""Exhaustive enumeration of lane plans: the reference the optimiser is tested and benchmarked against.
+
+With a start state the plans are the continuations from it (docs/replanning.md "Continuations"):
+first the cells ahead of an in-grid state (``lead``), then, once its row is finished, passes.
+"""
 
 from __future__ import annotations
 
@@ -15,17 +19,24 @@ if TYPE_CHECKING:
 
 def enumerate_plans(model: LanesModel) -> Iterator[LanePlan]:
     """Every feasible plan of ``model`` (the empty plan first), by depth-first search over passes."""
+    counts = model.past_visits().copy()
     yield LanePlan()
-    yield from _extend(model, (), np.zeros((model.rows, model.cols), dtype=np.int64))
+    left = model.cells_left()
+    for lead, (r, c) in enumerate(model.lead_cells(left), start=1):
+        counts[r, c] += 1
+        if counts[r, c] > model.max_visits or lead > model.remaining:
+            return
+        yield LanePlan((), lead)
+    yield from _extend(model, left, (), counts)
 
 
-def _extend(model: LanesModel, passes: tuple[Pass, ...], counts: np.ndarray) -> Iterator[LanePlan]:
-    side = model.entering_sides(LanePlan((*passes, Pass(0, model.cols))))[-1]
+def _extend(model: LanesModel, lead: int, passes: tuple[Pass, ...], counts: np.ndarray) -> Iterator[LanePlan]:
+    side = model.entering_sides(LanePlan((*passes, Pass(0, model.cols)), lead))[-1]
     for row in range(model.rows):
         cells = model.pass_cells(row, side, model.cols)
         for length in range(1, model.cols + 1):
-            plan = LanePlan((*passes, Pass(row, length)))
-            if model.cost(plan) > model.budget:
+            plan = LanePlan((*passes, Pass(row, length)), lead)
+            if model.cost(plan) > model.remaining:
                 break
             new_counts = counts.copy()
             for r, c in cells[:length]:
@@ -34,7 +45,7 @@ def _extend(model: LanesModel, passes: tuple[Pass, ...], counts: np.ndarray) -> 
                 break
             yield plan
             if length == model.cols:
-                yield from _extend(model, plan.passes, new_counts)
+                yield from _extend(model, lead, plan.passes, new_counts)
 
 
 def best_plan(model: LanesModel, values: np.ndarray) -> tuple[LanePlan, float]:

@@ -14,6 +14,13 @@ rows whose state is ``m_(r-1)``, whether the end row is placed, the parity of th
 (which fixes the side the partial pass enters from) and the cost used, with the exact value.
 ``m_r <= 2 max_visits + 1`` loses nothing (two fewer moves over an edge lower both ends' occupancy
 by one, and an occupancy of ``max_visits`` is all a row can use). The result is proven optimal.
+
+From a start state (docs/replanning.md "Continuations"): past visits cap the further visits of a
+cell (values past the cap become ``-inf``, infeasible); from an outside cell that ended a pass over
+its own row, the walk's first visit of that row cannot host a pass (re-running it needs the U-turn,
+an ordinary walk over an edge and back); from an in-grid cell the optimum is the best of stopping
+within the row after ``p`` cells and finishing the row, stepping out and continuing as from the far
+outside cell.
 """
 
 from __future__ import annotations
@@ -43,10 +50,17 @@ class Solution:
     optimal: bool
 
 
+def _increments(values: np.ndarray) -> np.ndarray:
+    """``values[..., k+1] - values[..., k]``, ``-inf`` where ``k + 1`` is past a cell's cap (not nan)."""
+    with np.errstate(invalid="ignore"):
+        inc = values[..., 1:] - values[..., :-1]
+    return np.where(np.isneginf(values[..., 1:]), NEG, inc)
+
+
 def _prefix_gains(values: np.ndarray) -> np.ndarray:
     """``gain[r, side, n, p]``: value added by a partial pass of ``p`` cells over a row with ``n`` passes."""
     rows, _, k = values.shape
-    inc = values[:, :, 1:] - values[:, :, :-1]  # [R, cols, M]
+    inc = _increments(values)  # [R, cols, M]
     zero = np.zeros((rows, 1, k - 1))
     west = np.concatenate([zero, np.cumsum(inc, axis=1)], axis=1)
     east = np.concatenate([zero, np.cumsum(inc[:, ::-1], axis=1)], axis=1)
@@ -65,10 +79,13 @@ class _LaneDP:
     """The chain DP over rows. ``full[r, n]`` is row ``r``'s value with ``n`` full passes,
     ``gains[r, side, n, p]`` what a partial pass of ``p`` cells adds; a partial pass may end the
     path only on rows where ``partial_rows`` is true, and costs nothing on ``free_partial_row``.
+    With ``no_start_pass`` the walk's first visit of the start row hosts no pass.
     """
 
     def __init__(self, model: LanesModel, full: np.ndarray, gains: np.ndarray,
-                 partial_rows: np.ndarray | None = None, free_partial_row: int | None = None) -> None:
+                 partial_rows: np.ndarray | None = None, free_partial_row: int | None = None,
+                 no_start_pass: bool = False) -> None:
+        self.no_start_pass = no_start_pass
         self.rows, self.cols, self.s = model.rows, model.cols, model.start_row
         self.max_visits = model.max_visits
         self.mmax = 2 * model.max_visits + 1
@@ -116,13 +133,21 @@ class _LaneDP:
             options = []
             for (end_here, pe), ns in groups.items():
                 n = np.array(ns)[:, None]
-                need = 2 * (n + pe) - m_out[None] - is_s - end_here
+                need = self._need(n + pe, m_out[None], is_s, end_here)
                 q = (m_out + is_s + end_here) % 2
                 starts = (m_out >= 1) | bool(is_s and end_here)
                 options.append((end_here, pe, ns, m_out.size, q, np.clip(need, 1, self.mmax + 1),
                                 (q[None] == 0) & (need <= 0) & starts[None]))
             self._option_cache[key] = options
         return self._option_cache[key]
+
+    def _need(self, passes, m_out, is_s: int, end_here: int):
+        """The least ``m_in`` for a row with ``m_out`` to host ``passes``: occupancy ``(m_in + m_out +
+        is_s + end_here) / 2`` of at least ``passes`` (one more on a start row that hosts no pass)."""
+        need = 2 * passes - m_out - is_s - end_here
+        if is_s and self.no_start_pass:
+            need = need + 2 * (np.asarray(passes) > 0)
+        return need
 
     def _sources(self, state: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """``suffix[q, t]``: best over incoming ``m_in >= t`` of parity ``q`` (edge cost charged)."""
@@ -238,7 +263,7 @@ class _LaneDP:
             if end_here and (e != 1 or pe != int(mode != NONE)):
                 continue
             q = (kind + is_s + end_here) % 2
-            need = 2 * (n + pe) - kind - is_s - end_here
+            need = self._need(n + pe, kind, is_s, end_here)
             prev_e, prev_par = (0 if end_here else e), par ^ (n % 2)
             for p in range(1, self.cols + 1) if pe else (0,):
                 row_cost = n * (self.cols + 1) + p
@@ -260,6 +285,7 @@ class _LaneDP:
         end = next(r for r, ch in enumerate(choices) if ch.end_here)
         trail = _euler_trail([ch.m_out for ch in choices[:-1]], self.s, end)
         taken = [False] * len(trail)
+        taken[0] = self.no_start_pass
         events: list[tuple[int, Pass]] = []
         last = len(trail) - 1
         end_choice = choices[end]
@@ -309,13 +335,18 @@ def row_tables(values: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return values.sum(axis=1), _prefix_gains(values)
 
 
-def _check(model: LanesModel, values: np.ndarray) -> np.ndarray:
+def _check_values(model: LanesModel, values: np.ndarray) -> np.ndarray:
     values = np.asarray(values, dtype=float)
     expected = (model.rows, model.cols, model.max_visits + 1)
     if values.shape != expected:
         raise ValueError(f"values has shape {values.shape}, expected {expected}")
     if not np.all(np.isfinite(values)):
         raise ValueError("values must be finite")
+    return values
+
+
+def _check(model: LanesModel, values: np.ndarray) -> np.ndarray:
+    values = _check_values(model, values)
     if model.budget < 1:
         raise PlanError(f"budget {model.budget} is too small to measure any cell (one cell needs 1 move)")
     return values
@@ -327,16 +358,74 @@ def optimise_lanes(model: LanesModel, values: np.ndarray) -> Solution:
     ``values`` has shape ``[rows, cols, max_visits + 1]``. Raises :class:`PlanError` when the
     budget cannot measure a single cell.
     """
+    if model.state is not None:
+        return _optimise_continuation(model, _check_values(model, values))
     values = _check(model, values)
     if model.rows == 1:
         plan, value = best_plan(model, values)
         return Solution(plan, value, True)
     solution = _LaneDP(model, *row_tables(values)).solve()
+    return _verified(model, values, solution.plan, solution.value)
+
+
+def _verified(model: LanesModel, values: np.ndarray, plan: LanePlan, value: float) -> Solution:
+    """Check the plan is feasible and worth what the optimiser said (a mismatch is a bug)."""
+    solution = Solution(plan, value, True)
     model.validate(solution.plan)
     achieved = plan_value(model, values, solution.plan)
     if abs(achieved - solution.value) > 1e-7 * max(1.0, abs(achieved)):
         raise RuntimeError(f"lane optimiser: plan value {achieved} != optimum {solution.value}")  # a bug
     return Solution(solution.plan, achieved, True)
+
+
+def _capped(values: np.ndarray, past: np.ndarray, max_visits: int) -> np.ndarray:
+    """``values`` with ``-inf`` (infeasible) past each cell's remaining cap ``max_visits - past``."""
+    k = np.arange(values.shape[-1])
+    return np.where(k[None, None, :] <= (max_visits - past)[..., None], values, NEG)
+
+
+def _from_outside(model: LanesModel, capped: np.ndarray, row: int, side: int, budget: int,
+                  no_start_pass: bool) -> tuple[LanePlan, float]:
+    """Best passes from outside cell ``(row, side)`` within ``budget`` for capped values (rows >= 2)."""
+    if budget < 1:
+        return LanePlan(), float(capped[..., 0].sum())
+    fresh = type(model)(model.rows, model.cols, row, side, budget, model.max_visits)
+    solution = _LaneDP(fresh, *row_tables(capped), no_start_pass=no_start_pass).solve()
+    return solution.plan, solution.value
+
+
+def _optimise_continuation(model: LanesModel, values: np.ndarray) -> Solution:
+    """The best continuation from ``model.state``: ``values[..., k]``, ``k`` = further visits."""
+    if model.rows == 1:  # every continuation is short: enumerate them
+        plan, value = best_plan(model, values)
+        return Solution(plan, value, True)
+    state = model.state
+    past = model.past_visits()
+    capped = _capped(values, past, model.max_visits)
+    if not model.in_grid:
+        plan, value = _from_outside(model, capped, state.row, state.side, model.remaining,
+                                    no_start_pass=state.last_pass_row == state.row)
+        return _verified(model, values, plan, value)
+    left = model.cells_left()
+    lead_cells = model.lead_cells(left)
+    # stop within the row after p = 0..left cells ahead
+    steps = [float(capped[..., 0].sum())]
+    for r, c in lead_cells[: model.remaining]:
+        if not np.isfinite(capped[r, c, 1]):  # the cell is at its cap: the pass cannot go on
+            break
+        steps.append(steps[-1] + float(capped[r, c, 1] - capped[r, c, 0]))
+    best_lead = int(np.argmax(steps))
+    best = (LanePlan((), best_lead), steps[best_lead])
+    # finish the row, step out, go on as from the far outside cell (last pass = this row)
+    budget = model.remaining - left - 1
+    if budget >= 1 and len(steps) == left + 1:
+        shifted = capped.copy()
+        for r, c in lead_cells:
+            shifted[r, c] = np.concatenate([capped[r, c, 1:], [NEG]])
+        plan, value = _from_outside(model, shifted, state.row, state.side, budget, no_start_pass=True)
+        if plan.passes and value > best[1]:
+            best = (LanePlan(plan.passes, left), value)
+    return _verified(model, values, *best)
 
 
 @dataclass(frozen=True)

@@ -4,10 +4,14 @@ A plan is a sequence of passes over rows. A full pass enters a row from the side
 on, measures every cell once and steps onto the far outside cell; between passes the vehicle
 moves along the outside column (``|r - r'|`` moves; a U-turn of 2 to re-run the same row). Only
 the last pass may be partial, and a path ends at its last measured cell.
+
+A model may start from a :class:`LaneState` (a vehicle in flight, docs/replanning.md
+"Continuations"); every method then speaks of the continuation from that state.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
 
@@ -17,15 +21,41 @@ from search_planner.model.scenario import Mission, Scenario
 from search_planner.planning.base import LanePlan, MotionModel, Pass, PlanError, plan_value
 from search_planner.planning.lane_optimizer import Solution, optimise_lanes
 
-__all__ = ["EAST", "WEST", "LanePlan", "LanesModel", "MotionModel", "Pass", "PlanError", "plan_value"]
+__all__ = ["EAST", "WEST", "LanePlan", "LaneState", "LanesModel", "MotionModel", "Pass", "PlanError",
+           "plan_value"]
 
 WEST, EAST = 0, 1
 SIDE_INDEX = {"west": WEST, "east": EAST}
 
 
 @dataclass(frozen=True)
+class LaneState:
+    """Where a vehicle is mid-mission: after `used` moves, at an outside cell (col is None) on
+    `side`, or at in-grid cell (row, col) it has just measured, heading `side` (EAST: towards
+    col + 1). `visits[r, c]` = past visits that count against max_visits (None = none)."""
+
+    used: int = 0
+    row: int = 0
+    col: int | None = None
+    side: int = WEST
+    last_pass_row: int | None = None  # outside positions only; None before any pass
+    visits: np.ndarray | None = None  # [rows, cols] int
+
+    def _key(self) -> tuple:
+        visits = None if self.visits is None else (np.shape(self.visits), np.asarray(self.visits).tobytes())
+        return self.used, self.row, self.col, self.side, self.last_pass_row, visits
+
+    def __eq__(self, other: object) -> bool:
+        return isinstance(other, LaneState) and self._key() == other._key()
+
+    def __hash__(self) -> int:
+        return hash(self._key())
+
+
+@dataclass(frozen=True)
 class LanesModel:
-    """§4 for one mission: grid size, start outside cell, budget and visit cap."""
+    """§4 for one mission: grid size, start outside cell, budget and visit cap; with ``state``, the
+    continuation of that mission from a vehicle's state (docs/replanning.md "Continuations")."""
 
     rows: int
     cols: int
@@ -33,11 +63,83 @@ class LanesModel:
     start_side: int
     budget: int
     max_visits: int
+    state: LaneState | None = None
+
+    def __post_init__(self) -> None:
+        if self.state is not None:
+            self._check_state(self.state)
 
     @classmethod
     def for_mission(cls, scenario: Scenario, mission: Mission) -> LanesModel:
         return cls(scenario.rows, scenario.cols, mission.start_row, SIDE_INDEX[mission.start_side],
                    mission.budget, mission.max_visits)
+
+    def continuation(self, state: LaneState) -> LanesModel:
+        """The same mission, continued from ``state``."""
+        return dataclasses.replace(self, state=state)
+
+    def _check_state(self, state: LaneState) -> None:
+        if not 0 <= state.used <= self.budget:
+            raise PlanError(f"state: used {state.used} outside 0..{self.budget} (the budget)")
+        if not 0 <= state.row < self.rows:
+            raise PlanError(f"state: row {state.row} outside 0..{self.rows - 1}")
+        if state.col is not None and not 0 <= state.col < self.cols:
+            raise PlanError(f"state: col {state.col} outside 0..{self.cols - 1}")
+        if state.side not in (WEST, EAST):
+            raise PlanError(f"state: side {state.side} is neither WEST ({WEST}) nor EAST ({EAST})")
+        if state.last_pass_row is not None and not 0 <= state.last_pass_row < self.rows:
+            raise PlanError(f"state: last_pass_row {state.last_pass_row} outside 0..{self.rows - 1}")
+        if state.visits is not None:
+            visits = np.asarray(state.visits)
+            if visits.shape != (self.rows, self.cols):
+                raise PlanError(f"state: visits has shape {visits.shape}, expected {(self.rows, self.cols)}")
+            if visits.min(initial=0) < 0 or visits.max(initial=0) > self.max_visits:
+                raise PlanError(f"state: visits must lie in 0..{self.max_visits} (max_visits)")
+
+    # ------------------------------------------------------------------ the state
+
+    @property
+    def remaining(self) -> int:
+        """Moves left: the budget minus the state's ``used``."""
+        return self.budget - (self.state.used if self.state is not None else 0)
+
+    def past_visits(self) -> np.ndarray:
+        """Visits before the state that count against ``max_visits`` ``[rows, cols]``."""
+        if self.state is None or self.state.visits is None:
+            return np.zeros((self.rows, self.cols), dtype=np.int64)
+        return np.asarray(self.state.visits, dtype=np.int64)
+
+    @property
+    def in_grid(self) -> bool:
+        return self.state is not None and self.state.col is not None
+
+    def cells_left(self) -> int:
+        """Cells an in-grid state's pass has still ahead of it in its row (0 for outside states)."""
+        if not self.in_grid:
+            return 0
+        return self.cols - 1 - self.state.col if self.state.side == EAST else self.state.col
+
+    def lead_cells(self, lead: int) -> list[tuple[int, int]]:
+        """The first ``lead`` cells ahead of an in-grid state, in order."""
+        if not self.in_grid:
+            return []
+        step = 1 if self.state.side == EAST else -1
+        return [(self.state.row, self.state.col + step * i) for i in range(1, lead + 1)]
+
+    def _origin(self) -> tuple[int, int, bool]:
+        """(row, side, U-turn needed to re-run that row) of the outside cell the passes start from."""
+        if self.state is None:
+            return self.start_row, self.start_side, False
+        # in-grid: after the lead's exit move the vehicle is on the far outside cell of its row
+        row, side = self.state.row, self.state.side
+        return row, side, self.in_grid or self.state.last_pass_row == row
+
+    def _position(self) -> tuple[int, int]:
+        """The cell the plan starts at: the mission's start or the state's position."""
+        if self.in_grid:
+            return self.state.row, self.state.col
+        row, side, _ = self._origin()
+        return row, self.outside_col(side)
 
     # ------------------------------------------------------------------ geometry
 
@@ -46,7 +148,7 @@ class LanesModel:
 
     def entering_sides(self, plan: LanePlan) -> list[int]:
         """The side each pass enters from: full passes alternate the side."""
-        sides, side = [], self.start_side
+        sides, side = [], self._origin()[1]
         for p in plan.passes:
             sides.append(side)
             if p.cells == self.cols:
@@ -72,11 +174,14 @@ class LanesModel:
         return [(r, col) for r in range(row + step, to_row + step, step)]
 
     def positions(self, plan: LanePlan) -> list[tuple[int, int]]:
-        """Every position after the start, outside cells included (docs/cli.md ``positions``)."""
-        out: list[tuple[int, int]] = []
-        row, side = self.start_row, self.start_side
+        """Every position after the start (or the state's position), outside cells included
+        (docs/cli.md ``positions``)."""
+        out: list[tuple[int, int]] = self.lead_cells(plan.lead)
+        row, side, uturn = self._origin()
+        if plan.passes and self.in_grid:
+            out.append((row, self.outside_col(side)))  # the lead's exit move
         for index, p in enumerate(plan.passes):
-            out += self._transit(row, p.row, side, first=index == 0)
+            out += self._transit(row, p.row, side, first=index == 0 and not uturn)
             out += self.pass_cells(p.row, side, p.cells)
             row = p.row
             if p.cells == self.cols and index < len(plan.passes) - 1:
@@ -85,13 +190,14 @@ class LanesModel:
         return out
 
     def measured(self, plan: LanePlan) -> list[tuple[int, int]]:
-        """The measured cells in order, with repeats."""
-        out: list[tuple[int, int]] = []
+        """The measured cells in order, with repeats (the continuation's only, with a state)."""
+        out: list[tuple[int, int]] = self.lead_cells(plan.lead)
         for p, side in zip(plan.passes, self.entering_sides(plan), strict=True):
             out += self.pass_cells(p.row, side, p.cells)
         return out
 
     def visit_counts(self, plan: LanePlan) -> np.ndarray:
+        """New visits per cell ``[rows, cols]`` (past visits of a state not included)."""
         counts = np.zeros((self.rows, self.cols), dtype=np.int64)
         for r, c in self.measured(plan):
             counts[r, c] += 1
@@ -102,7 +208,13 @@ class LanesModel:
         return len(self.positions(plan))
 
     def validate(self, plan: LanePlan) -> None:
-        """Raise :class:`PlanError` unless the plan is feasible for this mission."""
+        """Raise :class:`PlanError` unless the plan is feasible for this mission (or continuation)."""
+        left = self.cells_left()
+        if not 0 <= plan.lead <= left:
+            where = "an outside state" if not self.in_grid else "this state"
+            raise PlanError(f"lead {plan.lead} outside 0..{left} (cells left in the row from {where})")
+        if plan.passes and plan.lead < left:
+            raise PlanError(f"lead {plan.lead} leaves the row unfinished ({left} cells left) before a pass")
         for index, p in enumerate(plan.passes):
             if not 0 <= p.row < self.rows:
                 raise PlanError(f"pass {index}: row {p.row} outside 0..{self.rows - 1}")
@@ -111,25 +223,28 @@ class LanesModel:
             if p.cells < self.cols and index != len(plan.passes) - 1:
                 raise PlanError(f"pass {index}: only the last pass may be partial")
         cost = self.cost(plan)
-        if cost > self.budget:
-            raise PlanError(f"cost {cost} exceeds the budget {self.budget}")
-        most = int(self.visit_counts(plan).max(initial=0))
+        if cost > self.remaining:
+            left_note = "" if self.state is None else f" left ({self.budget} - {self.state.used} used)"
+            raise PlanError(f"cost {cost} exceeds the budget{left_note} {self.remaining}")
+        most = int((self.past_visits() + self.visit_counts(plan)).max(initial=0))
         if most > self.max_visits:
             raise PlanError(f"a cell is measured {most} times, max_visits = {self.max_visits}")
 
     def optimise(self, values: np.ndarray) -> Solution:
-        """The proven-optimal plan for per-cell values ``values[r, c, k]`` (see :mod:`lane_optimizer`)."""
+        """The proven-optimal plan (or continuation) for per-cell values ``values[r, c, k]``,
+        ``k`` = further visits (see :mod:`lane_optimizer`)."""
         return optimise_lanes(self, values)
 
     # ------------------------------------------------------------------ map frame
 
     def waypoints(self, plan: LanePlan, scenario: Scenario) -> list[tuple[float, float, float]]:
-        """``(x, y, yaw)`` of the start and of every position, at cell centres (docs/ros.md).
+        """``(x, y, yaw)`` of the start (or the state's position) and of every position, at cell
+        centres (docs/ros.md).
 
         yaw is the heading of the move into the pose (0 east, pi west, +-pi/2 along the outside
         column); a move in place keeps the previous heading; the start takes the first move's.
         """
-        cells = [(self.start_row, self.outside_col(self.start_side)), *self.positions(plan)]
+        cells = [self._position(), *self.positions(plan)]
         yaws: list[float] = []
         for (r0, c0), (r1, c1) in zip(cells, cells[1:], strict=False):
             if (r0, c0) == (r1, c1):
@@ -140,4 +255,7 @@ class LanesModel:
         return [(*scenario.cell_centre(r, c), yaw) for (r, c), yaw in zip(cells, yaws, strict=True)]
 
     def _inward_yaw(self) -> float:
-        return 0.0 if self.start_side == WEST else math.pi
+        """Into the grid from an outside cell; along the heading from an in-grid state."""
+        if self.in_grid:
+            return 0.0 if self.state.side == EAST else math.pi
+        return 0.0 if self._origin()[1] == WEST else math.pi
