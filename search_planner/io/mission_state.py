@@ -7,7 +7,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from pathlib import Path
-from typing import TYPE_CHECKING, Any, Literal
+from typing import Any, Literal
 
 import numpy as np
 import yaml
@@ -15,10 +15,7 @@ from pydantic import BaseModel, ConfigDict, StrictInt, ValidationError, model_va
 
 from search_planner.model.cell_evidence import CellEvidence
 from search_planner.model.scenario import Scenario
-from search_planner.planning.lanes import EAST, SIDE_INDEX, WEST
-
-if TYPE_CHECKING:
-    from search_planner.planning.lanes import LaneState
+from search_planner.planning.lanes import EAST, SIDE_INDEX, WEST, LaneState
 
 
 class StateError(ValueError):
@@ -65,8 +62,6 @@ class MissionStateFile(_Strict):
 
     def resolve(self, scenario: Scenario, vehicle: str) -> MissionState:
         """Check the state against ``scenario`` and ``vehicle``'s mission; the state and evidence."""
-        from search_planner.planning.lanes import LaneState
-
         mission = scenario.mission(vehicle)
         if self.used < 0:
             raise StateError(f"used = {self.used}: must be >= 0")

@@ -4,17 +4,12 @@
 from __future__ import annotations
 
 from dataclasses import replace
-from typing import TYPE_CHECKING
 
 import numpy as np
 
 from search_planner.model.cell_evidence import CellEvidence
-from search_planner.planning import lanes as lanes_module
 from search_planner.planning.base import LanePlan, PlanError
-from search_planner.planning.lanes import EAST, WEST, LanesModel
-
-if TYPE_CHECKING:
-    from search_planner.planning.lanes import LaneState
+from search_planner.planning.lanes import EAST, WEST, LanesModel, LaneState
 
 
 def past_visits(evidence: CellEvidence, vehicle: str, lanes: LanesModel) -> np.ndarray:
@@ -25,10 +20,9 @@ def past_visits(evidence: CellEvidence, vehicle: str, lanes: LanesModel) -> np.n
 
 def initial_state(lanes: LanesModel) -> LaneState:
     """The state ``lanes`` starts from: its continuation state, or the mission start."""
-    state = getattr(lanes, "state", None)
-    if state is not None:
-        return state
-    return lanes_module.LaneState(0, lanes.start_row, None, lanes.start_side, None, None)
+    if lanes.state is not None:
+        return lanes.state
+    return LaneState(0, lanes.start_row, None, lanes.start_side, None, None)
 
 
 def state_on_path(lanes: LanesModel, plan: LanePlan, moves: int, visits: np.ndarray | None = None) -> LaneState:
@@ -52,10 +46,10 @@ def state_on_path(lanes: LanesModel, plan: LanePlan, moves: int, visits: np.ndar
     row, col = flown[-1]
     if 0 <= col < lanes.cols:
         previous = flown[-2][1] if moves >= 2 else (base.col if base.col is not None else lanes.outside_col(base.side))
-        return lanes_module.LaneState(base.used + moves, row, col, EAST if col > previous else WEST, None, visits)
+        return LaneState(base.used + moves, row, col, EAST if col > previous else WEST, None, visits)
     in_grid = [r for r, c in flown if 0 <= c < lanes.cols]
     last = in_grid[-1] if in_grid else (base.row if base.col is not None else base.last_pass_row)
-    return lanes_module.LaneState(base.used + moves, row, None, WEST if col < 0 else EAST, last, visits)
+    return LaneState(base.used + moves, row, None, WEST if col < 0 else EAST, last, visits)
 
 
 def same_position(a: LaneState, b: LaneState) -> bool:

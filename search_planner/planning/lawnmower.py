@@ -6,12 +6,7 @@ order again while ``max_visits`` allows; the last pass is partial where the budg
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
-
-from search_planner.planning.lanes import LanePlan, LanesModel, Pass, PlanError
-
-if TYPE_CHECKING:
-    from search_planner.planning.lanes import LaneState
+from search_planner.planning.lanes import LanePlan, LanesModel, LaneState, Pass, PlanError
 
 
 def lawnmower_plan(model: LanesModel) -> LanePlan:

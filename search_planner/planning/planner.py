@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass, replace
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import numpy as np
 
@@ -19,12 +19,9 @@ from search_planner.planning.characterization_gain import (
     measurement_predictive,
 )
 from search_planner.planning.flight_state import past_visits, state_on_path
-from search_planner.planning.lanes import LanesModel
+from search_planner.planning.lanes import LanePlan, LanesModel, LaneState
 from search_planner.planning.lawnmower import lawnmower_plan, lawnmower_rest
 from search_planner.planning.objectives import combined_entropy_values, combined_values, once_values, search_values
-
-if TYPE_CHECKING:
-    from search_planner.planning.lanes import LanePlan, LaneState
 
 VEHICLES = ("search", "characterization", "combined")
 METHODS = ("proposed", "entropy", "lawnmower", "no-env")
