@@ -12,6 +12,7 @@ INSTALL_REQUIRES = [
     "pyyaml>=6.0,<7",
     "matplotlib>=3.6,<4",
     "rosbags>=0.11,<0.12",
+    "pydantic>=2,<3",
 ]
 # "cluster": running studies on a Dask cluster (docs/cluster.md); the tests start a real one.
 CLUSTER = ["dask[distributed]>=2024.1,<2028"]
