@@ -88,3 +88,20 @@ def test_evaluate_with_a_malformed_scheduler_address_exits_2(address):
     assert run.returncode == 2, run.stderr
     assert run.stderr.count("\n") == 1 and f"scheduler = {address!r}" in run.stderr
     assert "Traceback" not in run.stderr
+
+
+@pytest.mark.parametrize("jobs", [1, 2])
+def test_evaluation_reports_trials_done_and_matches_one_job(monkeypatch, jobs):
+    from search_planner.evaluation import monte_carlo
+    from search_planner.model.scenario import load_scenario
+
+    monkeypatch.setattr(monte_carlo, "CHUNK", 30)  # 95 trials: chunks of 30, 30, 30, 5
+    evaluation = monte_carlo.Evaluation(load_scenario("small"), "combined")
+    calls = []
+    result = evaluation.run(95, seed=4, jobs=jobs, progress=lambda d, n: calls.append((d, n)))
+    assert calls == [(30, 95), (60, 95), (90, 95), (95, 95)]
+    monkeypatch.setattr(monte_carlo, "CHUNK", 200)  # one chunk, in process
+    reference = evaluation.run(95, seed=4)
+    for method in monte_carlo.MODES["combined"]:
+        assert result.error[method].tolist() == reference.error[method].tolist()
+        assert result.performance[method].tolist() == reference.performance[method].tolist()
