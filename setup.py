@@ -12,6 +12,7 @@ INSTALL_REQUIRES = [
     "pyyaml>=6.0,<7",
     "matplotlib>=3.6,<4",
     "rosbags>=0.11,<0.12",
+    "numba>=0.61,<1",  # the lane optimiser's (max, +) kernel (docs/scaling.md)
 ]
 EXTRAS = {
     "test": ["pytest>=7.4,<9", "hypothesis>=6.80,<7", "ruff>=0.4", "colcon-common-extensions>=0.3"],

@@ -120,3 +120,33 @@ def test_every_vehicle_and_method_is_the_exhaustive_optimum(data):
                 scenario.rows, scenario.cols, lanes.max_visits + 1)
             assert result.optimal
             assert result.objective == pytest.approx(best_plan(lanes, values)[1], abs=1e-9), (vehicle, method)
+
+
+@settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(lane_problems(min_rows=2))
+def test_checkpointed_backtracking_finds_the_same_optimum(problem):
+    """With no room for the per-row history the optimiser recomputes blocks from checkpoints."""
+    import search_planner.planning.lane_optimizer as lane_optimizer
+
+    model, values = problem
+    saved = lane_optimizer.HISTORY_LIMIT_BYTES
+    lane_optimizer.HISTORY_LIMIT_BYTES = 0
+    try:
+        solution = optimise_lanes(model, values)
+    finally:
+        lane_optimizer.HISTORY_LIMIT_BYTES = saved
+    assert solution.value == pytest.approx(best_plan(model, values)[1], abs=1e-9)
+    model.validate(solution.plan)
+
+
+def test_partial_convolution_against_a_direct_loop():
+    from search_planner.planning.maxplus import partial_convolution
+
+    rng = np.random.default_rng(0)
+    src = rng.normal(size=(3, 2, 2, 17))
+    src[0, 1, 0, :5] = -np.inf
+    gain = rng.normal(size=(3, 2, 6))
+    out = partial_convolution(src, gain)
+    for i, a, b, c in np.ndindex(src.shape):
+        best = max((src[i, a, b, c - p] + gain[i, a, p - 1] for p in range(1, 7) if c - p >= 0), default=-np.inf)
+        assert out[i, a, b, c] == best

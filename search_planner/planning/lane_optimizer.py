@@ -25,6 +25,8 @@ outside cell.
 
 from __future__ import annotations
 
+import math
+from collections.abc import Iterator
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
@@ -32,6 +34,7 @@ import numpy as np
 
 from search_planner.planning.base import LanePlan, Pass, PlanError, plan_value
 from search_planner.planning.exhaustive import best_plan
+from search_planner.planning.maxplus import partial_convolution
 
 if TYPE_CHECKING:
     from search_planner.planning.lanes import LanesModel
@@ -39,6 +42,7 @@ if TYPE_CHECKING:
 NEG = -np.inf
 NONE, PARTIAL_EVEN, PARTIAL_ODD = 0, 1, 2  # modes: no partial pass / partial with T even / T odd
 BEFORE = -1  # backtracking marker: the walk has not reached this row yet
+HISTORY_LIMIT_BYTES = 192 * 2**20  # per-row DP states kept for back-tracking; beyond, checkpoints
 
 
 @dataclass(frozen=True)
@@ -99,7 +103,7 @@ class _LaneDP:
         self.partial_side = {PARTIAL_EVEN: model.start_side, PARTIAL_ODD: 1 - model.start_side}
         sides = [self.partial_side[PARTIAL_EVEN], self.partial_side[PARTIAL_ODD]]
         # [r, n, p-1, mode, 1, 1]: the partial gain of both partial modes, shaped to broadcast
-        self._partial_gains = gains[:, sides, :, 1:].transpose(0, 2, 3, 1)[..., None, None]
+        self._partial_sides = np.array(sides)
         self._option_cache: dict[tuple, list[tuple]] = {}
 
     # ------------------------------------------------------------------ forward pass
@@ -177,23 +181,33 @@ class _LaneDP:
             if starting.any():
                 src[starting] = np.maximum(src[starting], before)
             if pe:
-                self._apply_partial(new[:size, PARTIAL_EVEN:, 1], ns, src[:, :, PARTIAL_EVEN:, 0], r)
+                # slices with the same (n, q, threshold, starting) are the same source: convolve once
+                keys = np.stack(np.broadcast_arrays(np.arange(len(ns))[:, None], q[None], threshold,
+                                                    starting), axis=-1).reshape(-1, 4)
+                _, first, inverse = np.unique(keys, axis=0, return_index=True, return_inverse=True)
+                self._apply_partial(new[:size, PARTIAL_EVEN:, 1], ns, src[:, :, PARTIAL_EVEN:, 0], r,
+                                    first, inverse.reshape(-1))
                 continue
             for i, n in enumerate(ns):
                 if live[i]:
                     self._apply(new[:size], src[i], end_here, n, r)
         return new
 
-    def _apply_partial(self, target: np.ndarray, ns: list[int], stacked: np.ndarray, r: int) -> None:
-        """A partial pass ends the walk here: ``max_p src[c - p] + gain(p)`` for every ``n`` at once."""
+    def _apply_partial(self, target: np.ndarray, ns: list[int], stacked: np.ndarray, r: int,
+                       first: np.ndarray, inverse: np.ndarray) -> None:
+        """A partial pass ends the walk here: ``max_p src[c - p] + gain(p)`` for every ``n`` at once.
+
+        ``stacked[n, m_out]`` slices ``first`` are the distinct ones, ``inverse`` maps every slice to its.
+        """
         if r == self.free_partial_row:
             conv = stacked
         else:
-            conv = np.full(stacked.shape, NEG)
-            gain = self._partial_gains[r, ns]  # [n, p-1, mode, 1, 1]
-            for p in range(1, min(self.cols, self.cap) + 1):
-                np.maximum(conv[..., p:], stacked[..., : self.cap + 1 - p] + gain[:, None, p - 1],
-                           out=conv[..., p:])
+            n_count, m_count = stacked.shape[:2]
+            flat = stacked.reshape(n_count * m_count, *stacked.shape[2:])
+            which_n = first // m_count
+            gain = self.gains[r][self._partial_sides[None], np.array(ns)[which_n][:, None], 1:]  # [U, mode, p]
+            unique = partial_convolution(np.ascontiguousarray(flat[first]), np.ascontiguousarray(gain))
+            conv = unique[inverse].reshape(stacked.shape)
         for i, n in enumerate(ns):
             shift = n * (self.cols + 1)
             width = self.cap + 1 - shift
@@ -212,12 +226,22 @@ class _LaneDP:
         dst, src = (target[:, NONE, 1], src[:, NONE, 0]) if end_here else (target, src)
         np.maximum(dst[..., shift:], src[..., :width] + self.full[r, n], out=dst[..., shift:])
 
-    def run(self) -> tuple[np.ndarray, list[np.ndarray]]:
-        """Forward pass: ``final[mode, parity, cost]`` of complete plans and the per-row states."""
+    def checkpoint_every(self) -> int:
+        """Keep every row's state if they fit in ``HISTORY_LIMIT_BYTES``, else every ``K``-th
+        (``K ~ sqrt(rows)``), recomputing a block of ``K`` rows when back-tracking reaches it."""
+        state_bytes = (self.mmax + 1) * 3 * 2 * 2 * (self.cap + 1) * 8
+        if self.rows * state_bytes <= HISTORY_LIMIT_BYTES:
+            return 1
+        return math.isqrt(self.rows - 1) + 1
+
+    def run(self, every: int = 1) -> tuple[np.ndarray, dict[int, np.ndarray]]:
+        """Forward pass: ``final[mode, parity, cost]`` of complete plans and the states before
+        every ``every``-th row (checkpoints)."""
         state = np.full((self.mmax + 1, 3, 2, 2, self.cap + 1), NEG)
-        history = []
+        history = {}
         for r in range(self.rows):
-            history.append(state)
+            if r % every == 0:
+                history[r] = state
             state = self._step(r, state)
         after = state[0]
         final = np.full((3, 2, self.cap + 1), NEG)
@@ -229,25 +253,34 @@ class _LaneDP:
     def solve(self) -> Solution:
         if self.free_partial_row is not None:
             raise ValueError("solve() needs every pass charged")
-        final, history = self.run()
+        every = self.checkpoint_every()
+        final, history = self.run(every)
         mode, par, c = np.unravel_index(int(np.argmax(final)), final.shape)
         value = float(final[mode, par, c])
         if not np.isfinite(value):
             raise RuntimeError("lane optimiser: no feasible plan")  # the empty plan is always feasible
-        choices = self._backtrack(history, int(mode), int(par), int(c), value)
+        choices = self._backtrack(self._states_backwards(history, every), int(mode), int(par), int(c), value)
         return Solution(self._build_plan(choices), value, True)
 
     # ------------------------------------------------------------------ reconstruction
 
-    def _backtrack(self, history: list[np.ndarray], mode: int, par: int, c: int, value: float) -> list[_Choice]:
+    def _states_backwards(self, history: dict[int, np.ndarray], every: int) -> Iterator[np.ndarray]:
+        """The state before each row, last row first, recomputed block by block from the checkpoints."""
+        for start in range((self.rows - 1) // every * every, -1, -every):
+            block = [history[start]]
+            for r in range(start, min(start + every, self.rows) - 1):
+                block.append(self._step(r, block[-1]))
+            yield from reversed(block)
+
+    def _backtrack(self, states: Iterator[np.ndarray], mode: int, par: int, c: int, value: float) -> list[_Choice]:
         kind, e = 0, 1  # kind: the m_out of the row just processed (0: support ended)
         choices: list[_Choice] = []
-        for r in range(self.rows - 1, -1, -1):
-            if kind == BEFORE:  # the walk starts further down: nothing happens on this row
-                choices.append(_Choice())
-                continue
-            choice, (kind, e, par, c, value) = self._predecessor(r, history[r], mode, kind, e, par, c, value)
+        for r, state in zip(range(self.rows - 1, -1, -1), states, strict=True):
+            choice, (kind, e, par, c, value) = self._predecessor(r, state, mode, kind, e, par, c, value)
             choices.append(choice)
+            if kind == BEFORE:  # the walk starts further down: nothing happens on the rows above
+                choices += [_Choice() for _ in range(r)]
+                break
         choices.reverse()
         return choices
 
