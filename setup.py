@@ -13,6 +13,7 @@ INSTALL_REQUIRES = [
     "matplotlib>=3.6,<4",
     "rosbags>=0.11,<0.12",
     "pydantic>=2,<3",
+    "numba>=0.61,<1",  # the lane optimiser's (max, +) kernel (docs/scaling.md)
 ]
 # "cluster": running studies on a Dask cluster (docs/cluster.md); the tests start a real one.
 CLUSTER = ["dask[distributed]>=2024.1,<2028"]
