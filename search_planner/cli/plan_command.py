@@ -1,4 +1,5 @@
-"""``search-planner plan``: one vehicle's proven-optimal path (docs/cli.md)."""
+"""``search-planner plan``: one vehicle's proven-optimal path, or with ``--state`` the rest of a
+mission in flight (docs/cli.md, docs/state-file.md)."""
 
 from __future__ import annotations
 
@@ -14,10 +15,20 @@ def run(args: argparse.Namespace) -> None:
     from search_planner.planning.planner import MethodError, Planner
 
     scenario = load_scenario(args.scenario)
+    state = evidence = None
+    if args.state:
+        from search_planner.io.mission_state import StateError, load_mission_state
+
+        try:
+            resolved = load_mission_state(args.state).resolve(scenario, args.vehicle)
+        except StateError as exc:
+            raise UsageError(f"--state {args.state}: {exc}") from None
+        state, evidence = resolved.state, resolved.evidence
     try:
-        result = Planner(scenario).plan(args.vehicle, args.method, exact=args.exact)
+        result = Planner(scenario).plan(args.vehicle, args.method, exact=args.exact, state=state, evidence=evidence)
     except (MethodError, PlanError) as exc:
-        raise UsageError(f"--vehicle {args.vehicle} --method {args.method}: {exc}") from None
+        where = f" --state {args.state}" if args.state else ""
+        raise UsageError(f"--vehicle {args.vehicle} --method {args.method}{where}: {exc}") from None
     emit(args, result.to_json(), lambda: format_plan(scenario, result))
 
 
@@ -29,3 +40,6 @@ def register(sub: argparse._SubParsersAction) -> None:
                       help="planning objective (default: proposed)")
     plan.add_argument("--exact", action="store_true",
                       help="characterization gain with exact Pbar (enumeration) instead of sampling")
+    plan.add_argument("--state", metavar="STATE.yaml",
+                      help="re-plan a mission in flight: the rest of the mission from this state file "
+                           "(position, moves used, detections so far; docs/state-file.md)")

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from search_planner.model.scenario import Scenario
+from search_planner.planning.flight_state import describe
 from search_planner.planning.lanes import WEST
 from search_planner.planning.planner import PlanResult
 
@@ -15,6 +16,11 @@ def format_plan(scenario: Scenario, result: PlanResult) -> str:
         f"{result.seconds * 1e3:.1f} ms",
         f"start: row {lanes.start_row}, {'west' if lanes.start_side == WEST else 'east'} side",
     ]
+    if lanes.state is not None:
+        lines.append(f"in flight from {describe(lanes.state)}: {lanes.remaining} moves left; "
+                     f"map shows the further visits")
+        if result.plan.lead:
+            lines.append(f"  first: {result.plan.lead} more cells of the current pass")
     for index, (p, side) in enumerate(zip(result.plan.passes, lanes.entering_sides(result.plan), strict=True), 1):
         heading = "west -> east" if side == WEST else "east -> west"
         kind = "full" if p.cells == lanes.cols else f"partial, {p.cells} cells"
