@@ -20,8 +20,9 @@ def run(args: argparse.Namespace) -> None:
     at_least(args.seed, 0, "--seed")
     start = time.perf_counter()
     scenario = load_scenario(args.scenario)
-    evaluation = Evaluation(scenario, args.mode)
-    progress = None if args.json or not ProgressBar.wanted() else ProgressBar(f"evaluate {args.mode}")
+    evaluation = Evaluation(scenario, args.mode, replan=args.replan)
+    label = f"evaluate {args.mode}" + (" --replan pass" if args.replan == "pass" else "")
+    progress = None if args.json or not ProgressBar.wanted() else ProgressBar(label)
     result = evaluation.run(args.trials, args.seed, jobs=args.jobs, progress=progress)
     written = []
     if args.figures:
@@ -39,4 +40,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     evaluate.add_argument("--trials", type=int, required=True, help="number of Monte Carlo trials")
     evaluate.add_argument("--seed", type=int, default=0, help="seed of the trials (default 0)")
     evaluate.add_argument("--jobs", type=int, default=1, help="worker processes (results do not depend on it)")
+    evaluate.add_argument("--replan", choices=("never", "pass"), default="never",
+                          help="never: paths planned before the mission (default); pass: every optimising "
+                               "vehicle re-plans the rest of its mission after each completed pass, on all "
+                               "measurements so far (docs/replanning.md)")
     evaluate.add_argument("--figures", metavar="DIR", help="write the paths, histograms and belief maps as PNGs")

@@ -25,6 +25,7 @@ from search_planner.model.scenario import Scenario
 from search_planner.planning.planner import Planner, PlanResult
 
 MODES = {"separate": ("proposed", "entropy", "none"), "combined": ("proposed", "entropy", "lawnmower", "no-env")}
+REPLAN = ("never", "pass")
 BASELINE = {"separate": "none", "combined": "no-env"}
 ACCURACY_FLOOR = 1e-12
 CHUNK = 200
@@ -50,6 +51,7 @@ class EvaluationResult:
     performance: dict[str, np.ndarray]
     seconds: float
     records: dict[str, TrialRecord] = field(default_factory=dict)
+    replan: str = "never"
 
     def summary(self) -> dict[str, dict[str, float]]:
         baseline = float(np.mean(self.error[BASELINE[self.mode]]))
@@ -70,17 +72,24 @@ class EvaluationResult:
                     "perf": np.quantile(self.performance[m], q).tolist()} for m in MODES[self.mode]}
 
     def to_json(self) -> dict[str, Any]:
-        return {"methods": self.summary(), "trials": self.trials, "seconds": self.seconds}
+        return {"methods": self.summary(), "trials": self.trials, "seconds": self.seconds, "replan": self.replan}
 
 
 class Evaluation:
-    """The paths of every method of one mode, planned once, and the trials that fly them."""
+    """The paths of every method of one mode, planned once, and the trials that fly them.
 
-    def __init__(self, scenario: Scenario, mode: str, planner: Planner | None = None) -> None:
+    ``replan="pass"``: every optimising vehicle re-plans from its state after each completed pass,
+    on all evidence so far (docs/replanning.md §Monte Carlo); the planned paths are the first plans.
+    """
+
+    def __init__(self, scenario: Scenario, mode: str, planner: Planner | None = None, replan: str = "never") -> None:
         if mode not in MODES:
             raise ValueError(f"mode {mode!r}: choose from {', '.join(MODES)}")
+        if replan not in REPLAN:
+            raise ValueError(f"replan {replan!r}: choose from {', '.join(REPLAN)}")
         self.scenario = scenario
         self.mode = mode
+        self.replan = replan
         self.planner = planner or Planner(scenario)
         self.paths: dict[str, PlanResult] = {}
         if mode == "combined":
@@ -102,32 +111,63 @@ class Evaluation:
         truth = draw_truth(rng, self.scenario)
         return truth, MeasurementTables.draw(rng, self.scenario, truth, self.visits_per_cell)
 
-    def fly(self, tables: MeasurementTables, truth: Truth, method: str
-             ) -> tuple[np.ndarray, np.ndarray, np.ndarray, CellEvidence]:
-        """Fly ``method``: (search visit counts, anticipated accuracy, actual accuracy, evidence)."""
+    def fly(self, tables: MeasurementTables, truth: Truth, method: str, index: int = 0, seed: int = 0
+            ) -> tuple[np.ndarray, np.ndarray, np.ndarray, CellEvidence]:
+        """Fly ``method``: (search visit counts, anticipated accuracy, actual accuracy, evidence).
+
+        ``index`` and ``seed`` (the trial's) seed the sampled characterization gain of re-plans."""
+        s = self.scenario
+        if self.replan == "pass":
+            counts, evidence = self._closed_loop(tables, method, [seed, index])
+        else:
+            counts, evidence = self._open_loop(tables, method)
+        post, p_z = evidence.object_posteriors(s)
+        if self.mode == "combined" and method != "no-env":
+            anticipated = estimated_accuracy_combined(post, evidence.environment_belief(s), s.over, s.under)
+        else:
+            env = s.env_prior if method == "no-env" else evidence.environment_belief(s)
+            anticipated = mixture_object_posterior(post, p_z, env, s.object_prior).max(axis=-1)
+        actual = post[np.arange(s.n_cells), truth.environment].max(axis=-1)
+        return counts, anticipated, actual, evidence
+
+    def _open_loop(self, tables: MeasurementTables, method: str) -> tuple[np.ndarray, CellEvidence]:
+        """Paths planned before the mission (the separate search path once the y's are in)."""
         s = self.scenario
         evidence = CellEvidence.empty(s)
         if self.mode == "combined":
             counts = self.counts[method]
             evidence.add_search(s, *tables.visits(counts, tables.z))
-            post, p_z = evidence.object_posteriors(s)
-            if method == "no-env":
-                anticipated = mixture_object_posterior(post, p_z, s.env_prior, s.object_prior).max(axis=-1)
-            else:
+            if method != "no-env":
                 evidence.add_environment(s, *tables.visits(counts, tables.y))
-                anticipated = estimated_accuracy_combined(post, evidence.environment_belief(s), s.over, s.under)
+            return counts, evidence
+        if method == "none":
+            counts = self.counts["none"]
+        else:
+            evidence.add_environment(s, *tables.visits(self.counts[method], tables.y))
+            replanned = self.planner.plan("search", "proposed", env_belief=evidence.environment_belief(s))
+            counts = replanned.visit_counts().ravel()
+        evidence.add_search(s, *tables.visits(counts, tables.z))
+        return counts, evidence
+
+    def _closed_loop(self, tables: MeasurementTables, method: str, key: list[int]
+                     ) -> tuple[np.ndarray, CellEvidence]:
+        """Every optimising vehicle re-plans after each completed pass; the lawnmower flies open loop."""
+        s = self.scenario
+        evidence = CellEvidence.empty(s)
+        if self.mode == "combined":
+            if method == "lawnmower":
+                return self._open_loop(tables, method)
+            fly_replanning(self.planner, self.paths[method], method, evidence, tables,
+                           measure_y=method != "no-env", key=key)
         else:
             if method == "none":
-                counts = self.counts["none"]
+                search = self.paths["none"]
             else:
-                evidence.add_environment(s, *tables.visits(self.counts[method], tables.y))
-                replanned = self.planner.plan("search", "proposed", env_belief=evidence.environment_belief(s))
-                counts = replanned.visit_counts().ravel()
-            evidence.add_search(s, *tables.visits(counts, tables.z))
-            post, p_z = evidence.object_posteriors(s)
-            anticipated = mixture_object_posterior(post, p_z, evidence.environment_belief(s), s.object_prior).max(-1)
-        actual = post[np.arange(s.n_cells), truth.environment].max(axis=-1)
-        return counts, anticipated, actual, evidence
+                fly_replanning(self.planner, self.paths[method], method, evidence, tables, measure_z=False,
+                               key=key)
+                search = self.planner.plan("search", "proposed", evidence=evidence)
+            fly_replanning(self.planner, search, "proposed", evidence, tables, measure_y=False, key=key)
+        return evidence.search_visits.copy(), evidence
 
     def trial(self, index: int, seed: int, keep: bool = False) -> tuple[dict[str, tuple[float, float]],
                                                                          dict[str, TrialRecord]]:
@@ -135,7 +175,7 @@ class Evaluation:
         truth, tables = self.draws(index, seed)
         out, records = {}, {}
         for method in MODES[self.mode]:
-            counts, anticipated, actual, evidence = self.fly(tables, truth, method)
+            counts, anticipated, actual, evidence = self.fly(tables, truth, method, index, seed)
             searched = counts > 0
             log_a = np.log(np.maximum(actual[searched], ACCURACY_FLOOR))
             log_hat = np.log(np.maximum(anticipated[searched], ACCURACY_FLOOR))
@@ -186,5 +226,55 @@ class Evaluation:
             mode=self.mode, trials=trials, seed=seed,
             error={m: table[i, :, 0] for i, m in enumerate(methods)},
             performance={m: table[i, :, 1] for i, m in enumerate(methods)},
-            seconds=time.perf_counter() - start_time, records=records,
+            seconds=time.perf_counter() - start_time, records=records, replan=self.replan,
         )
+
+
+def first_pass_end(result: PlanResult) -> int:
+    """Moves up to the end of the first completed pass of ``result``'s path: the move that steps
+    out of the grid onto a far outside cell; the whole path if it completes no pass before it ends."""
+    lanes = result.lanes
+    inside = lanes.in_grid
+    positions = result.positions
+    for t, (_, c) in enumerate(positions):
+        now = 0 <= c < lanes.cols
+        if inside and not now:
+            return t + 1
+        inside = now
+    return len(positions)
+
+
+def fly_replanning(planner: Planner, result: PlanResult, method: str, evidence: CellEvidence,
+                   tables: MeasurementTables, key: list[int], measure_z: bool = True, measure_y: bool = True) -> int:
+    """Fly ``result`` pass by pass, re-planning the rest with ``method`` after each completed pass
+    on all of ``evidence`` (updated in place). The ``v``-th visit of a cell reads ``tables[i, v]``
+    of this vehicle's visits. Returns the number of re-plans."""
+    s = planner.scenario
+    visits = np.zeros(s.n_cells, dtype=np.int64)
+    replans = 0
+    while True:
+        stop = first_pass_end(result)
+        cells = np.array([r * s.cols + c for r, c in result.positions[:stop] if 0 <= c < s.cols], dtype=np.int64)
+        if cells.size:
+            order = visits[cells] + _occurrence(cells)
+            np.add.at(visits, cells, 1)
+            if measure_z:
+                evidence.add_search(s, cells, tables.z[cells, order])
+            if measure_y:
+                evidence.add_environment(s, cells, tables.y[cells, order])
+        if stop == len(result.positions):
+            return replans
+        replans += 1
+        state = planner.state_on_path(result, stop, evidence)
+        seed = int(np.random.SeedSequence([*key, replans]).generate_state(1)[0])
+        result = planner.plan(result.vehicle, method, state=state, evidence=evidence, seed=seed)
+
+
+def _occurrence(cells: np.ndarray) -> np.ndarray:
+    """How many times each entry's value occurred before it in ``cells``."""
+    out = np.zeros(cells.size, dtype=np.int64)
+    seen: dict[int, int] = {}
+    for t, c in enumerate(cells.tolist()):
+        out[t] = seen.get(c, 0)
+        seen[c] = out[t] + 1
+    return out
