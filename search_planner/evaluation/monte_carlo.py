@@ -244,16 +244,26 @@ def first_pass_end(result: PlanResult) -> int:
     return len(positions)
 
 
+@dataclass
+class Flight:
+    """A vehicle's flown path (every position after the start) and its re-plans."""
+
+    positions: list[tuple[int, int]] = field(default_factory=list)
+    replans: list[PlanResult] = field(default_factory=list)
+
+
 def fly_replanning(planner: Planner, result: PlanResult, method: str, evidence: CellEvidence,
-                   tables: MeasurementTables, key: list[int], measure_z: bool = True, measure_y: bool = True) -> int:
+                   tables: MeasurementTables, key: list[int], measure_z: bool = True,
+                   measure_y: bool = True) -> Flight:
     """Fly ``result`` pass by pass, re-planning the rest with ``method`` after each completed pass
     on all of ``evidence`` (updated in place). The ``v``-th visit of a cell reads ``tables[i, v]``
-    of this vehicle's visits. Returns the number of re-plans."""
+    of this vehicle's visits; ``key`` (trial seed and index) seeds sampled characterization gains."""
     s = planner.scenario
     visits = np.zeros(s.n_cells, dtype=np.int64)
-    replans = 0
+    flight = Flight()
     while True:
         stop = first_pass_end(result)
+        flight.positions += result.positions[:stop]
         cells = np.array([r * s.cols + c for r, c in result.positions[:stop] if 0 <= c < s.cols], dtype=np.int64)
         if cells.size:
             order = visits[cells] + _occurrence(cells)
@@ -263,11 +273,11 @@ def fly_replanning(planner: Planner, result: PlanResult, method: str, evidence: 
             if measure_y:
                 evidence.add_environment(s, cells, tables.y[cells, order])
         if stop == len(result.positions):
-            return replans
-        replans += 1
+            return flight
         state = planner.state_on_path(result, stop, evidence)
-        seed = int(np.random.SeedSequence([*key, replans]).generate_state(1)[0])
+        seed = int(np.random.SeedSequence([*key, len(flight.replans)]).generate_state(1)[0])
         result = planner.plan(result.vehicle, method, state=state, evidence=evidence, seed=seed)
+        flight.replans.append(result)
 
 
 def _occurrence(cells: np.ndarray) -> np.ndarray:
