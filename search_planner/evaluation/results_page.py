@@ -11,11 +11,19 @@ from pathlib import Path
 import numpy as np
 
 from search_planner.evaluation.figures import evaluation_figures
-from search_planner.evaluation.monte_carlo import BASELINE, Evaluation, EvaluationResult
+from search_planner.evaluation.monte_carlo import BASELINE, MODES, Evaluation, EvaluationResult
 from search_planner.evaluation.progress import ProgressBar
+from search_planner.evaluation.replan_study import (
+    LONG_BUDGET,
+    ReplanComparison,
+    comparison_table,
+    long_budget,
+    plot_comparisons,
+    run_comparison,
+)
 from search_planner.model.environment_loss import bayes_environment_estimate
 from search_planner.model.likelihood import environment_sensor_from_accuracy
-from search_planner.model.scenario import load_scenario
+from search_planner.model.scenario import Scenario, load_scenario
 
 SHARP = 0.99
 PAPER_REDUCTION = {"combined": {"proposed": 0.85, "entropy": 0.56, "lawnmower": 0.60},
@@ -51,7 +59,81 @@ def _table(result: EvaluationResult) -> list[str]:
     return rows
 
 
-def write_page(out: Path, trials: int, seed: int, jobs: int) -> Path:
+def _reading(c: ReplanComparison) -> str:
+    """What the paired numbers of one study say, method by method (|Δ| > 2 s.e. counts as a change)."""
+    parts = []
+    for method in MODES[c.open_loop.mode]:
+        d_err = c.replanned.error[method] - c.open_loop.error[method]
+        d_perf = c.replanned.performance[method] - c.open_loop.performance[method]
+        changed = float(np.mean((d_err != 0) | (d_perf != 0)))
+        if method == "lawnmower":
+            parts.append("`lawnmower`: not re-planned (the same path)")
+            continue
+        if changed == 0:
+            parts.append(f"`{method}`: no trial changes (every re-plan keeps the rest of the open-loop path)")
+            continue
+        words = []
+        for name, d, better in (("error", d_err, -1), ("actual performance", d_perf, 1)):
+            se = d.std(ddof=1) / np.sqrt(d.size) if d.size > 1 else 0.0
+            if abs(d.mean()) <= 2 * se:
+                words.append(f"{name} unchanged within noise ({d.mean():+.4f} ± {se:.4f})")
+            else:
+                verdict = "better" if np.sign(d.mean()) == better else "worse"
+                words.append(f"{name} {verdict} by {abs(d.mean()):.4f} (± {se:.4f})")
+        parts.append(f"`{method}`: {changed:.1%} of the trials end differently; " + ", ".join(words))
+    return f"- **{c.label}**: " + "; ".join(parts) + "."
+
+
+def replanning_section(scenario: Scenario, open_results: dict[str, EvaluationResult], trials: dict[str, int],
+                       seed: int, jobs: int, out: Path) -> list[str]:
+    """The "re-planning in flight" section: open loop vs ``--replan pass``, both modes, plus the
+    combined mission with a longer budget (room to re-visit rows), with a figure. ``trials`` per
+    study: ``combined``, ``separate``, ``long``."""
+    comparisons = []
+    for mode in ("combined", "separate"):
+        reuse = open_results.get(mode)
+        reuse = reuse if reuse is not None and reuse.trials == trials[mode] else None
+        comparisons.append(run_comparison(scenario, mode, trials[mode], seed, jobs, f"paper {mode}", reuse))
+    comparisons.append(run_comparison(long_budget(scenario), "combined", trials["long"], seed, jobs,
+                                      f"paper combined, budget {LONG_BUDGET}"))
+    figure = plot_comparisons(comparisons, out / "figures" / "paper_replanning.png")
+    lines = [
+        "## Re-planning in flight",
+        "",
+        "Open loop (every path planned before the mission, as above) against `--replan pass`: every vehicle",
+        "whose method optimises re-plans the rest of its mission from its state after each completed pass, on",
+        "everything measured so far (docs/replanning.md). Both runs use the same trials and the same pre-drawn",
+        "measurement for the v-th visit of a cell, so the differences are paired: Δ = re-planned − open loop,",
+        "± one standard error of the paired mean. The lawnmower is not re-planned. One study:",
+        f"`search-planner evaluate paper --mode MODE --trials N --seed {seed} --replan pass`.",
+        "",
+    ]
+    for c in comparisons:
+        lines += [f"### {c.label} ({c.replanned.trials:,} trials; the re-planning run took "
+                  f"{c.replanned.seconds:.0f} s on {jobs} process(es))", "", *comparison_table(c), ""]
+    lines += [f"![paper_replanning]({figure.relative_to(out).as_posix()})", "", "### Reading", ""]
+    lines += [_reading(c) for c in comparisons]
+    lines += [
+        "",
+        "Re-planning can only help where what has been measured changes which cells are worth the remaining",
+        "moves. In the lanes model a second look at a cell costs a whole row (a U-turn and a full pass), and",
+        "the evidence changes the values of the cells already flown, so with the paper's budget of 60 moves",
+        "(five passes over ten rows) the rest of the open-loop plan, over fresh rows, usually stays the best",
+        f"use of the moves left. With {LONG_BUDGET} moves the vehicle has to revisit rows, and which rows to",
+        "revisit is what the measurements inform: that is where re-planning changes paths. Whether a change",
+        "lowers the error or raises the actual performance is a separate question, answered by the table:",
+        "each method optimises its own objective (expected estimated accuracy, entropy), not the error or",
+        "the actual performance measured here.",
+    ]
+    return lines
+
+
+def write_page(out: Path, trials: int, seed: int, jobs: int, replan_trials: dict[str, int | None] | None = None
+               ) -> Path:
+    """The page; ``replan_trials`` overrides the trials of the re-planning studies (keys as
+    :func:`replanning_section`; default: ``trials``, and at most 2,000 for ``long``)."""
+    studies = {"combined": trials, "separate": trials, "long": min(trials, 2000)}
+    studies.update({k: v for k, v in (replan_trials or {}).items() if v is not None})
     scenario = load_scenario("paper")
     figures = out / "figures"
     sections, results = [], {}
@@ -144,7 +226,9 @@ def write_page(out: Path, trials: int, seed: int, jobs: int) -> Path:
         "paper's 'very close to zero in many trials'. The combined results are governed by the environment "
         "sensor's accuracy more than by the choice of path. The separate-vehicle ordering (proposed well ahead "
         "of entropy) holds at both accuracies.",
+        "",
     ]
+    lines += replanning_section(scenario, {mode: r for mode, (_, r) in results.items()}, studies, seed, jobs, out)
     out.mkdir(parents=True, exist_ok=True)
     page = out / "results.md"
     page.write_text("\n".join(lines) + "\n")
@@ -156,9 +240,14 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--trials", type=int, default=10_000)
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--jobs", type=int, default=2)
+    for study, default in (("combined", "--trials"), ("separate", "--trials"), ("long", "min(--trials, 2000)")):
+        parser.add_argument(f"--replan-{study}-trials", type=int,
+                            help=f"trials of the {study} re-planning study (default: {default}; long = the "
+                                 f"combined mission with budget {LONG_BUDGET})")
     parser.add_argument("--out", default="docs", help="folder for results.md and figures/ (default: docs)")
     args = parser.parse_args(argv)
-    print(write_page(Path(args.out), args.trials, args.seed, args.jobs))
+    replan = {study: getattr(args, f"replan_{study}_trials") for study in ("combined", "separate", "long")}
+    print(write_page(Path(args.out), args.trials, args.seed, args.jobs, replan))
     return 0
 
 
