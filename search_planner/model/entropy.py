@@ -42,6 +42,12 @@ def object_entropy_gain(env_prior: np.ndarray, class_lik: np.ndarray, object_pri
     """``J^X(k) = H(P(x)) - E_{z^k, y^k} H(P(x | z^k, y^k))`` per cell ``[K]`` (combined vehicle)."""
     if k == 0:
         return np.zeros(np.shape(env_prior)[0])
+    priors, inverse = np.unique(np.asarray(env_prior), axis=0, return_inverse=True)  # once per distinct prior
+    return _object_entropy_gain(priors, class_lik, object_prior, env_sensor, k)[inverse.reshape(-1)]
+
+
+def _object_entropy_gain(env_prior: np.ndarray, class_lik: np.ndarray, object_prior: np.ndarray,
+                         env_sensor: np.ndarray, k: int) -> np.ndarray:
     p_s, post_s = search_terms(class_lik, object_prior, k)  # [m, N_s], [N_s, m, X]
     p_t_given_w = environment_evidence(env_sensor, k)  # [m, N_t]
     _, env_post = _environment_posteriors(env_prior, env_sensor, k)  # [K, N_t, m]

@@ -36,10 +36,15 @@ def bayes_environment_estimate(belief: np.ndarray, values: np.ndarray, over: flo
     belief = np.asarray(belief, dtype=float)
     values = np.asarray(values, dtype=float)
     shape = np.broadcast_shapes(belief.shape, values.shape)
-    order = preference_order(np.broadcast_to(values, shape))
-    cumulative = np.cumsum(np.take_along_axis(np.broadcast_to(belief, shape), order, axis=-1), axis=-1)
+    order = np.broadcast_to(preference_order(values), shape)  # sort the values once, not per belief
+    ordered = np.take_along_axis(np.broadcast_to(belief, shape), order, axis=-1)
     tau = under / (under + over)
-    ell = np.count_nonzero(cumulative[..., :-1] <= tau + TIE_TOLERANCE, axis=-1)
+    # F(n) for n = 1..m-1, summed in order as cumsum would (a loop is faster on the short last axis)
+    cumulative = ordered[..., 0]
+    ell = np.zeros(shape[:-1], dtype=np.int64)
+    for n in range(1, shape[-1]):
+        ell += cumulative <= tau + TIE_TOLERANCE
+        cumulative = cumulative + ordered[..., n]
     return np.take_along_axis(order, ell[..., None], axis=-1)[..., 0]
 
 

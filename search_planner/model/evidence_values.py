@@ -52,7 +52,8 @@ class EvidenceGroups:
         k = evidence.log_lik_z.shape[0]
         env_prior = np.broadcast_to(np.asarray(env_prior, dtype=float), evidence.log_lik_y.shape)
         key = np.concatenate([evidence.log_lik_z.reshape(k, -1), evidence.log_lik_y, env_prior], axis=1)
-        rows, first, inverse = np.unique(key, axis=0, return_index=True, return_inverse=True)
+        key = np.ascontiguousarray(key).view(np.dtype((np.void, key.dtype.itemsize * key.shape[1])))[:, 0]
+        _, first, inverse = np.unique(key, return_index=True, return_inverse=True)
         log_z, log_y, prior = evidence.log_lik_z[first], evidence.log_lik_y[first], env_prior[first]
         object_given_env, _ = bayes_update(log_z, object_prior)
         env_given_y, _ = bayes_update(log_y, prior)
