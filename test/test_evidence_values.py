@@ -203,3 +203,19 @@ def test_visit_counters():
     s, ev = _small_with_evidence()
     assert ev.search_visits.tolist() == [2, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1, 0]
     assert ev.environment_visits.tolist() == [1, 0, 0, 0, 0, 0, 0, 2, 0, 0, 2, 0]
+
+
+def test_belief_state_counts_visits_like_cell_evidence():
+    # the belief server's state folds detections in one by one; its counters match add_search/add_environment
+    from search_planner.model.belief import ENVIRONMENT, SEARCH, BeliefState
+
+    s, ev = _small_with_evidence()
+    belief = BeliefState(s)
+    for cell, (zs, ys) in EVIDENCE.items():
+        for z in zs:
+            belief.apply(SEARCH, cell, z)
+        for y in ys:
+            belief.apply(ENVIRONMENT, cell, y)
+    assert np.array_equal(belief.evidence.search_visits, ev.search_visits)
+    assert np.array_equal(belief.evidence.environment_visits, ev.environment_visits)
+    assert np.allclose(belief.evidence.log_lik_z, ev.log_lik_z, rtol=0, atol=1e-12)
