@@ -36,3 +36,21 @@ def path_cells(path: Path, scenario: Scenario) -> list[tuple[int, int]]:
 def measured_cells(path: Path, scenario: Scenario) -> list[tuple[int, int]]:
     """The in-grid cells the path measures, in order (every pose after the start inside the grid)."""
     return scenario.measured_cells([(p.pose.position.x, p.pose.position.y) for p in path.poses])
+
+
+def pose_msg(scenario: Scenario, row: int, col: int, yaw: float, stamp: Time | None = None) -> PoseStamped:
+    """The pose of a vehicle at the centre of cell ``(row, col)`` (outside lane cells too), heading ``yaw``."""
+    x, y = scenario.cell_centre(row, col)
+    return PoseStamped(header=Header(frame_id=scenario.frame_id, stamp=stamp or Time()),
+                       pose=Pose(position=Point(x=x, y=y, z=0.0), orientation=yaw_quaternion(yaw)))
+
+
+def pose_cell(msg: PoseStamped, scenario: Scenario) -> tuple[int, int]:
+    """Cell ``(row, col)`` of a pose (outside lane cells give col -1 or cols); ``ValueError`` if it is
+    in another frame or not finite."""
+    p = msg.pose.position
+    if msg.header.frame_id != scenario.frame_id:
+        raise ValueError(f"pose in frame {msg.header.frame_id!r}, not the grid's frame {scenario.frame_id!r}")
+    if not (math.isfinite(p.x) and math.isfinite(p.y)):
+        raise ValueError(f"pose ({p.x}, {p.y}) is not finite")
+    return scenario.cell_of(p.x, p.y)

@@ -54,6 +54,7 @@ class BeliefState:
     def __init__(self, scenario: Scenario) -> None:
         self.scenario = scenario
         self.evidence = CellEvidence.empty(scenario)
+        self.visits = np.zeros((scenario.n_cells, 2), dtype=np.int64)  # per cell: search, environment
         self.counters = BeliefCounters()
         self._log_lik_z: dict[int, np.ndarray] = {}  # z -> log P(z | x, w) [m, X], computed once
         with np.errstate(divide="ignore"):
@@ -113,10 +114,12 @@ class BeliefState:
             self.evidence.log_lik_z[cell] += self._search_log_likelihood(v)
         else:
             self.evidence.log_lik_y[cell] += self._log_lik_y[v]
+        self.visits[cell, 0 if kind == SEARCH else 1] += 1
         self.counters.applied += 1
 
     def reset(self) -> None:
         self.evidence = CellEvidence.empty(self.scenario)
+        self.visits = np.zeros_like(self.visits)
         self.counters = BeliefCounters()
 
     # ------------------------------------------------------------------ views
@@ -150,7 +153,7 @@ class BeliefState:
         fd, tmp = tempfile.mkstemp(prefix=path.name, suffix=".tmp", dir=path.parent)
         try:
             with os.fdopen(fd, "wb") as f:
-                np.savez(f, log_lik_z=self.evidence.log_lik_z, log_lik_y=self.evidence.log_lik_y,
+                np.savez(f, log_lik_z=self.evidence.log_lik_z, log_lik_y=self.evidence.log_lik_y, visits=self.visits,
                          applied=self.counters.applied, dropped=self.counters.dropped,
                          shape=np.array([self.scenario.rows, self.scenario.cols, self.scenario.n_env,
                                          self.scenario.max_count + 1]))
@@ -170,3 +173,5 @@ class BeliefState:
                                  f"{expected}")
             self.evidence = CellEvidence(data["log_lik_z"].copy(), data["log_lik_y"].copy())
             self.counters = BeliefCounters(int(data["applied"]), int(data["dropped"]))
+            if "visits" in data:  # absent in state files written before visit counts were kept
+                self.visits = data["visits"].astype(np.int64).copy()

@@ -1,7 +1,8 @@
 """belief_server: per-cell beliefs from detections (docs/ros.md).
 
 Subscribes ``detections/search`` and ``detections/environment``; publishes ``belief/environment``,
-``belief/objects`` (Float64MultiArray), ``belief/environment/<name>`` and
+``belief/objects`` and ``belief/evidence`` (the per-cell sufficient statistics the planners
+re-plan on; Float64MultiArray), ``belief/environment/<name>`` and
 ``belief/object_certainty`` (OccupancyGrid) and ``diagnostics`` after each batch of detections;
 serves ``belief/reset`` (std_srvs/Trigger) and ``belief/get_object_certainty`` (nav_msgs/GetMap).
 """
@@ -22,6 +23,7 @@ from std_srvs.srv import Trigger
 
 from msg_adapters.arrays import to_multiarray
 from msg_adapters.diagnostics import counters_status
+from msg_adapters.evidence import evidence_to_multiarray
 from msg_adapters.grids import probability_grid
 from search_planner.model.belief import ENVIRONMENT, SEARCH, BeliefState, DetectionError
 
@@ -49,6 +51,7 @@ class BeliefServer(ValidatedNode):
         s = self.scenario
         self.pub_env = self.create_publisher(Float64MultiArray, "belief/environment", LATCHED_QOS)
         self.pub_obj = self.create_publisher(Float64MultiArray, "belief/objects", LATCHED_QOS)
+        self.pub_evidence = self.create_publisher(Float64MultiArray, "belief/evidence", LATCHED_QOS)
         self.pub_env_grids = [self.create_publisher(OccupancyGrid, f"belief/environment/{topic_token(n)}",
                                                     LATCHED_QOS) for n in s.env_names]
         self.pub_certainty = self.create_publisher(OccupancyGrid, "belief/object_certainty", LATCHED_QOS)
@@ -103,6 +106,7 @@ class BeliefServer(ValidatedNode):
         with self.lock:
             self._dirty = False
             env, objects = self.state.beliefs()
+            evidence = evidence_to_multiarray(s, self.state.evidence, self.state.visits)
             counters = {"applied": self.state.counters.applied, "dropped": self.state.counters.dropped}
             if self.state_file:
                 try:
@@ -112,6 +116,7 @@ class BeliefServer(ValidatedNode):
         stamp = self.get_clock().now().to_msg()
         self.pub_env.publish(to_multiarray(env.reshape(s.rows, s.cols, s.n_env), ("rows", "cols", "environments")))
         self.pub_obj.publish(to_multiarray(objects.reshape(s.rows, s.cols, -1), ("rows", "cols", "objects")))
+        self.pub_evidence.publish(evidence)
         for j, pub in enumerate(self.pub_env_grids):
             pub.publish(probability_grid(s, env[:, j], stamp))
         self.pub_certainty.publish(probability_grid(s, objects.max(axis=-1), stamp))

@@ -24,6 +24,9 @@ LATCHED_QOS = QoSProfile(depth=1, history=HistoryPolicy.KEEP_LAST, reliability=R
 # Detections: every one counts.
 DETECTION_QOS = QoSProfile(depth=1000, history=HistoryPolicy.KEEP_LAST, reliability=ReliabilityPolicy.RELIABLE,
                            durability=DurabilityPolicy.VOLATILE)
+# Vehicle poses: every move counts, late joiners need none (the next move brings a fresh one).
+POSE_QOS = QoSProfile(depth=50, history=HistoryPolicy.KEEP_LAST, reliability=ReliabilityPolicy.RELIABLE,
+                      durability=DurabilityPolicy.VOLATILE)
 
 RCLError = rclpy_implementation.RCLError  # what rclpy raises when the middleware refuses a call
 

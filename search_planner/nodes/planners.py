@@ -1,8 +1,12 @@
-"""characterization_planner and search_planner: plan on the belief they last received (docs/ros.md).
+"""characterization_planner and search_planner: re-plan the rest of a mission in flight (docs/ros.md).
 
-Each subscribes ``belief/environment``, publishes its path (nav_msgs/Path, transient-local) and
-plans on its trigger service, or whenever the belief changes when ``replan_on_update`` is set.
-Planning runs in its own callback group, so new beliefs keep arriving while a plan is computed.
+Each takes in the whole belief (``belief/evidence``: every cell's measurements so far; or, from a
+source that publishes no evidence, ``belief/environment``) and its vehicle's pose
+(``<prefix>/pose``), and publishes its path (nav_msgs/Path, transient-local). A plan starts from
+the vehicle's state on the last published path (the latest waypoint it has reached, the moves it
+has flown), or at the mission start before any pose. Plans are made on the trigger service, and,
+with ``replan_on_update``, whenever the belief changes or the vehicle completes a pass. Planning
+runs on its own thread, so beliefs and poses keep arriving while a plan is computed.
 """
 
 from __future__ import annotations
@@ -10,23 +14,57 @@ from __future__ import annotations
 import math
 import threading
 from collections.abc import Sequence
+from dataclasses import dataclass
 
 import numpy as np
+from geometry_msgs.msg import PoseStamped
 from nav_msgs.msg import Path
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
 from std_msgs.msg import Float64, Float64MultiArray
 from std_srvs.srv import Trigger
 
 from msg_adapters.arrays import from_multiarray
-from msg_adapters.paths import waypoints_to_path
+from msg_adapters.evidence import evidence_from_multiarray
+from msg_adapters.paths import pose_cell, waypoints_to_path
+from search_planner.model.cell_evidence import CellEvidence
 from search_planner.planning.lanes import PlanError
+from search_planner.planning.path_tracking import PathTracker
 from search_planner.planning.planner import METHODS_OF, MethodError, Planner, PlanResult
 
-from .common import LATCHED_QOS, ValidatedNode, at_least, one_of, run
+from .common import LATCHED_QOS, POSE_QOS, ValidatedNode, at_least, one_of, run
+
+
+@dataclass
+class Flight:
+    """A published path and how far the vehicle has flown it."""
+
+    result: PlanResult
+    tracker: PathTracker
+
+
+@dataclass(frozen=True)
+class Replan:
+    """One published plan, as logged: where it starts and what it expects."""
+
+    vehicle: str
+    method: str
+    passes: int  # passes the vehicle had completed when the plan was made
+    used: int  # moves flown before the plan
+    budget_left: int
+    cost: int
+    objective: float
+    milliseconds: float
+    start: tuple[int, int]  # the cell the new path starts at
+
+    def line(self, prefix: str) -> str:
+        value = (f"anticipated accuracy {math.exp(self.objective):.3e}" if prefix == "search"
+                 else f"objective {self.objective:.4f}")
+        return (f"{prefix}/path {self.vehicle}/{self.method}: after pass {self.passes}, at move {self.used} (cell {self.start}), "
+                f"budget left {self.budget_left}, {self.milliseconds:.1f} ms, {value}, cost {self.cost}")
 
 
 class PlannerNode(ValidatedNode):
-    """Shared shell: belief in, path out, plan on trigger or on update."""
+    """Shared shell: belief and pose in, path out, plan on trigger or on update."""
 
     prefix = ""
 
@@ -37,17 +75,29 @@ class PlannerNode(ValidatedNode):
         self._declare_own()
         self.declare("method", "proposed", "planning method: proposed, entropy, lawnmower or no-env",
                      self._check_method)
-        self.declare("replan_on_update", False, "re-plan whenever the belief changes (otherwise only on "
-                     f"{self.prefix}/plan)")
+        self.declare("replan_on_update", False, "re-plan in flight whenever the belief changes or the vehicle "
+                     f"completes a pass (otherwise only on {self.prefix}/plan)")
         self.belief = np.array(self.scenario.env_prior)
+        self.evidence: CellEvidence | None = None  # from belief/evidence; None: only belief/environment
+        self.visits: np.ndarray | None = None
         self.last: PlanResult | None = None
-        self._lock = threading.Lock()  # the belief
+        self.flight: Flight | None = None  # the last published path
+        self.previous: Flight | None = None  # the one before: the vehicle may not have taken the last yet
+        self.passes = 0  # passes the vehicle has completed
+        self.pose_cell: tuple[int, int] | None = None
+        self.poses_off_path = 0
+        self.replans: list[Replan] = []
+        self._lock = threading.Lock()  # belief, evidence, flights
         self._planning = threading.Lock()  # one plan at a time
         self._replan = threading.Event()
         self._closing = False
         self.pub_path = self.create_publisher(Path, f"{self.prefix}/path", LATCHED_QOS)
+        inputs = MutuallyExclusiveCallbackGroup()
         self.create_subscription(Float64MultiArray, "belief/environment", self._on_belief, LATCHED_QOS,
-                                 callback_group=MutuallyExclusiveCallbackGroup())
+                                 callback_group=inputs)
+        self.create_subscription(Float64MultiArray, "belief/evidence", self._on_evidence, LATCHED_QOS,
+                                 callback_group=inputs)
+        self.create_subscription(PoseStamped, f"{self.prefix}/pose", self._on_pose, POSE_QOS, callback_group=inputs)
         self.create_service(Trigger, f"{self.prefix}/plan", self._on_trigger,
                             callback_group=MutuallyExclusiveCallbackGroup())
         # re-planning on update runs on its own thread: beliefs keep arriving while it plans
@@ -65,26 +115,70 @@ class PlannerNode(ValidatedNode):
         allowed = METHODS_OF[self.vehicle()]
         return None if method in allowed else f"not defined for the {self.vehicle()} vehicle ({', '.join(allowed)})"
 
-    def _plan(self, belief: np.ndarray) -> PlanResult:
-        return self.planner.plan(self.vehicle(), self.param("method"), env_belief=belief)
+    def _options(self) -> dict:
+        """Extra keyword arguments of Planner.plan for this vehicle."""
+        return {}
 
     def _publish_extra(self, result: PlanResult) -> None: ...
 
     # ------------------------------------------------------------------ callbacks
+
+    def _warn(self, what: str) -> None:
+        self.get_logger().warning(what, throttle_duration_sec=1.0)
 
     def _on_belief(self, msg: Float64MultiArray) -> None:
         s = self.scenario
         try:
             belief = from_multiarray(msg)
         except ValueError as exc:
-            self.get_logger().warning(f"belief/environment ignored: {exc}", throttle_duration_sec=1.0)
+            self._warn(f"belief/environment ignored: {exc}")
             return
         if belief.shape != (s.rows, s.cols, s.n_env) or not np.all(np.isfinite(belief)):
-            self.get_logger().warning(f"belief/environment ignored: shape {belief.shape}, expected "
-                                      f"{(s.rows, s.cols, s.n_env)}, finite", throttle_duration_sec=1.0)
+            self._warn(f"belief/environment ignored: shape {belief.shape}, expected {(s.rows, s.cols, s.n_env)}, "
+                       "finite")
             return
         with self._lock:
+            if self.evidence is not None:
+                return  # belief/evidence holds this and more
             self.belief = belief.reshape(s.n_cells, s.n_env)
+        self._updated()
+
+    def _on_evidence(self, msg: Float64MultiArray) -> None:
+        try:
+            evidence, visits = evidence_from_multiarray(msg, self.scenario)
+        except ValueError as exc:
+            self._warn(f"belief/evidence ignored: {exc}")
+            return
+        belief = evidence.environment_belief(self.scenario)
+        with self._lock:
+            self.evidence, self.visits, self.belief = evidence, visits, belief
+        self._updated()
+
+    def _on_pose(self, msg: PoseStamped) -> None:
+        try:
+            cell = pose_cell(msg, self.scenario)
+        except ValueError as exc:
+            self._warn(f"{self.prefix}/pose ignored: {exc}")
+            return
+        replan = False
+        with self._lock:
+            self.pose_cell = cell
+            completed = self.flight.tracker.advance(cell) if self.flight else None
+            if self.flight and completed is None and self.previous:
+                completed = self.previous.tracker.advance(cell)
+                if completed is not None:  # the vehicle is still on the path before the last one
+                    self.flight, self.previous, replan = self.previous, None, True
+            if self.flight and completed is None:
+                self.poses_off_path += 1
+                self._warn(f"{self.prefix}/pose at cell {cell} is not on the rest of the last path "
+                           f"({self.poses_off_path} so far): kept the last known progress")
+            elif completed:
+                self.passes += completed
+                replan = True
+        if replan and self.param("replan_on_update"):
+            self._replan.set()
+
+    def _updated(self) -> None:
         if self.param("replan_on_update"):
             self._replan.set()
 
@@ -107,31 +201,48 @@ class PlannerNode(ValidatedNode):
 
     def _on_trigger(self, _request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
         try:
-            result = self.plan_and_publish()
+            self.plan_and_publish()
         except (PlanError, MethodError) as exc:
             response.success, response.message = False, str(exc)
             return response
-        response.success = True
-        response.message = (f"{result.vehicle}/{result.method}: cost {result.cost}, objective {result.objective:.6f}, "
-                            f"{len(result.measured)} measurements, {result.seconds * 1e3:.1f} ms")
+        response.success, response.message = True, self.replans[-1].line(self.prefix)
         return response
+
+    # ------------------------------------------------------------------ planning
 
     def plan_and_publish(self) -> PlanResult:
         with self._planning:
             with self._lock:
                 belief = self.belief.copy()
+                evidence, flight, passes = self.evidence, self.flight, self.passes
+                moves = flight.tracker.reached if flight else 0
             try:
-                result = self._plan(belief)
+                # TODO(merge [planner-state ready]): drop the hasattr guard
+                state = (self.planner.state_on_path(flight.result, moves, evidence)
+                         if flight and hasattr(self.planner, "state_on_path") else None)
+                in_flight = {"state": state} if state is not None else {}
+                if evidence is not None:
+                    in_flight["evidence"] = evidence
+                result = self.planner.plan(self.vehicle(), self.param("method"), env_belief=belief,
+                                           **self._options(), **in_flight)
             except (PlanError, MethodError) as exc:
                 self.get_logger().error(f"planning failed: {exc}")
                 raise
-            self.last = result
             waypoints = result.lanes.waypoints(result.plan, self.scenario)
+            cells = [self.scenario.cell_of(x, y) for x, y, _ in waypoints]
+            used = state.used if state is not None else 0
+            record = Replan(result.vehicle, result.method, passes, used, result.lanes.budget - used, result.cost, result.objective,
+                            result.seconds * 1e3, cells[0])
+            with self._lock:
+                tracker = PathTracker(cells, self.scenario.cols)
+                if self.pose_cell is not None and tracker.locate(self.pose_cell) is not None:
+                    tracker.advance(self.pose_cell)  # the vehicle moved on while this was planned
+                self.previous, self.flight, self.last = self.flight, Flight(result, tracker), result
+                self.replans.append(record)
             stamp = self.get_clock().now().to_msg()
             self.pub_path.publish(waypoints_to_path(waypoints, self.scenario.frame_id, stamp))
             self._publish_extra(result)
-        self.get_logger().info(f"published {self.prefix}/path: {result.vehicle}/{result.method}, cost {result.cost}, "
-                               f"objective {result.objective:.4f} ({result.seconds * 1e3:.1f} ms)")
+        self.get_logger().info(record.line(self.prefix))
         return result
 
 
@@ -149,9 +260,8 @@ class CharacterizationPlanner(PlannerNode):
     def vehicle(self) -> str:
         return "characterization"
 
-    def _plan(self, belief: np.ndarray) -> PlanResult:
-        return self.planner.plan("characterization", self.param("method"), env_belief=belief,
-                                 exact=self.param("exact"), seed=self.param("seed"))
+    def _options(self) -> dict:
+        return {"exact": self.param("exact"), "seed": self.param("seed")}
 
 
 class SearchPlanner(PlannerNode):

@@ -1,9 +1,13 @@
-"""simulated_sensor: seeded ground truth; flies every new path as detections (docs/ros.md).
+"""simulated_sensor: seeded ground truth; flies the vehicles' paths, measuring as it goes (docs/ros.md).
 
 A characterization path yields one environment detection ``y`` per measured cell; a search path
-one search detection ``z`` per measured cell (and ``y`` too in ``combined`` mode). Detections are
-emitted at ``rate`` per second (0: all at once). ``ground_truth/environment`` holds each cell's
-true environment index (OccupancyGrid data 0..m-1).
+one search detection ``z`` per measured cell (and ``y`` too in ``combined`` mode). With
+``speed > 0`` each vehicle flies its path move by move, ``speed`` moves per second, publishing its
+pose (``<vehicle>/pose``) after every move and its detections as it measures; a newly published
+path is taken up where it starts (the vehicle must have passed that waypoint and made the same
+moves since; otherwise the path is refused with a warning). With ``speed = 0`` every new path is
+flown at once from its start, poses first, detections emitted at ``rate`` per second (0: all at
+once). ``ground_truth/environment`` holds each cell's true environment index (OccupancyGrid data 0..m-1).
 """
 
 from __future__ import annotations
@@ -11,18 +15,38 @@ from __future__ import annotations
 import threading
 from collections import deque
 from collections.abc import Sequence
+from dataclasses import dataclass, field
 
 import numpy as np
-from geometry_msgs.msg import PointStamped
+from geometry_msgs.msg import PointStamped, PoseStamped
 from nav_msgs.msg import OccupancyGrid, Path
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
+from std_msgs.msg import Header
 
 from msg_adapters.detections import detection_msg
 from msg_adapters.grids import probability_grid
-from msg_adapters.paths import measured_cells
+from msg_adapters.paths import path_cells
 from search_planner.evaluation.simulation import draw_environment, draw_search, draw_truth
+from search_planner.planning.path_tracking import resume_index
 
-from .common import DETECTION_QOS, LATCHED_QOS, ValidatedNode, at_least, one_of, run
+from .common import DETECTION_QOS, LATCHED_QOS, POSE_QOS, ValidatedNode, at_least, one_of, run
+
+VEHICLES = ("characterization", "search")
+
+
+@dataclass
+class Vehicle:
+    """One vehicle flying one path: its poses and cells (the start first) and where it is on it."""
+
+    poses: list[PoseStamped]
+    cells: list[tuple[int, int]]
+    index: int = 0
+    moves: int = 0  # moves flown over every path
+    trajectory: list[tuple[int, int]] = field(default_factory=list)  # every cell it has been at, in order
+
+    @property
+    def finished(self) -> bool:
+        return self.index == len(self.cells) - 1
 
 
 class SimulatedSensor(ValidatedNode):
@@ -33,58 +57,113 @@ class SimulatedSensor(ValidatedNode):
                             at_least(0), read_only=True, low=0)
         self.declare("mode", "separate", "separate: a search path yields z; combined: z and y at each cell",
                      one_of("separate", "combined"))
-        rate = self.declare("rate", 0.0, "detections per second; 0 = as fast as possible (set at start)",
-                            at_least(0.0), read_only=True, low=0.0, high=1e6)
+        rate = self.declare("rate", 0.0, "with speed 0: detections per second; 0 = as fast as possible (set at "
+                            "start)", at_least(0.0), read_only=True, low=0.0, high=1e6)
+        self.speed = self.declare("speed", 0.0, "moves (cells) per second each vehicle flies; 0 = every path at "
+                                  "once (set at start)", at_least(0.0), read_only=True, low=0.0, high=1e6)
         self.rng = np.random.default_rng(seed)
         self.truth = draw_truth(self.rng, self.scenario)
         self.queue: deque[tuple[str, PointStamped]] = deque()
         self.emitted = {"search": 0, "environment": 0}
         self.paths_flown = 0
+        self.paths_refused = 0
+        self.vehicles: dict[str, Vehicle] = {}
         self._lock = threading.Lock()
         self._last: dict[str, tuple] = {}
         self.pub = {"search": self.create_publisher(PointStamped, "detections/search", DETECTION_QOS),
                     "environment": self.create_publisher(PointStamped, "detections/environment", DETECTION_QOS)}
+        self.pub_pose = {v: self.create_publisher(PoseStamped, f"{v}/pose", POSE_QOS) for v in VEHICLES}
         truth_grid = probability_grid(self.scenario, self.truth.environment / 100.0)
         self.create_publisher(OccupancyGrid, "ground_truth/environment", LATCHED_QOS).publish(truth_grid)
         group = MutuallyExclusiveCallbackGroup()
-        self.create_subscription(Path, "characterization/path", lambda m: self._on_path("characterization", m),
-                                 LATCHED_QOS, callback_group=group)
-        self.create_subscription(Path, "search/path", lambda m: self._on_path("search", m), LATCHED_QOS,
-                                 callback_group=group)
-        if rate > 0:
+        for kind in VEHICLES:
+            self.create_subscription(Path, f"{kind}/path", lambda m, kind=kind: self._on_path(kind, m),
+                                     LATCHED_QOS, callback_group=group)
+        if self.speed > 0:
+            self.create_timer(1.0 / self.speed, self._fly, callback_group=group)
+        elif rate > 0:
             self.create_timer(1.0 / rate, self._emit, callback_group=group)
+
+    # ------------------------------------------------------------------ paths
 
     def _on_path(self, kind: str, msg: Path) -> None:
         key = (msg.header.stamp.sec, msg.header.stamp.nanosec, len(msg.poses))
-        if self._last.get(kind) == key:
-            return  # already flown
+        if self._last.get(kind) == key or not msg.poses:
+            return  # already taken up (or empty)
         self._last[kind] = key
-        s = self.scenario
-        cells = np.array([r * s.cols + c for r, c in measured_cells(msg, s)], dtype=np.int64)
+        cells = path_cells(msg, self.scenario)
         with self._lock:
-            stamp = self.get_clock().now().to_msg()
-            if kind == "characterization" or self.param("mode") == "combined":
-                ys = draw_environment(self.rng, s, self.truth, cells)
-            if kind == "search":
-                zs = draw_search(self.rng, s, self.truth, cells)
-            for index, cell in enumerate(cells):
-                row, col = divmod(int(cell), s.cols)
-                if kind == "search":
-                    self.queue.append(("search", detection_msg(s, row, col, int(zs[index]), stamp)))
-                if kind == "characterization" or self.param("mode") == "combined":
-                    self.queue.append(("environment", detection_msg(s, row, col, int(ys[index]), stamp)))
+            vehicle = self.vehicles.get(kind)
+            if self.speed == 0 or vehicle is None:
+                index = 0
+            else:
+                index = resume_index(vehicle.cells[: vehicle.index + 1], cells)
+                if index is None:
+                    self.paths_refused += 1
+                    self.get_logger().warning(f"{kind}/path refused: it starts at {cells[0]}, which the vehicle "
+                                              f"(at {vehicle.cells[vehicle.index]}) has not just passed "
+                                              f"({self.paths_refused} refused)", throttle_duration_sec=1.0)
+                    return
+            fresh = Vehicle(list(msg.poses), cells, index, vehicle.moves if vehicle else 0,
+                            vehicle.trajectory if vehicle else [])
+            self.vehicles[kind] = fresh
             self.paths_flown += 1
-        self.get_logger().info(f"flying {kind}/path: {cells.size} measured cells")
-        if self.param("rate") == 0:
+            if vehicle is None or self.speed == 0:
+                fresh.trajectory.append(cells[0])
+                self._publish_pose(kind, fresh)
+            if self.speed == 0:
+                while not fresh.finished:
+                    self._move(kind, fresh)
+        self.get_logger().info(f"flying {kind}/path from waypoint {index}: {len(cells) - 1 - index} moves")
+        if self.speed == 0 and self.param("rate") == 0:
             self._emit()
+
+    # ------------------------------------------------------------------ flying
+
+    def _fly(self) -> None:
+        with self._lock:
+            for kind, vehicle in self.vehicles.items():
+                if not vehicle.finished:
+                    self._move(kind, vehicle)
+        self._emit()
+
+    def _move(self, kind: str, vehicle: Vehicle) -> None:
+        """One move along the path; a measurement where it lands in the grid (lock held)."""
+        s = self.scenario
+        vehicle.index += 1
+        vehicle.moves += 1
+        row, col = vehicle.cells[vehicle.index]
+        vehicle.trajectory.append((row, col))
+        self._publish_pose(kind, vehicle)
+        if not s.contains(row, col):
+            return
+        cell = np.array([row * s.cols + col])
+        stamp = self.get_clock().now().to_msg()
+        if kind == "search":
+            z = int(draw_search(self.rng, s, self.truth, cell)[0])
+            self.queue.append(("search", detection_msg(s, row, col, z, stamp)))
+        if kind == "characterization" or self.param("mode") == "combined":
+            y = int(draw_environment(self.rng, s, self.truth, cell)[0])
+            self.queue.append(("environment", detection_msg(s, row, col, y, stamp)))
+
+    def _publish_pose(self, kind: str, vehicle: Vehicle) -> None:
+        pose = vehicle.poses[vehicle.index]
+        header = Header(frame_id=pose.header.frame_id, stamp=self.get_clock().now().to_msg())
+        self.pub_pose[kind].publish(PoseStamped(header=header, pose=pose.pose))
 
     def _emit(self) -> None:
         with self._lock:
-            batch = len(self.queue) if self.param("rate") == 0 else min(1, len(self.queue))
+            batch = len(self.queue) if self.speed > 0 or self.param("rate") == 0 else min(1, len(self.queue))
             for _ in range(batch):
                 kind, msg = self.queue.popleft()
                 self.pub[kind].publish(msg)
                 self.emitted[kind] += 1
+
+    def finished(self, kind: str) -> bool:
+        """Whether ``kind``'s vehicle has flown to the end of its current path (False before any)."""
+        with self._lock:
+            vehicle = self.vehicles.get(kind)
+            return vehicle is not None and vehicle.finished
 
 
 def main(args: Sequence[str] | None = None) -> int:
