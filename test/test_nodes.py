@@ -12,7 +12,7 @@ from test.optional import need
 need("rclpy")
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus  # noqa: E402
-from geometry_msgs.msg import PointStamped  # noqa: E402
+from geometry_msgs.msg import PointStamped, PoseStamped  # noqa: E402
 from nav_msgs.msg import OccupancyGrid, Path  # noqa: E402
 from nav_msgs.srv import GetMap  # noqa: E402
 from rclpy.parameter import Parameter  # noqa: E402
@@ -21,7 +21,7 @@ from std_srvs.srv import Trigger  # noqa: E402
 
 from msg_adapters.arrays import from_multiarray, to_multiarray  # noqa: E402
 from msg_adapters.detections import detection_msg  # noqa: E402
-from msg_adapters.paths import measured_cells  # noqa: E402
+from msg_adapters.paths import measured_cells, waypoints_to_path  # noqa: E402
 from search_planner.model.belief import BeliefState  # noqa: E402
 from search_planner.model.scenario import load_scenario  # noqa: E402
 from search_planner.nodes.belief_server import BeliefServer  # noqa: E402
@@ -225,3 +225,33 @@ def test_names_are_relative_so_namespaces_work(ros):
     assert inside.call(Trigger, "belief/reset").success  # /auv2/belief/reset
     assert not got_outside and not outside.count_publishers("/belief/objects")
     assert inside.count_publishers("/auv2/belief/objects") == 1
+
+
+def test_simulated_sensor_flies_at_speed_and_switches_paths(ros):
+    sensor = ros.add(SimulatedSensor(context=ros.context,
+                                     parameter_overrides=SCENARIO + [Parameter("speed", value=5.0)]))
+    probe = ros.add(Probe(ros.context))
+    poses = probe.listen(PoseStamped, "search/pose", latched=False)
+    search = probe.listen(PointStamped, "detections/search", latched=False)
+    plan = Planner(SMALL).plan("search", "proposed")
+    path = waypoints_to_path(plan.lanes.waypoints(plan.plan, SMALL), "map")
+    cells = [SMALL.cell_of(p.pose.position.x, p.pose.position.y) for p in path.poses]
+    wait_for(lambda: sensor.count_subscribers("search/pose") and sensor.count_subscribers("detections/search"),
+             what="discovery")
+    probe.publish(Path, "search/path", path, latched=True)
+    wait_for(lambda: len(poses) >= 4, what="the vehicle's first moves")  # at waypoint 3 (5 moves/s)
+    # a new path from where the vehicle is, 2 more moves: taken up there
+    shorter = Path(header=path.header, poses=path.poses[3:6])
+    shorter.header.stamp.sec = 1
+    probe.publish(Path, "search/path", shorter, latched=True)
+    wait_for(lambda: sensor.finished("search") and len(poses) == 6, what="the end of the shorter path")
+    elsewhere = Path(header=path.header, poses=path.poses[7:])  # starts where the vehicle never was
+    elsewhere.header.stamp.sec = 2
+    probe.publish(Path, "search/path", elsewhere, latched=True)
+    wait_for(lambda: sensor.paths_refused == 1, what="the refusal")
+    flown = [SMALL.cell_of(p.pose.position.x, p.pose.position.y) for p in poses]
+    assert flown == cells[:6]  # the start, then one pose per move
+    measured = [c for c in cells[1:6] if SMALL.contains(*c)]
+    wait_for(lambda: len(search) == len(measured), what="a detection per measured cell")
+    assert [SMALL.cell_of(m.point.x, m.point.y) for m in search] == measured
+    assert sensor.vehicles["search"].moves == 5 and sensor.paths_flown == 2

@@ -59,8 +59,9 @@ class Replan:
     def line(self, prefix: str) -> str:
         value = (f"anticipated accuracy {math.exp(self.objective):.3e}" if prefix == "search"
                  else f"objective {self.objective:.4f}")
-        return (f"{prefix}/path {self.vehicle}/{self.method}: after pass {self.passes}, at move {self.used} (cell {self.start}), "
-                f"budget left {self.budget_left}, {self.milliseconds:.1f} ms, {value}, cost {self.cost}")
+        return (f"{prefix}/path {self.vehicle}/{self.method}: after pass {self.passes}, at move {self.used} "
+                f"(cell {self.start}), budget left {self.budget_left}, {self.milliseconds:.1f} ms, {value}, "
+                f"cost {self.cost}")
 
 
 class PlannerNode(ValidatedNode):
@@ -231,8 +232,8 @@ class PlannerNode(ValidatedNode):
             waypoints = result.lanes.waypoints(result.plan, self.scenario)
             cells = [self.scenario.cell_of(x, y) for x, y, _ in waypoints]
             used = state.used if state is not None else 0
-            record = Replan(result.vehicle, result.method, passes, used, result.lanes.budget - used, result.cost, result.objective,
-                            result.seconds * 1e3, cells[0])
+            record = Replan(result.vehicle, result.method, passes, used, result.lanes.budget - used, result.cost,
+                            result.objective, result.seconds * 1e3, cells[0])
             with self._lock:
                 tracker = PathTracker(cells, self.scenario.cols)
                 if self.pose_cell is not None and tracker.locate(self.pose_cell) is not None:

@@ -1,0 +1,39 @@
+"""PathTracker and resume_index: progress along a published path from reported poses (no ROS)."""
+
+from search_planner.planning.lanes import LanePlan, LanesModel, Pass
+from search_planner.planning.path_tracking import PathTracker, resume_index
+
+# 2 x 4 grid from (0, west): a full pass over row 0, a U-turn via (1, east), row 0 again, 2 cells
+LANES = LanesModel(rows=2, cols=4, start_row=0, start_side=0, budget=20, max_visits=2)
+PLAN = LanePlan((Pass(0, 4), Pass(0, 2)))
+CELLS = [(0, -1), *LANES.positions(PLAN)]
+
+
+def test_the_path_under_test():
+    # worked out by hand from the lanes rules: 4 cells + exit, U-turn of 2, 2 cells west
+    assert CELLS == [(0, -1), (0, 0), (0, 1), (0, 2), (0, 3), (0, 4), (1, 4), (0, 4), (0, 3), (0, 2)]
+
+
+def test_progress_counts_passes_and_moves_forward_only():
+    tracker = PathTracker(CELLS, cols=4)
+    assert tracker.advance((0, 1)) == 0 and tracker.reached == 2
+    assert tracker.advance((0, 4)) == 1 and tracker.reached == 5  # stepped out of the grid: pass 1 done
+    assert tracker.advance((1, 4)) == 0 and tracker.reached == 6
+    assert tracker.advance((0, 4)) == 0 and tracker.reached == 7  # the second visit, not the first
+    assert tracker.advance((0, 1)) is None and tracker.reached == 7  # behind the vehicle: not on the rest
+    assert tracker.advance((0, 2)) == 0 and tracker.finished and tracker.remaining == 0
+
+
+def test_skipped_poses_still_count_the_passes_between():
+    tracker = PathTracker(CELLS, cols=4)
+    assert tracker.advance((1, 4)) == 1 and tracker.reached == 6 and tracker.remaining == 3
+
+
+def test_resume_index():
+    flown = CELLS[:4]  # at (0, 2)
+    assert resume_index(flown, CELLS[2:]) == 1  # starts one move back, agrees since: at its index 1
+    assert resume_index(flown, [(0, 2), (0, 3)]) == 0  # starts where the vehicle is
+    assert resume_index(flown, CELLS) == 3
+    assert resume_index(flown, [(0, 1), (1, 1)]) is None  # disagrees with the move the vehicle made
+    assert resume_index(flown, [(1, 0)]) is None  # starts where it never was
+    assert resume_index(CELLS[:8], [(0, 4), (0, 3)]) == 0  # the latest visit of (0, 4) wins
