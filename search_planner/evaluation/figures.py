@@ -41,18 +41,30 @@ def _draw_grid(ax, scenario: Scenario, image: np.ndarray, title: str) -> None:
 def _draw_path(ax, result: PlanResult, colour: str = "black", offset: float = 0.0, style: str = "-") -> None:
     lanes = result.lanes
     start = (lanes.start_row, lanes.outside_col(lanes.start_side))
-    cells = [start, *result.positions]
+    _draw_cells(ax, [start, *result.positions], result.visit_counts(), colour, offset, style)
+
+
+def _draw_cells(ax, cells: list[tuple[int, int]], counts: np.ndarray, colour: str = "black", offset: float = 0.0,
+                style: str = "-", width: float = 1.2) -> None:
+    """A path through ``cells`` (the start first), with the visit count where a cell is visited twice or more."""
     rows = np.array([r for r, _ in cells], dtype=float) + offset
     cols = np.array([c for _, c in cells], dtype=float) + offset
-    ax.plot(cols, rows, style, color=colour, lw=1.2)
+    ax.plot(cols, rows, style, color=colour, lw=width)
     ax.plot(cols[0], rows[0], "o", color=colour, ms=4)
     if len(cells) > 1:
         ax.annotate("", xy=(cols[-1], rows[-1]), xytext=(cols[-2], rows[-2]),
-                    arrowprops={"arrowstyle": "->", "color": colour, "lw": 1.2})
-    counts = result.visit_counts()
+                    arrowprops={"arrowstyle": "->", "color": colour, "lw": width})
     for (r, c), k in np.ndenumerate(counts):
         if k > 1:
             ax.text(c + 0.3, r + 0.3, str(k), fontsize=5, color=colour)
+
+
+def visit_counts(scenario: Scenario, cells: list[tuple[int, int]]) -> np.ndarray:
+    """``[rows, cols]`` how often a flown trajectory (the start first) measured each grid cell."""
+    counts = np.zeros((scenario.rows, scenario.cols), dtype=int)
+    for r, c in scenario.measured_cells([scenario.cell_centre(r, c) for r, c in cells]):
+        counts[r, c] += 1
+    return counts
 
 
 def plot_paths(scenario: Scenario, paths: dict[str, PlanResult], path: Path, title: str) -> Path:
@@ -135,18 +147,32 @@ def evaluation_figures(scenario: Scenario, paths: dict[str, PlanResult], result:
 
 
 def plot_mission(scenario: Scenario, environment_belief: np.ndarray, object_belief: np.ndarray,
-                 true_environment: np.ndarray | None, paths: dict[str, PlanResult], path: Path) -> Path:
+                 true_environment: np.ndarray | None, paths: dict[str, PlanResult], path: Path,
+                 flown: dict[str, list[tuple[int, int]]] | None = None) -> Path:
     """One mission: the prior and the paths, the final environment belief, the ground truth (when
-    known) and the final object certainty ``max_x P(x | z, y)``."""
+    known) and the final object certainty ``max_x P(x | z, y)``. With ``flown`` (each vehicle's
+    trajectory, the start first), ``paths`` are the open-loop plans, drawn dotted beside the flown paths."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     fig, axes = plt.subplots(1, 4, figsize=(13, 3.6))
-    _draw_grid(axes[0], scenario, environment_image(scenario, scenario.env_prior), "prior and paths")
+    _draw_grid(axes[0], scenario, environment_image(scenario, scenario.env_prior),
+               "open-loop plans (dotted), flown paths" if flown else "prior and paths")
     for (name, result), colour, offset, style in zip(paths.items(), ("white", "black"), (0.18, 0.0), ("--", "-"),
                                                       strict=False):
-        _draw_path(axes[0], result, colour, offset, style)
-        axes[0].plot([], [], style, color=colour, label=name)
-    axes[0].legend(fontsize=6, loc="upper right", facecolor="grey")
+        if flown:
+            _draw_path(axes[0], result, colour, offset - 0.09, ":")
+            axes[0].plot([], [], ":", color=colour, label=f"{name}, open loop")
+            cells = flown.get(name)
+            if cells:
+                _draw_cells(axes[0], cells, visit_counts(scenario, cells), colour, offset, "-", 1.6)
+                axes[0].plot([], [], "-", color=colour, label=f"{name}, flown")
+        else:
+            _draw_path(axes[0], result, colour, offset, style)
+            axes[0].plot([], [], style, color=colour, label=name)
+    if flown:
+        axes[0].legend(fontsize=6, loc="upper center", bbox_to_anchor=(0.5, -0.08), ncol=2, facecolor="grey")
+    else:
+        axes[0].legend(fontsize=6, loc="upper right", facecolor="grey")
     _draw_grid(axes[1], scenario, environment_image(scenario, environment_belief), "final environment belief")
     if true_environment is None:
         axes[2].axis("off")

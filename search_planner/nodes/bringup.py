@@ -1,11 +1,14 @@
-"""bringup: the four nodes in one process, flying a whole simulated mission.
+"""bringup: the four nodes in one process, flying a whole simulated mission in closed loop.
 
-separate mode: characterization path -> environment detections -> belief update -> search path
-re-planned on the updated belief -> search detections -> final belief. combined mode: one
-vehicle's path, yielding z and y. Progress goes to the log; at the end a summary compares the
-anticipated accuracy with the actual one (docs/evaluation.md definitions) and a PNG shows beliefs and paths.
+separate mode: the characterization vehicle flies its path, then the search vehicle flies its
+path planned on the updated belief. combined mode: one vehicle yielding z and y. The vehicles fly
+at ``speed`` cells per second; with ``replan: pass`` each vehicle's rest of mission is re-planned
+in flight after every completed pass, from where it is, on everything measured so far, and every
+re-plan is logged (vehicle, pass, budget left, ms, anticipated accuracy). At the end a summary
+compares the open-loop plan with the flown path and the anticipated accuracy with the actual one
+(docs/evaluation.md definitions), and a PNG shows both paths and the beliefs.
 
-    bringup --ros-args -p scenario:=paper -p mode:=separate -p figure:=out/mission.png
+    bringup --ros-args -p scenario:=paper -p mode:=separate -p speed:=20.0 -p figure:=out/mission.png
 """
 
 from __future__ import annotations
@@ -22,10 +25,11 @@ from rclpy.parameter import Parameter
 from std_srvs.srv import Trigger
 
 from search_planner.evaluation.monte_carlo import ACCURACY_FLOOR
+from search_planner.planning.planner import PlanResult
 
 from .belief_server import BeliefServer
 from .common import ValidatedNode, at_least, make_executor, one_of, wait_until
-from .planners import CharacterizationPlanner, SearchPlanner
+from .planners import CharacterizationPlanner, PlannerNode, SearchPlanner
 from .simulated_sensor import SimulatedSensor
 
 
@@ -33,10 +37,14 @@ from .simulated_sensor import SimulatedSensor
 class MissionSummary:
     mode: str
     characterization_cells: int
-    search_cells: int
+    search_cells: int  # measurements of the flown search path
     applied: int
     dropped: int
-    planned_accuracy: float  # exp(objective) of the search path
+    open_loop_cost: int  # the search vehicle's first plan
+    open_loop_cells: int
+    flown_moves: int
+    replans: int  # search plans after the first
+    planned_accuracy: float  # exp(objective) of the open-loop search path
     anticipated_log: float  # sum over searched cells of log max_x P(x | z, y)
     actual_log: float  # sum over searched cells of log max_x P(x | z, e)
     prior_log: float
@@ -55,7 +63,9 @@ class MissionSummary:
             f"mission summary ({self.mode} mode, {self.seconds:.1f} s)",
             f"  measured cells: characterization {self.characterization_cells}, search {self.search_cells}; "
             f"detections applied {self.applied}, dropped {self.dropped}",
-            f"  planned anticipated accuracy (prod_i A_i or C_i over the path): {self.planned_accuracy:.3e}",
+            f"  search vehicle, open-loop plan: cost {self.open_loop_cost}, {self.open_loop_cells} measurements; "
+            f"flown: {self.flown_moves} moves, {self.search_cells} measurements, {self.replans} re-plans in flight",
+            f"  open-loop planned anticipated accuracy (prod_i A_i or C_i):    {self.planned_accuracy:.3e}",
             f"  anticipated, sum log max_x P(x|z,y) over searched cells:        {self.anticipated_log:.4f}",
             f"  actual,      sum log max_x P(x|z,e) with the true environment:   {self.actual_log:.4f}",
             f"  error in search performance |anticipated - actual|:               {self.error:.4f}",
@@ -72,6 +82,10 @@ class Mission(ValidatedNode):
                      one_of("separate", "combined"))
         self.declare("figure", "out/mission.png", "where to write the PNG of beliefs and paths; empty: none")
         self.declare("timeout", 120.0, "seconds to wait for each step", at_least(1.0), low=1.0, high=1e5)
+        self.declare("speed", 20.0, "cells per second the simulated vehicles fly; 0 = each path at once",
+                     at_least(0.0), low=0.0, high=1e6)
+        self.declare("replan", "pass", "pass: re-plan each vehicle's rest of mission in flight after every "
+                     "completed pass; never: fly the open-loop plans", one_of("pass", "never"))
         self.declare("record", "", "record the mission's topics to this rosbag2 folder; empty: no bag")
         self.declare("storage", "mcap", "bag storage format: mcap or sqlite3", one_of("mcap", "sqlite3"))
         self.applied = self.dropped = 0
@@ -115,44 +129,76 @@ def _wait(condition, timeout: float, what: str) -> None:
         raise TimeoutError(what)
 
 
+def fly_vehicle(mission: Mission, planner: PlannerNode, sensor: SimulatedSensor) -> PlanResult:
+    """Plan one vehicle's mission and fly it, re-planning after every completed pass when asked;
+    returns the open-loop (first) plan."""
+    log, prefix, timeout = mission.get_logger(), planner.prefix, mission.param("timeout")
+    log.info(f"{prefix}: open-loop plan {mission.trigger(prefix)}")
+    open_loop, passes = planner.last, planner.passes
+    deadline = idle = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        if mission.param("replan") == "pass" and planner.passes > passes:
+            passes = planner.passes
+            log.info(f"{prefix}: re-plan {mission.trigger(prefix)}")
+            continue
+        if not sensor.finished(prefix):
+            idle = time.monotonic()
+        elif planner.flight.tracker.finished:
+            return open_loop
+        elif time.monotonic() - idle > 2.0:  # the vehicle did not take up the last path
+            log.warning(f"{prefix}: the vehicle stopped at the end of a path it was not given last")
+            return open_loop
+        time.sleep(0.005)
+    raise TimeoutError(f"the {prefix} vehicle did not finish its mission in {timeout} s")
+
+
+def measured_trajectory(scenario, trajectory: list[tuple[int, int]]) -> np.ndarray:
+    """Flat indices of the grid cells a flown trajectory (the start first) measured, in order."""
+    points = [scenario.cell_centre(r, c) for r, c in trajectory]
+    return np.array([r * scenario.cols + c for r, c in scenario.measured_cells(points)], dtype=np.int64)
+
+
 def fly_mission(mission: Mission, server: BeliefServer, characterization: CharacterizationPlanner,
-                search: SearchPlanner, sensor: SimulatedSensor) -> MissionSummary:
-    """Run the mission; the nodes spin on an executor in another thread."""
+                search: SearchPlanner, sensor: SimulatedSensor) -> tuple[MissionSummary, dict[str, PlanResult]]:
+    """Run the mission (the nodes spin on executors in other threads); the summary and the open-loop plans."""
     log = mission.get_logger()
     start = time.perf_counter()
     mode = mission.param("mode")
     s = server.scenario
     _wait(lambda: mission.applied == 0 and mission.count_publishers("diagnostics") > 0, mission.param("timeout"),
           "belief_server is not up")
+    open_loop: dict[str, PlanResult] = {}
     char_cells = 0
-    expected = 0
     if mode == "separate":
-        log.info(f"1/4 characterization path: {mission.trigger('characterization')}")
-        char_cells = len(characterization.last.measured)
-        expected += char_cells
-        mission.wait_applied(expected)
-        log.info(f"2/4 belief updated with {char_cells} environment detections")
+        open_loop["characterization"] = fly_vehicle(mission, characterization, sensor)
+        char_cells = measured_trajectory(s, sensor.vehicles["characterization"].trajectory).size
+        mission.wait_applied(char_cells)
+        log.info(f"characterization done: belief updated with {char_cells} environment detections")
         target = server.state.environment()
         _wait(lambda: np.allclose(search.belief, target), mission.param("timeout"),
               "search_planner did not receive the updated belief")
-    log.info(f"3/4 search path on the updated belief: {mission.trigger('search')}")
-    result = search.last
-    search_cells = len(result.measured)
-    expected += search_cells * (2 if mode == "combined" else 1)
-    mission.wait_applied(expected)
-    log.info(f"4/4 belief updated with the search vehicle's {search_cells} measurements")
+    replans_before = len(search.replans)
+    open_loop["search"] = result = fly_vehicle(mission, search, sensor)
+    trajectory = sensor.vehicles["search"].trajectory
+    cells = measured_trajectory(s, trajectory)
+    mission.wait_applied(char_cells + cells.size * (2 if mode == "combined" else 1))
+    log.info(f"search done: belief updated with the search vehicle's {cells.size} measurements")
     with server.lock:
         objects = server.state.objects()
         post, _ = server.state.evidence.object_posteriors(s)
         counters = server.state.counters
-    searched = result.visit_counts().ravel() > 0
+    searched = np.zeros(s.n_cells, dtype=bool)
+    searched[cells] = True
     actual = post[np.arange(s.n_cells), sensor.truth.environment].max(axis=-1)
-    return MissionSummary(
-        mode=mode, characterization_cells=char_cells, search_cells=search_cells, applied=counters.applied,
-        dropped=counters.dropped, planned_accuracy=float(np.exp(result.objective)),
+    summary = MissionSummary(
+        mode=mode, characterization_cells=char_cells, search_cells=cells.size, applied=counters.applied,
+        dropped=counters.dropped, open_loop_cost=result.cost, open_loop_cells=len(result.measured),
+        flown_moves=len(trajectory) - 1, replans=len(search.replans) - replans_before - 1,
+        planned_accuracy=float(np.exp(result.objective)),
         anticipated_log=float(np.log(np.maximum(objects.max(axis=-1)[searched], ACCURACY_FLOOR)).sum()),
         actual_log=float(np.log(np.maximum(actual[searched], ACCURACY_FLOOR)).sum()),
         prior_log=float(searched.sum() * np.log(np.max(s.object_prior))), seconds=time.perf_counter() - start)
+    return summary, open_loop
 
 
 def main(args: Sequence[str] | None = None) -> int:
@@ -165,7 +211,7 @@ def main(args: Sequence[str] | None = None) -> int:
         server = BeliefServer()
         characterization = CharacterizationPlanner()
         search = SearchPlanner(parameter_overrides=overrides)
-        sensor = SimulatedSensor(parameter_overrides=overrides)
+        sensor = SimulatedSensor(parameter_overrides=overrides + [Parameter("speed", value=mission.param("speed"))])
         nodes = [mission, server, characterization, search, sensor]
         recorder = None
         if mission.param("record"):
@@ -185,7 +231,7 @@ def main(args: Sequence[str] | None = None) -> int:
         if recorder:
             _wait(lambda: all(recorder.count_publishers(t) for t in ("detections/search", "belief/objects")),
                   mission.param("timeout"), "the recorder did not discover the mission topics")
-        summary = fly_mission(mission, server, characterization, search, sensor)
+        summary, open_loop = fly_mission(mission, server, characterization, search, sensor)
         if recorder:
             expected = summary.characterization_cells + summary.search_cells * (2 if mode == "combined" else 1)
             _wait(lambda: sum(n for t, n in recorder.counts.items() if "detections" in t) >= expected,
@@ -199,10 +245,9 @@ def main(args: Sequence[str] | None = None) -> int:
         if figure:
             from search_planner.evaluation.figures import plot_mission
 
-            paths = {"characterization": characterization.last} if characterization.last else {}
-            paths["search"] = search.last
+            flown = {kind: vehicle.trajectory for kind, vehicle in sensor.vehicles.items()}
             path = plot_mission(server.scenario, server.state.environment(), server.state.objects(),
-                                sensor.truth.environment, paths, figure)
+                                sensor.truth.environment, open_loop, figure, flown=flown)
             mission.get_logger().info(f"figure: {path}")
         return 0
     except (TimeoutError, RuntimeError, ValueError) as exc:

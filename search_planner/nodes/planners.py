@@ -222,7 +222,7 @@ class PlannerNode(ValidatedNode):
                 state = (self.planner.state_on_path(flight.result, moves, evidence)
                          if flight and hasattr(self.planner, "state_on_path") else None)
                 in_flight = {"state": state} if state is not None else {}
-                if evidence is not None:
+                if evidence is not None and hasattr(self.planner, "state_on_path"):  # TODO(merge): drop the guard
                     in_flight["evidence"] = evidence
                 result = self.planner.plan(self.vehicle(), self.param("method"), env_belief=belief,
                                            **self._options(), **in_flight)
