@@ -22,17 +22,17 @@ def statistics_size(scenario: Scenario) -> int:
     return m * x + m + 2
 
 
-def evidence_to_multiarray(scenario: Scenario, evidence: CellEvidence, visits: np.ndarray) -> Float64MultiArray:
-    """The evidence and the visit counts ``visits[i] = (|Z_i|, |Y_i|)`` ``[K, 2]`` of every cell."""
+def evidence_to_multiarray(scenario: Scenario, evidence: CellEvidence) -> Float64MultiArray:
+    """The evidence of every cell, visit counts ``|Z_i|``, ``|Y_i|`` included."""
     k = scenario.n_cells
     stats = np.concatenate([evidence.log_lik_z.reshape(k, -1), evidence.log_lik_y,
-                            np.asarray(visits, dtype=float).reshape(k, 2)], axis=1)
+                            evidence.search_visits[:, None], evidence.environment_visits[:, None]], axis=1)
     return to_multiarray(stats.reshape(scenario.rows, scenario.cols, -1), LABELS)
 
 
-def evidence_from_multiarray(msg: Float64MultiArray, scenario: Scenario) -> tuple[CellEvidence, np.ndarray]:
-    """(evidence, visits ``[K, 2]`` int) of a message written by :func:`evidence_to_multiarray`;
-    ``ValueError`` naming what is wrong (shape, NaN or +inf, counts not non-negative integers)."""
+def evidence_from_multiarray(msg: Float64MultiArray, scenario: Scenario) -> CellEvidence:
+    """The evidence of a message written by :func:`evidence_to_multiarray`; ``ValueError`` naming
+    what is wrong (shape, NaN or positive log-likelihoods, counts not non-negative integers)."""
     stats = from_multiarray(msg)
     expected = (scenario.rows, scenario.cols, statistics_size(scenario))
     if stats.shape != expected:
@@ -44,5 +44,6 @@ def evidence_from_multiarray(msg: Float64MultiArray, scenario: Scenario) -> tupl
         raise ValueError("belief/evidence log-likelihoods must be <= 0 and not NaN")
     if not np.all(np.isfinite(counts)) or (counts < 0).any() or (counts != np.round(counts)).any():
         raise ValueError("belief/evidence visit counts must be non-negative integers")
-    evidence = CellEvidence(logs[:, : m * x].reshape(k, m, x).copy(), logs[:, m * x:].copy())
-    return evidence, counts.astype(np.int64)
+    counts = counts.astype(np.int64)
+    return CellEvidence(logs[:, : m * x].reshape(k, m, x).copy(), logs[:, m * x:].copy(), counts[:, 0].copy(),
+                        counts[:, 1].copy())

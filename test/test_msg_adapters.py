@@ -108,17 +108,18 @@ def test_evidence_round_trip_with_counts_and_impossible_evidence():
                               ("environment", 5, 0), ("environment", 5, 0)]:
         state.apply(kind, cell, value)
     state.evidence.log_lik_z[7, 1, 0] = -np.inf  # impossible evidence travels as -inf
-    msg = evidence_to_multiarray(SMALL, state.evidence, state.visits)
+    msg = evidence_to_multiarray(SMALL, state.evidence)
     # 3 x 4 cells, m = 2 environments, X = 2 object counts: 2*2 + 2 + 2 = 8 statistics per cell
     assert [(d.label, d.size) for d in msg.layout.dim] == [("rows", 3), ("cols", 4), ("statistics", 8)]
-    evidence, visits = evidence_from_multiarray(msg, SMALL)
+    evidence = evidence_from_multiarray(msg, SMALL)
     np.testing.assert_array_equal(evidence.log_lik_z, state.evidence.log_lik_z)
     np.testing.assert_array_equal(evidence.log_lik_y, state.evidence.log_lik_y)
     expected = np.zeros((12, 2), int)
     expected[2] = (2, 1)  # two z, one y
     expected[11] = (1, 0)
     expected[5] = (0, 2)
-    np.testing.assert_array_equal(visits, expected)
+    np.testing.assert_array_equal(evidence.search_visits, expected[:, 0])
+    np.testing.assert_array_equal(evidence.environment_visits, expected[:, 1])
     np.testing.assert_allclose(evidence.object_belief(SMALL)[:7], state.objects()[:7])
     # one cell's statistics by hand: log P(z=1|x,w) + log P(z=0|x,w) for x = 0, 1 (D, F of mud/sand)
     d, f = np.array([0.6, 0.9]), np.array([0.3, 0.1])
@@ -134,7 +135,7 @@ def test_evidence_round_trip_with_counts_and_impossible_evidence():
     (lambda a: a.__setitem__((1, 2, 7), 1.5), "non-negative integers"),
 ])
 def test_evidence_rejections(change, reason):
-    tensor = from_multiarray(evidence_to_multiarray(SMALL, CellEvidence.empty(SMALL), np.zeros((12, 2)))).copy()
+    tensor = from_multiarray(evidence_to_multiarray(SMALL, CellEvidence.empty(SMALL))).copy()
     change(tensor)
     with pytest.raises(ValueError, match=reason):
         evidence_from_multiarray(to_multiarray(tensor, ("rows", "cols", "statistics")), SMALL)

@@ -106,7 +106,7 @@ class BeliefServer(ValidatedNode):
         with self.lock:
             self._dirty = False
             env, objects = self.state.beliefs()
-            evidence = evidence_to_multiarray(s, self.state.evidence, self.state.visits)
+            evidence = evidence_to_multiarray(s, self.state.evidence)
             counters = {"applied": self.state.counters.applied, "dropped": self.state.counters.dropped}
             if self.state_file:
                 try:

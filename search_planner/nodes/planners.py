@@ -14,7 +14,7 @@ from __future__ import annotations
 import math
 import threading
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 from geometry_msgs.msg import PoseStamped
@@ -27,7 +27,7 @@ from msg_adapters.arrays import from_multiarray
 from msg_adapters.evidence import evidence_from_multiarray
 from msg_adapters.paths import pose_cell, waypoints_to_path
 from search_planner.model.cell_evidence import CellEvidence
-from search_planner.planning.lanes import PlanError
+from search_planner.planning.lanes import LaneState, PlanError
 from search_planner.planning.path_tracking import PathTracker
 from search_planner.planning.planner import METHODS_OF, MethodError, Planner, PlanResult
 
@@ -80,7 +80,6 @@ class PlannerNode(ValidatedNode):
                      f"completes a pass (otherwise only on {self.prefix}/plan)")
         self.belief = np.array(self.scenario.env_prior)
         self.evidence: CellEvidence | None = None  # from belief/evidence; None: only belief/environment
-        self.visits: np.ndarray | None = None
         self.last: PlanResult | None = None
         self.flight: Flight | None = None  # the last published path
         self.previous: Flight | None = None  # the one before: the vehicle may not have taken the last yet
@@ -146,13 +145,13 @@ class PlannerNode(ValidatedNode):
 
     def _on_evidence(self, msg: Float64MultiArray) -> None:
         try:
-            evidence, visits = evidence_from_multiarray(msg, self.scenario)
+            evidence = evidence_from_multiarray(msg, self.scenario)
         except ValueError as exc:
             self._warn(f"belief/evidence ignored: {exc}")
             return
         belief = evidence.environment_belief(self.scenario)
         with self._lock:
-            self.evidence, self.visits, self.belief = evidence, visits, belief
+            self.evidence, self.belief = evidence, belief
         self._updated()
 
     def _on_pose(self, msg: PoseStamped) -> None:
@@ -211,6 +210,16 @@ class PlannerNode(ValidatedNode):
 
     # ------------------------------------------------------------------ planning
 
+    def _state(self, flight: Flight, moves: int, evidence: CellEvidence | None) -> LaneState:
+        """The vehicle's state after ``moves`` moves of ``flight``. Its past visits are the counts in
+        the evidence, or the visits of the paths flown where the evidence has not caught up yet (a
+        pose arrives before the belief server publishes the measurement made there)."""
+        on_path = self.planner.state_on_path(flight.result, moves)
+        if evidence is None:
+            return on_path
+        counted = self.planner.state_on_path(flight.result, moves, evidence).visits
+        return replace(on_path, visits=np.maximum(counted, on_path.visits))
+
     def plan_and_publish(self) -> PlanResult:
         with self._planning:
             with self._lock:
@@ -218,14 +227,11 @@ class PlannerNode(ValidatedNode):
                 evidence, flight, passes = self.evidence, self.flight, self.passes
                 moves = flight.tracker.reached if flight else 0
             try:
-                # TODO(merge [planner-state ready]): drop the hasattr guard
-                state = (self.planner.state_on_path(flight.result, moves, evidence)
-                         if flight and hasattr(self.planner, "state_on_path") else None)
-                in_flight = {"state": state} if state is not None else {}
-                if evidence is not None and hasattr(self.planner, "state_on_path"):  # TODO(merge): drop the guard
-                    in_flight["evidence"] = evidence
-                result = self.planner.plan(self.vehicle(), self.param("method"), env_belief=belief,
-                                           **self._options(), **in_flight)
+                state = self._state(flight, moves, evidence) if flight else None
+                # with evidence the values are conditioned on it, from the prior (docs/replanning.md)
+                result = self.planner.plan(self.vehicle(), self.param("method"),
+                                           env_belief=belief if evidence is None else None, state=state,
+                                           evidence=evidence, **self._options())
             except (PlanError, MethodError) as exc:
                 self.get_logger().error(f"planning failed: {exc}")
                 raise
