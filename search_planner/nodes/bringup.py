@@ -44,6 +44,7 @@ class MissionSummary:
     open_loop_cells: int
     flown_moves: int
     replans: int  # search plans after the first
+    changed: int  # measurements of the flown path the open-loop plan would not have made
     planned_accuracy: float  # exp(objective) of the open-loop search path
     anticipated_log: float  # sum over searched cells of log max_x P(x | z, y)
     actual_log: float  # sum over searched cells of log max_x P(x | z, e)
@@ -64,7 +65,8 @@ class MissionSummary:
             f"  measured cells: characterization {self.characterization_cells}, search {self.search_cells}; "
             f"detections applied {self.applied}, dropped {self.dropped}",
             f"  search vehicle, open-loop plan: cost {self.open_loop_cost}, {self.open_loop_cells} measurements; "
-            f"flown: {self.flown_moves} moves, {self.search_cells} measurements, {self.replans} re-plans in flight",
+            f"flown: {self.flown_moves} moves, {self.search_cells} measurements, {self.replans} re-plans in flight, "
+            f"{self.changed} measurements not in the open-loop plan",
             f"  open-loop planned anticipated accuracy (prod_i A_i or C_i):    {self.planned_accuracy:.3e}",
             f"  anticipated, sum log max_x P(x|z,y) over searched cells:        {self.anticipated_log:.4f}",
             f"  actual,      sum log max_x P(x|z,e) with the true environment:   {self.actual_log:.4f}",
@@ -187,13 +189,14 @@ def fly_mission(mission: Mission, server: BeliefServer, characterization: Charac
         objects = server.state.objects()
         post, _ = server.state.evidence.object_posteriors(s)
         counters = server.state.counters
-    searched = np.zeros(s.n_cells, dtype=bool)
-    searched[cells] = True
+    flown_counts = np.bincount(cells, minlength=s.n_cells)
+    searched = flown_counts > 0
+    changed = int(np.maximum(flown_counts - result.visit_counts().ravel(), 0).sum())
     actual = post[np.arange(s.n_cells), sensor.truth.environment].max(axis=-1)
     summary = MissionSummary(
         mode=mode, characterization_cells=char_cells, search_cells=cells.size, applied=counters.applied,
         dropped=counters.dropped, open_loop_cost=result.cost, open_loop_cells=len(result.measured),
-        flown_moves=len(trajectory) - 1, replans=len(search.replans) - replans_before - 1,
+        flown_moves=len(trajectory) - 1, replans=len(search.replans) - replans_before - 1, changed=changed,
         planned_accuracy=float(np.exp(result.objective)),
         anticipated_log=float(np.log(np.maximum(objects.max(axis=-1)[searched], ACCURACY_FLOOR)).sum()),
         actual_log=float(np.log(np.maximum(actual[searched], ACCURACY_FLOOR)).sum()),
