@@ -1,10 +1,12 @@
-"""All four nodes as separate processes complete a mission; the colcon-installed executables start."""
+"""All four nodes as separate processes complete a mission, open loop and re-planned in flight; the
+colcon-installed executables start."""
 
 import os
 import shutil
 import signal
 import subprocess
 import sys
+import threading
 import time
 from pathlib import Path
 
@@ -16,16 +18,18 @@ from test.optional import need
 need("rclpy")
 
 from diagnostic_msgs.msg import DiagnosticArray  # noqa: E402
-from geometry_msgs.msg import PointStamped  # noqa: E402
+from geometry_msgs.msg import PointStamped, PoseStamped  # noqa: E402
 from nav_msgs.msg import Path as PathMsg  # noqa: E402
 from std_msgs.msg import Float64MultiArray  # noqa: E402
 from std_srvs.srv import Trigger  # noqa: E402
 
 from msg_adapters.arrays import from_multiarray  # noqa: E402
 from msg_adapters.detections import detection_cell  # noqa: E402
-from msg_adapters.paths import measured_cells  # noqa: E402
+from msg_adapters.evidence import evidence_from_multiarray  # noqa: E402
+from msg_adapters.paths import measured_cells, pose_cell  # noqa: E402
 from search_planner.model.belief import BeliefState  # noqa: E402
 from search_planner.model.scenario import load_scenario  # noqa: E402
+from search_planner.nodes.common import DETECTION_QOS, LATCHED_QOS, POSE_QOS  # noqa: E402
 from search_planner.planning.planner import Planner  # noqa: E402
 from test.ros_helpers import Probe, wait_for  # noqa: E402
 
@@ -100,6 +104,79 @@ def test_four_processes_fly_a_mission(ros):
     finally:
         codes = stop(processes)
     assert codes == [0, 0, 0, 0], [p.stdout.read() for p in processes]
+
+
+class Timeline(Probe):
+    """Records search poses, search paths and detections in the one order they arrive in."""
+
+    def __init__(self, context) -> None:
+        super().__init__(context, "timeline")
+        self.events: list[tuple[str, object]] = []
+        self.last_pose = 0.0  # time.monotonic() of the latest pose
+        self._lock = threading.Lock()
+        for topic, msg_type, qos in (("search/pose", PoseStamped, POSE_QOS), ("search/path", PathMsg, LATCHED_QOS),
+                                     ("detections/search", PointStamped, DETECTION_QOS)):
+            self.create_subscription(msg_type, topic, lambda m, t=topic: self._record(t, m), qos)
+
+    def _record(self, topic: str, msg) -> None:
+        with self._lock:
+            self.events.append((topic, msg))
+            if topic == "search/pose":
+                self.last_pose = time.monotonic()
+
+    def of(self, topic: str) -> list:
+        with self._lock:
+            return [m for t, m in self.events if t == topic]
+
+
+def test_mission_replanned_in_flight_by_separate_processes(ros):
+    """search_planner (replan_on_update) re-plans while simulated_sensor flies at 3 moves/s."""
+    scenario = load_scenario("small")
+    budget, cap = scenario.mission("search").budget, scenario.mission("search").max_visits
+    timeline = ros.add(Timeline(ros.context))
+    beliefs = timeline.listen(Float64MultiArray, "belief/objects")
+    evidence = timeline.listen(Float64MultiArray, "belief/evidence")
+    processes = [start(BIN / "belief_server", "scenario:=small"),
+                 start(BIN / "simulated_sensor", "scenario:=small", "speed:=3.0", "seed:=4")]
+    try:
+        wait_for(lambda: beliefs and timeline.count_publishers("search/pose"), timeout=20, what="server and sensor")
+        time.sleep(1.0)  # the sensor matches the timeline's subscriptions too
+        processes.append(start(BIN / "search_planner", "scenario:=small", "replan_on_update:=true"))
+
+        wait_for(lambda: timeline.last_pose and time.monotonic() - timeline.last_pose > 1.5, timeout=60,
+                 what="the end of the mission (no move for 1.5 s)")
+        poses = [pose_cell(m, scenario) for m in timeline.of("search/pose")]
+        # flown: from the mission start, one move per pose, within the budget and the visit cap
+        assert poses[0] == (0, -1)
+        assert all(abs(r1 - r0) + abs(c1 - c0) == 1 for (r0, c0), (r1, c1) in zip(poses, poses[1:], strict=False))
+        assert 1 <= len(poses) - 1 <= budget
+        measured = [p for p in poses[1:] if scenario.contains(*p)]
+        assert max(measured.count(c) for c in set(measured)) <= cap
+        # re-published mid-mission, each new path starting at the vehicle's last pose before it
+        with timeline._lock:
+            events = list(timeline.events)
+        last_pose, mid_mission = None, 0
+        for index, (topic, msg) in enumerate(events):
+            if topic == "search/pose":
+                last_pose = pose_cell(msg, scenario)
+            elif topic == "search/path" and last_pose is not None:
+                assert pose_cell(msg.poses[0], scenario) == last_pose, f"path {index} starts off the vehicle"
+                mid_mission += any(t == "search/pose" for t, _ in events[index + 1:])
+        assert mid_mission >= 2
+        # the final belief is the core's posterior of exactly the detections on the wire
+        heard = timeline.of("detections/search")
+        assert [scenario.cell_of(m.point.x, m.point.y) for m in heard] == measured
+        core = BeliefState(scenario)
+        for msg in heard:
+            core.apply("search", *detection_cell(msg, scenario))
+        wait_for(lambda: np.allclose(from_multiarray(beliefs[-1]).reshape(-1, scenario.max_count + 1),
+                                     core.objects(), atol=1e-12), what="the final belief")
+        wait_for(lambda: np.array_equal(evidence_from_multiarray(evidence[-1], scenario).search_visits,
+                                        np.bincount([r * scenario.cols + c for r, c in measured],
+                                                    minlength=scenario.n_cells)), what="the visit counts")
+    finally:
+        codes = stop(processes)
+    assert codes == [0, 0, 0], [p.stdout.read() for p in processes]
 
 
 def test_bad_parameter_stops_a_node_with_the_reason():

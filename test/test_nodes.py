@@ -21,12 +21,14 @@ from std_srvs.srv import Trigger  # noqa: E402
 
 from msg_adapters.arrays import from_multiarray, to_multiarray  # noqa: E402
 from msg_adapters.detections import detection_msg  # noqa: E402
-from msg_adapters.paths import measured_cells, waypoints_to_path  # noqa: E402
+from msg_adapters.evidence import evidence_to_multiarray  # noqa: E402
+from msg_adapters.paths import measured_cells, pose_msg, waypoints_to_path  # noqa: E402
 from search_planner.model.belief import BeliefState  # noqa: E402
 from search_planner.model.scenario import load_scenario  # noqa: E402
 from search_planner.nodes.belief_server import BeliefServer  # noqa: E402
 from search_planner.nodes.planners import CharacterizationPlanner, SearchPlanner  # noqa: E402
 from search_planner.nodes.simulated_sensor import SimulatedSensor  # noqa: E402
+from search_planner.planning.lanes import EAST, LaneState  # noqa: E402
 from search_planner.planning.planner import Planner  # noqa: E402
 from test.ros_helpers import Probe, wait_for  # noqa: E402
 
@@ -255,3 +257,43 @@ def test_simulated_sensor_flies_at_speed_and_switches_paths(ros):
     wait_for(lambda: len(search) == len(measured), what="a detection per measured cell")
     assert [SMALL.cell_of(m.point.x, m.point.y) for m in search] == measured
     assert sensor.vehicles["search"].moves == 5 and sensor.paths_flown == 2
+
+
+def test_planner_replans_from_the_vehicle_pose_on_the_whole_belief(ros):
+    node = ros.add(SearchPlanner(context=ros.context, parameter_overrides=SCENARIO))
+    probe = ros.add(Probe(ros.context))
+    paths = probe.listen(Path, "search/path")
+    assert probe.call(Trigger, "search/plan").success
+    wait_for(lambda: paths, what="the open-loop path")
+    first = [SMALL.cell_of(p.pose.position.x, p.pose.position.y) for p in paths[-1].poses]
+    assert first[:4] == [(0, -1), (0, 0), (0, 1), (0, 2)]  # the open-loop plan starts along row 0
+    # the vehicle has flown 3 moves, measuring (0,0), (0,1), (0,2) with z = 1, 0, 2
+    core = BeliefState(SMALL)
+    for col, z in ((0, 1), (1, 0), (2, 2)):
+        core.apply("search", col, z)
+    probe.publish(Float64MultiArray, "belief/evidence", evidence_to_multiarray(SMALL, core.evidence), latched=True)
+    for r, c in first[:4]:
+        probe.publish(PoseStamped, "search/pose", pose_msg(SMALL, r, c, 0.0))
+    wait_for(lambda: node.flight.tracker.reached == 3 and node.evidence is not None, what="the poses and evidence")
+    assert probe.call(Trigger, "search/plan").success
+    wait_for(lambda: len(paths) == 2, what="the re-planned path")
+    # expected: the continuation from cell (0, 2) heading east after 3 moves, written out by hand
+    visits = np.zeros((3, 4), int)
+    visits[0, :3] = 1
+    state = LaneState(used=3, row=0, col=2, side=EAST, visits=visits)
+    expected = Planner(SMALL).plan("search", "proposed", state=state, evidence=core.evidence)
+    second = [SMALL.cell_of(p.pose.position.x, p.pose.position.y) for p in paths[-1].poses]
+    assert second[0] == (0, 2) and len(second) == 1 + expected.cost and expected.cost <= 14 - 3
+    assert measured_cells(paths[-1], SMALL) == expected.measured
+    # a pose off the rest of the path is counted and changes nothing
+    probe.publish(PoseStamped, "search/pose", pose_msg(SMALL, 2, 3, 0.0))
+    wait_for(lambda: node.poses_off_path == 1, what="the off-path pose")
+    assert node.flight.tracker.reached == 0
+    # at the end of the path with the budget spent, the new path is the vehicle's pose alone
+    for r, c in second:
+        probe.publish(PoseStamped, "search/pose", pose_msg(SMALL, r, c, 0.0))
+    wait_for(lambda: node.flight.tracker.finished, what="the end of the path")
+    assert probe.call(Trigger, "search/plan").success
+    wait_for(lambda: len(paths) == 3, what="the last path")
+    assert len(paths[-1].poses) == 1 and SMALL.cell_of(paths[-1].poses[0].pose.position.x,
+                                                       paths[-1].poses[0].pose.position.y) == second[-1]
