@@ -3,7 +3,11 @@
 - belief_server sustains >= 2,000 detections/s while publishing after each batch; baseline: the
   core's BeliefState.apply alone (no ROS), measured in the same run;
 - from a belief change to the new Path published <= 100 ms on the paper scenario
-  (search_planner, replan_on_update); baseline: the plan computation alone.
+  (search_planner, replan_on_update); baseline: the plan computation alone;
+- in flight (issue 9): from a pose that completes a pass, or an evidence change mid-mission, to the
+  re-planned Path published (search_planner, replan_on_update, the bench flying the vehicle along
+  every new path): median <= 100 ms on paper over several missions; baseline: the core re-plan from
+  the same kind of mid-mission state alone.
 """
 
 from __future__ import annotations
@@ -26,7 +30,7 @@ os.environ.setdefault("FASTDDS_DEFAULT_PROFILES_FILE", str(ROOT / "config" / "fa
 
 import rclpy  # noqa: E402
 from diagnostic_msgs.msg import DiagnosticArray  # noqa: E402
-from geometry_msgs.msg import PointStamped  # noqa: E402
+from geometry_msgs.msg import PointStamped, PoseStamped  # noqa: E402
 from nav_msgs.msg import Path as PathMsg  # noqa: E402
 from rclpy.executors import SingleThreadedExecutor  # noqa: E402
 from rclpy.node import Node  # noqa: E402
@@ -34,9 +38,11 @@ from std_msgs.msg import Float64MultiArray  # noqa: E402
 
 from msg_adapters.arrays import to_multiarray  # noqa: E402
 from msg_adapters.detections import detection_msg  # noqa: E402
+from msg_adapters.evidence import evidence_to_multiarray  # noqa: E402
+from msg_adapters.paths import path_cells, pose_msg  # noqa: E402
 from search_planner.model.belief import BeliefState  # noqa: E402
 from search_planner.model.scenario import load_scenario  # noqa: E402
-from search_planner.nodes.common import DETECTION_QOS, LATCHED_QOS, RCLError, wait_until  # noqa: E402
+from search_planner.nodes.common import DETECTION_QOS, LATCHED_QOS, POSE_QOS, RCLError, wait_until  # noqa: E402
 from search_planner.planning.planner import Planner  # noqa: E402
 
 from .timing import table  # noqa: E402
@@ -49,11 +55,17 @@ class Bench(Node):
         super().__init__("bench")
         self.applied = 0
         self.paths: list[float] = []
+        self.path_msgs: list[PathMsg] = []
         self.pub = self.create_publisher(PointStamped, "detections/search", DETECTION_QOS)
         self.pub_belief = self.create_publisher(Float64MultiArray, "belief/environment", LATCHED_QOS)
+        self.pub_evidence = self.create_publisher(Float64MultiArray, "belief/evidence", LATCHED_QOS)
+        self.pub_pose = self.create_publisher(PoseStamped, "search/pose", POSE_QOS)
         self.create_subscription(DiagnosticArray, "diagnostics", self._on_diag, 10)
-        self.create_subscription(PathMsg, "search/path", lambda _m: self.paths.append(time.perf_counter()),
-                                 LATCHED_QOS)
+        self.create_subscription(PathMsg, "search/path", self._on_path, LATCHED_QOS)
+
+    def _on_path(self, msg: PathMsg) -> None:
+        self.path_msgs.append(msg)
+        self.paths.append(time.perf_counter())
 
     def _on_diag(self, msg: DiagnosticArray) -> None:
         for status in msg.status:
@@ -98,6 +110,78 @@ def throughput(bench: Bench, scenario, rate: float | None, count: int) -> tuple[
     seconds = time.perf_counter() - start
     done = bench.applied - start_applied
     return done / seconds, done, seconds
+
+
+def _await_path(bench: Bench, seen: int, start: float) -> float | None:
+    """Seconds from ``start`` to the path after the first ``seen``, or None if none comes in 5 s."""
+    if not wait_until(lambda: len(bench.paths) > seen, 5.0, poll=0.0005):
+        return None
+    return bench.paths[seen] - start
+
+
+def fly_missions(bench: Bench, scenario, missions: int) -> tuple[list[float], list[float], int]:
+    """Fly ``missions`` missions along every new search path, one search planner process each;
+    (pass-completion latencies, evidence-change latencies, timeouts)."""
+    on_pass, on_evidence, lost = [], [], 0
+    rng = np.random.default_rng(2)
+    for _ in range(missions):
+        planner = _start("search_planner", "scenario:=paper", "replan_on_update:=true")
+        try:
+            wait_until(lambda: bench.count_subscribers("belief/evidence") > 0
+                       and bench.count_subscribers("search/pose") > 0, 20)
+            time.sleep(1.0)
+            core = BeliefState(scenario)
+            seen = len(bench.paths)
+            bench.pub_evidence.publish(evidence_to_multiarray(scenario, core.evidence))
+            if _await_path(bench, seen, time.perf_counter()) is None:
+                lost += 1
+                continue
+            cells, index, measured = path_cells(bench.path_msgs[-1], scenario), 0, 0
+            while index < len(cells) - 1:
+                index += 1
+                row, col = cells[index]
+                seen, start = len(bench.paths), time.perf_counter()
+                bench.pub_pose.publish(pose_msg(scenario, row, col, 0.0))
+                completes = scenario.contains(*cells[index - 1]) and not scenario.contains(row, col)
+                if completes:  # the planner re-plans at the end of a pass
+                    latency = _await_path(bench, seen, start)
+                elif scenario.contains(row, col):
+                    measured += 1
+                    if measured % 2:
+                        time.sleep(0.002)
+                        continue
+                    core.apply("search", row * scenario.cols + col, int(rng.integers(0, 3)))
+                    seen, start = len(bench.paths), time.perf_counter()
+                    bench.pub_evidence.publish(evidence_to_multiarray(scenario, core.evidence))
+                    latency = _await_path(bench, seen, start)
+                else:
+                    time.sleep(0.002)
+                    continue
+                if latency is None:
+                    lost += 1
+                    break
+                (on_pass if completes else on_evidence).append(latency)
+                cells, index = path_cells(bench.path_msgs[seen], scenario), 0  # it starts at the pose
+                time.sleep(0.01)
+        finally:
+            _stop(planner)
+    return on_pass, on_evidence, lost
+
+
+def core_replans(scenario) -> list[float]:
+    """Seconds of the core re-plan (state + evidence) from every move of the open-loop path."""
+    planner = Planner(scenario)
+    first = planner.plan("search", "proposed")
+    core = BeliefState(scenario)
+    times = []
+    for moves, (row, col) in enumerate(first.positions, start=1):
+        if scenario.contains(row, col):
+            core.apply("search", row * scenario.cols + col, moves % 3)
+        start = time.perf_counter()
+        state = planner.state_on_path(first, moves, core.evidence)
+        planner.plan("search", "proposed", state=state, evidence=core.evidence)
+        times.append(time.perf_counter() - start)
+    return times
 
 
 def main() -> None:
@@ -153,6 +237,16 @@ def main() -> None:
                      "<= 100 ms", "yes" if worst <= 100 and len(latencies) == 20 else "NO"])
     finally:
         _stop(planner)
+    try:
+        on_pass, on_evidence, lost = fly_missions(bench, scenario, missions=3)
+        alone = np.median(core_replans(scenario)) * 1e3
+        for label, values in (("in flight: pass completed (pose) -> re-planned search/path", on_pass),
+                              ("in flight: evidence change -> re-planned search/path", on_evidence)):
+            med, worst = np.median(values) * 1e3, np.max(values) * 1e3
+            rows.append([f"{label} (paper)", f"median {med:.1f} ms, max {worst:.1f} ms",
+                         f"{len(values)} re-plans, {lost} lost", f"core re-plan alone {alone:.1f} ms "
+                         f"({med / alone:.1f}x)", "median <= 100 ms", "yes" if med <= 100 and not lost else "NO"])
+    finally:
         executor.shutdown()
         bench.destroy_node()
         rclpy.try_shutdown()
