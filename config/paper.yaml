@@ -10,16 +10,17 @@ belief_server:
 characterization_planner:
   ros__parameters:
     method: proposed          # proposed | entropy | lawnmower | no-env
-    replan_on_update: false
+    replan_on_update: false   # true: re-plan in flight on every belief change and completed pass
     seed: 0
     exact: false              # exact Pbar (enumeration) instead of sampling
 search_planner:
   ros__parameters:
     mode: separate            # separate | combined
     method: proposed
-    replan_on_update: false
+    replan_on_update: false   # true: re-plan in flight on every belief change and completed pass
 simulated_sensor:
   ros__parameters:
     mode: separate
     seed: 0
-    rate: 0.0                 # detections per second; 0 = as fast as possible
+    rate: 0.0                 # with speed 0: detections per second; 0 = as fast as possible
+    speed: 0.0                # cells per second each vehicle flies (poses on <vehicle>/pose); 0 = at once
