@@ -53,7 +53,8 @@ def mission_bag(request, tmp_path_factory):
     folder = tmp_path_factory.mktemp(f"mission_{request.param}")
     bag = folder / "bag"
     run = subprocess.run([str(BIN / "bringup"), "--ros-args", "-p", "scenario:=small", "-p", f"record:={bag}",
-                          "-p", f"storage:={request.param}", "-p", f"figure:={folder / 'm.png'}"],
+                          "-p", f"storage:={request.param}", "-p", f"figure:={folder / 'm.png'}",
+                          "-p", "replan:=never"],  # replay re-plans open loop: an open-loop mission
                          capture_output=True, text=True, timeout=180)
     assert run.returncode == 0, run.stdout + run.stderr
     return bag, request.param
