@@ -2,6 +2,7 @@
 colcon-installed executables start."""
 
 import os
+import re
 import shutil
 import signal
 import subprocess
@@ -215,3 +216,23 @@ def test_colcon_build_installs_runnable_executables(ros, tmp_path):
         wait_for(lambda: beliefs, timeout=20, what="the colcon-installed belief_server's prior")
     finally:
         assert stop([node]) == [0]
+
+
+def test_bringup_flies_a_closed_loop_mission(tmp_path):
+    figure = tmp_path / "mission.png"
+    run = subprocess.run([str(BIN / "bringup"), "--ros-args", "-p", "scenario:=small", "-p", "speed:=10.0",
+                          "-p", f"figure:={figure}"], capture_output=True, text=True, timeout=180)
+    log = run.stdout + run.stderr
+    assert run.returncode == 0, log
+    scenario = load_scenario("small")
+    for vehicle, prefix in (("characterization", "characterization"), ("search", "search")):
+        budget = scenario.mission(vehicle).budget
+        replans = [tuple(int(v) for v in m) for m in re.findall(
+            rf"\[bringup\]: {prefix}: re-plan {prefix}/path {vehicle}/proposed: after pass (\d+), at move (\d+) "
+            rf"\(cell \((-?\d+), (-?\d+)\)\), budget left (\d+)", log)]
+        assert replans, f"no {vehicle} re-plan in the log"
+        for index, (passes, used, _row, col, left) in enumerate(replans, start=1):
+            assert passes == index and left == budget - used  # one re-plan per completed pass
+            assert col in (-1, scenario.cols)  # after a pass the vehicle is on an outside cell
+        assert [u for _, u, *_ in replans] == sorted({u for _, u, *_ in replans})  # later and later
+    assert "mission summary" in log and "re-plans in flight" in log and figure.is_file()
