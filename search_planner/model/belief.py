@@ -153,6 +153,8 @@ class BeliefState:
         try:
             with os.fdopen(fd, "wb") as f:
                 np.savez(f, log_lik_z=self.evidence.log_lik_z, log_lik_y=self.evidence.log_lik_y,
+                         search_visits=self.evidence.search_visits,
+                         environment_visits=self.evidence.environment_visits,
                          applied=self.counters.applied, dropped=self.counters.dropped,
                          shape=np.array([self.scenario.rows, self.scenario.cols, self.scenario.n_env,
                                          self.scenario.max_count + 1]))
@@ -170,5 +172,7 @@ class BeliefState:
             if data["shape"].tolist() != expected:
                 raise ValueError(f"state file {path}: grid {data['shape'].tolist()} does not match the scenario's "
                                  f"{expected}")
-            self.evidence = CellEvidence(data["log_lik_z"].copy(), data["log_lik_y"].copy())
+            visits = [data[k].astype(np.int64) if k in data else None  # absent in older state files
+                      for k in ("search_visits", "environment_visits")]
+            self.evidence = CellEvidence(data["log_lik_z"].copy(), data["log_lik_y"].copy(), *visits)
             self.counters = BeliefCounters(int(data["applied"]), int(data["dropped"]))
