@@ -163,9 +163,10 @@ def replay_bag(path: str | Path, scenario: Scenario | None = None, method: str =
                 msg = store.deserialize_cdr(raw, connection.msgtype)
                 if kind is not None:
                     try:
-                        state.apply_located(kind, msg.header.frame_id, msg.point.x, msg.point.y, msg.point.z)
+                        stamp = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
+                        state.receive(kind, stamp, msg.header.frame_id, msg.point.x, msg.point.y, msg.point.z)
                     except DetectionError:
-                        pass  # counted as dropped, like the live belief server
+                        pass  # counted as dropped (a resent one as a duplicate), like the live belief server
                 else:
                     measured = scenario.measured_cells([(p.pose.position.x, p.pose.position.y) for p in msg.poses])
                     flown.append((connection.topic, search_vehicle if vehicle == "search" else vehicle, measured,

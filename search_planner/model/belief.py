@@ -1,27 +1,30 @@
 """The per-cell belief a belief server keeps (docs/ros.md), pure numpy: validated detections in,
-``P(E | y^k)`` and ``P(x | z^k, y^k)`` out, atomic persistence to a file.
+``P(E | y^k)`` and ``P(x | z^k, y^k)`` out, each detection applied at most once, persistence to a
+versioned, fingerprinted state file (docs/reliability.md).
 
 The state is the per-cell log-likelihood of every applied detection (:class:`CellEvidence`), so
-the belief does not depend on the order detections arrive in and a restart from the state file
-loses nothing.
+the belief does not depend on the order detections arrive in, plus the identities of the detections
+applied last (:class:`DetectionWindow`), so a resent detection is recognised, also after a restart.
 """
 
 from __future__ import annotations
 
 import math
-import os
-import tempfile
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 from pathlib import Path
 
 import numpy as np
 
+from search_planner.io.belief_file import StateFileError, read_state, write_state
 from search_planner.model.cell_evidence import CellEvidence
+from search_planner.model.detection_window import DEFAULT_CAPACITY, DUPLICATE, NEW, DetectionWindow, identity
+from search_planner.model.fingerprint import model_fingerprint
 from search_planner.model.likelihood import search_likelihood
 from search_planner.model.posterior import environment_posterior
 from search_planner.model.scenario import Scenario
 
 SEARCH, ENVIRONMENT = "search", "environment"
+MAX_SEARCH_COUNT = 2**53  # above: not an integer a float holds exactly, so not a count
 
 
 class DetectionError(ValueError):
@@ -36,7 +39,10 @@ def locate_detection(scenario: Scenario, frame_id: str, x: float, y: float, z: f
         raise DetectionError(f"frame {frame_id!r} is not the grid's frame {scenario.frame_id!r}")
     if not all(math.isfinite(v) for v in (x, y, z)):
         raise DetectionError(f"non-finite point ({x}, {y}, {z})")
-    row, col = scenario.cell_of(x, y)
+    try:
+        row, col = scenario.cell_of(x, y)
+    except OverflowError:  # finite, but so far out that the cell index is not
+        raise DetectionError(f"({x}, {y}) is outside the grid") from None
     if not scenario.contains(row, col):
         raise DetectionError(f"({x:.3f}, {y:.3f}) is outside the grid (cell row {row}, col {col})")
     return row * scenario.cols + col, z
@@ -44,17 +50,27 @@ def locate_detection(scenario: Scenario, frame_id: str, x: float, y: float, z: f
 
 @dataclass
 class BeliefCounters:
+    """Every detection received is counted once: ``applied + dropped + duplicates``; ``stale`` (a
+    part of ``duplicates``) are those refused as older than the identity window's horizon."""
+
     applied: int = 0
     dropped: int = 0
+    duplicates: int = 0
+    stale: int = 0
+
+    def as_dict(self) -> dict[str, int]:
+        return {f.name: getattr(self, f.name) for f in fields(self)}
 
 
 class BeliefState:
     """Beliefs of every cell of one scenario, updated one detection at a time."""
 
-    def __init__(self, scenario: Scenario) -> None:
+    def __init__(self, scenario: Scenario, window: int = DEFAULT_CAPACITY) -> None:
         self.scenario = scenario
+        self.fingerprint = model_fingerprint(scenario)
         self.evidence = CellEvidence.empty(scenario)
         self.counters = BeliefCounters()
+        self.window = DetectionWindow(window)
         self._log_lik_z: dict[int, np.ndarray] = {}  # z -> log P(z | x, w) [m, X], computed once
         with np.errstate(divide="ignore"):
             self._log_lik_y = np.log(scenario.env_sensor)  # [y, w]
@@ -84,6 +100,8 @@ class BeliefState:
         if kind == SEARCH:
             if v < 0:
                 raise DetectionError(f"search count {v} is negative")
+            if v > MAX_SEARCH_COUNT:
+                raise DetectionError(f"search count {value:g} is out of range (> 2**53)")
         elif kind == ENVIRONMENT:
             if not 0 <= v < s.n_env:
                 raise DetectionError(f"environment index {v} outside 0..{s.n_env - 1}")
@@ -102,6 +120,26 @@ class BeliefState:
             raise
         self.apply(kind, cell, value)
 
+    def receive(self, kind: str, stamp_ns: int, frame_id: str, x: float, y: float, z: float) -> str:
+        """Apply a detection exactly once (docs/reliability.md "Exactly once"): ``"new"`` if it was
+        applied, ``"duplicate"`` or ``"stale"`` if its identity (kind, stamp, frame, position,
+        value) says it was applied before (counted, not applied); a drop is counted and raises
+        :class:`DetectionError`."""
+        try:
+            cell, value = locate_detection(self.scenario, frame_id, x, y, z)
+        except DetectionError:
+            self.counters.dropped += 1
+            raise
+        key = identity(kind, stamp_ns, frame_id, x, y, z)
+        verdict = self.window.classify(kind, stamp_ns, key)
+        if verdict != NEW:
+            self.counters.duplicates += 1
+            self.counters.stale += verdict != DUPLICATE
+            return verdict
+        self.apply(kind, cell, value)
+        self.window.record(kind, stamp_ns, key)
+        return verdict
+
     def apply(self, kind: str, cell: int, value: float) -> None:
         """Apply one detection, or count it as dropped and raise :class:`DetectionError`."""
         try:
@@ -116,8 +154,10 @@ class BeliefState:
         self.counters.applied += 1
 
     def reset(self) -> None:
+        """Back to the prior: no evidence, no counts, no remembered identities."""
         self.evidence = CellEvidence.empty(self.scenario)
         self.counters = BeliefCounters()
+        self.window = DetectionWindow(self.window.capacity)
 
     # ------------------------------------------------------------------ views
 
@@ -143,30 +183,35 @@ class BeliefState:
 
     # ------------------------------------------------------------------ persistence
 
+    def to_arrays(self) -> dict[str, np.ndarray]:
+        """Everything the state holds as named arrays: every field of the evidence, the counters
+        and the identity window."""
+        out = {f"evidence.{f.name}": getattr(self.evidence, f.name) for f in fields(self.evidence)}
+        out.update({f"counter.{k}": np.array(v, dtype=np.int64) for k, v in self.counters.as_dict().items()})
+        out.update(self.window.to_arrays())
+        return out
+
     def save(self, path: str | Path) -> None:
-        """Write the state atomically (temporary file, fsync, rename)."""
-        path = Path(path)
-        path.parent.mkdir(parents=True, exist_ok=True)
-        fd, tmp = tempfile.mkstemp(prefix=path.name, suffix=".tmp", dir=path.parent)
-        try:
-            with os.fdopen(fd, "wb") as f:
-                np.savez(f, log_lik_z=self.evidence.log_lik_z, log_lik_y=self.evidence.log_lik_y,
-                         applied=self.counters.applied, dropped=self.counters.dropped,
-                         shape=np.array([self.scenario.rows, self.scenario.cols, self.scenario.n_env,
-                                         self.scenario.max_count + 1]))
-                f.flush()
-                os.fsync(f.fileno())
-            os.replace(tmp, path)
-        except BaseException:
-            Path(tmp).unlink(missing_ok=True)
-            raise
+        """Write the state file atomically and durably (docs/reliability.md "State file")."""
+        write_state(path, self.fingerprint, self.to_arrays())
 
     def load(self, path: str | Path) -> None:
-        """Restore a state written by :meth:`save` for the same grid; ``ValueError`` if it does not fit."""
-        with np.load(Path(path)) as data:
-            expected = [self.scenario.rows, self.scenario.cols, self.scenario.n_env, self.scenario.max_count + 1]
-            if data["shape"].tolist() != expected:
-                raise ValueError(f"state file {path}: grid {data['shape'].tolist()} does not match the scenario's "
-                                 f"{expected}")
-            self.evidence = CellEvidence(data["log_lik_z"].copy(), data["log_lik_y"].copy())
-            self.counters = BeliefCounters(int(data["applied"]), int(data["dropped"]))
+        """Restore a state written by :meth:`save` for this scenario's model, or raise
+        :class:`StateFileError` (the state is then unchanged)."""
+        arrays = read_state(path, self.fingerprint)
+        empty = CellEvidence.empty(self.scenario)
+        try:
+            evidence = {}
+            for f in fields(empty):
+                stored, expected = arrays[f"evidence.{f.name}"], getattr(empty, f.name)
+                if stored.shape != expected.shape or stored.dtype != expected.dtype:
+                    raise ValueError(f"evidence {f.name} is {stored.dtype}{list(stored.shape)}, the scenario "
+                                     f"needs {expected.dtype}{list(expected.shape)}")
+                if stored.dtype.kind == "f" and np.isnan(stored).any():
+                    raise ValueError(f"evidence {f.name} holds NaN")
+                evidence[f.name] = stored.copy()
+            counters = BeliefCounters(**{f.name: int(arrays[f"counter.{f.name}"]) for f in fields(BeliefCounters)})
+            window = DetectionWindow.from_arrays(arrays, self.window.capacity)
+        except (KeyError, ValueError, TypeError) as exc:
+            raise StateFileError(f"state file {path}: inconsistent contents ({type(exc).__name__}: {exc})") from exc
+        self.evidence, self.counters, self.window = CellEvidence(**evidence), counters, window

@@ -4,6 +4,8 @@ Subscribes ``detections/search`` and ``detections/environment``; publishes ``bel
 ``belief/objects`` (Float64MultiArray), ``belief/environment/<name>`` and
 ``belief/object_certainty`` (OccupancyGrid) and ``diagnostics`` after each batch of detections;
 serves ``belief/reset`` (std_srvs/Trigger) and ``belief/get_object_certainty`` (nav_msgs/GetMap).
+Each detection is applied at most once, also across restarts, and the state file is never
+overwritten unless it was read (docs/reliability.md).
 """
 
 from __future__ import annotations
@@ -23,7 +25,9 @@ from std_srvs.srv import Trigger
 from msg_adapters.arrays import to_multiarray
 from msg_adapters.diagnostics import counters_status
 from msg_adapters.grids import probability_grid
+from search_planner.io.belief_file import StateFileError, StateLock, back_up
 from search_planner.model.belief import ENVIRONMENT, SEARCH, BeliefState, DetectionError
+from search_planner.model.detection_window import DEFAULT_CAPACITY, DUPLICATE, NEW
 
 from .common import DETECTION_QOS, LATCHED_QOS, ValidatedNode, at_least, run, topic_token
 
@@ -36,16 +40,17 @@ class BeliefServer(ValidatedNode):
                                        "batch) and restored from at start; empty: not persisted", read_only=True)
         period = self.declare("publish_period", 0.02, "seconds between publications of a batch of detections",
                               at_least(0.001), read_only=True, low=0.001, high=10.0)
-        self.state = BeliefState(self.scenario)
+        reset = self.declare("reset_state", False, "start from the prior even if state_file holds a belief; the "
+                             "old file is kept as <state_file>.<UTC time>.bak", read_only=True)
+        window = self.declare("dedup_window", DEFAULT_CAPACITY, "identities of applied detections remembered per "
+                              "topic (the latest by stamp) to recognise resent ones (docs/reliability.md)",
+                              at_least(1), read_only=True, low=1, high=10_000_000)
+        self.state = BeliefState(self.scenario, window=window)
         self.lock = threading.Lock()
         self._dirty = True
-        if self.state_file and Path(self.state_file).exists():
-            try:
-                self.state.load(self.state_file)
-                self.get_logger().info(f"restored {self.state.counters.applied} applied detections from "
-                                       f"{self.state_file}")
-            except (ValueError, OSError, KeyError) as exc:
-                self.get_logger().error(f"state file not used: {exc}")
+        self._state_lock: StateLock | None = None
+        if self.state_file:
+            self._open_state(Path(self.state_file), reset)
         s = self.scenario
         self.pub_env = self.create_publisher(Float64MultiArray, "belief/environment", LATCHED_QOS)
         self.pub_obj = self.create_publisher(Float64MultiArray, "belief/objects", LATCHED_QOS)
@@ -63,20 +68,53 @@ class BeliefServer(ValidatedNode):
         self.create_timer(period, self._publish_if_changed, callback_group=MutuallyExclusiveCallbackGroup())
         self._publish()  # the prior (or the restored belief), at once
 
+    def _open_state(self, path: Path, reset: bool) -> None:
+        """Lock the state file, then restore it, or back it up on ``reset_state``; a file that cannot
+        be used stops the node (StateFileError) and stays untouched."""
+        self._state_lock = StateLock(path)
+        try:
+            if reset:
+                backup = back_up(path)
+                if backup:
+                    self.get_logger().warning(f"reset_state: {path} kept as {backup}; starting from the prior")
+            elif path.exists():
+                self.state.load(path)
+                c = self.state.counters
+                self.get_logger().info(f"restored {c.applied} applied detections ({len(self.state.window)} "
+                                       f"identities) from {path}")
+            self.state.save(path)
+        except (StateFileError, OSError) as exc:
+            self._state_lock.release()
+            raise StateFileError(f"{exc}; the file is left untouched: fix or move it, or start over with "
+                                 "-p reset_state:=true (the old file is kept as a backup)") from None
+
+    def destroy_node(self) -> None:
+        if self._state_lock:
+            self._state_lock.release()
+        super().destroy_node()
+
     # ------------------------------------------------------------------ callbacks
 
     def _on_detection(self, kind: str, msg: PointStamped) -> None:
+        stamp = msg.header.stamp
         with self.lock:
             try:
                 p = msg.point
-                self.state.apply_located(kind, msg.header.frame_id, p.x, p.y, p.z)  # counts a drop itself
+                verdict = self.state.receive(kind, stamp.sec * 1_000_000_000 + stamp.nanosec, msg.header.frame_id,
+                                             p.x, p.y, p.z)  # counts a drop or a duplicate itself
             except DetectionError as exc:
-                self._warn(kind, exc)
+                self._warn(f"dropped a {kind} detection: {exc}")
+            else:
+                if verdict != NEW:
+                    why = ("already applied" if verdict == DUPLICATE
+                           else "older than the identity window, presumed applied")
+                    self._warn(f"ignored a {kind} detection: {why}")
             self._dirty = True
 
-    def _warn(self, kind: str, exc: DetectionError) -> None:
-        self.get_logger().warning(f"dropped a {kind} detection: {exc} ({self.state.counters.dropped} dropped so "
-                                  "far)", throttle_duration_sec=1.0)
+    def _warn(self, what: str) -> None:
+        c = self.state.counters
+        self.get_logger().warning(f"{what} ({c.dropped} dropped, {c.duplicates} duplicates so far)",
+                                  throttle_duration_sec=1.0)
 
     def _on_reset(self, _request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
         with self.lock:
@@ -103,7 +141,7 @@ class BeliefServer(ValidatedNode):
         with self.lock:
             self._dirty = False
             env, objects = self.state.beliefs()
-            counters = {"applied": self.state.counters.applied, "dropped": self.state.counters.dropped}
+            counters = self.state.counters.as_dict()
             if self.state_file:
                 try:
                     self.state.save(self.state_file)
@@ -116,7 +154,8 @@ class BeliefServer(ValidatedNode):
             pub.publish(probability_grid(s, env[:, j], stamp))
         self.pub_certainty.publish(probability_grid(s, objects.max(axis=-1), stamp))
         self.pub_diag.publish(counters_status(self.get_name(), counters, stamp=stamp,
-                                              message=f"{counters['applied']} applied, {counters['dropped']} dropped",
+                                              message=f"{counters['applied']} applied, {counters['dropped']} dropped, "
+                                                      f"{counters['duplicates']} duplicates",
                                               warn=counters["dropped"] > 0))
 
 

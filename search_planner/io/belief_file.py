@@ -1,0 +1,146 @@
+"""The belief server's state file (docs/reliability.md "State file"): versioned, fingerprinted,
+checksummed, written atomically.
+
+A state file is a numpy ``.npz`` archive of named arrays plus four header entries: ``format``
+(:data:`FORMAT`), ``version`` (:data:`VERSION`), ``fingerprint`` (of the scenario's model, see
+``search_planner.model.fingerprint``) and ``checksum`` (SHA-256 of every other entry). Reading
+checks all four and raises :class:`StateFileError` naming the path and the reason; it never
+changes the file. Writing goes to a temporary file in the same directory, is fsynced, renamed over
+the old file, and the directory is fsynced, so a crash leaves either the old or the new state.
+"""
+
+from __future__ import annotations
+
+import fcntl
+import hashlib
+import os
+import tempfile
+import time
+import zipfile
+from pathlib import Path
+
+import numpy as np
+
+FORMAT = "search_planner belief state"
+VERSION = 2  # 1: the unversioned files of earlier releases (refused)
+_HEADER = ("format", "version", "fingerprint", "checksum")
+
+
+class StateFileError(ValueError):
+    """A state file that cannot be used; the message names the path and the reason."""
+
+
+def array_digest(arrays: dict[str, np.ndarray]) -> str:
+    """SHA-256 (hex) of named arrays: name, dtype, shape and little-endian bytes of each, by name."""
+    h = hashlib.sha256()
+    for name in sorted(arrays):
+        a = np.asarray(arrays[name])
+        if a.dtype.byteorder == ">":
+            a = a.astype(a.dtype.newbyteorder("<"))
+        h.update(f"{name}|{a.dtype.str}|{a.shape}|".encode())
+        h.update(np.ascontiguousarray(a).tobytes())
+    return h.hexdigest()
+
+
+def write_state(path: str | Path, fingerprint: str, arrays: dict[str, np.ndarray]) -> None:
+    """Write ``arrays`` atomically and durably (temp file, fsync, rename, fsync of the directory)."""
+    path = Path(path)
+    clash = set(arrays) & set(_HEADER)
+    if clash:
+        raise ValueError(f"reserved state entries {sorted(clash)}")
+    path.parent.mkdir(parents=True, exist_ok=True)
+    entries = {name: np.asarray(a) for name, a in arrays.items()}
+    header = {"format": np.array(FORMAT), "version": np.array(VERSION, dtype=np.int64),
+              "fingerprint": np.array(fingerprint), "checksum": np.array(array_digest(entries))}
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    try:
+        with os.fdopen(fd, "wb") as f:
+            np.savez(f, **header, **entries)
+            f.flush()
+            os.fsync(f.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+    fsync_directory(path.parent)
+
+
+def fsync_directory(directory: Path) -> None:
+    """Make a rename in ``directory`` durable."""
+    fd = os.open(directory, os.O_RDONLY | os.O_DIRECTORY)
+    try:
+        os.fsync(fd)
+    finally:
+        os.close(fd)
+
+
+def read_state(path: str | Path, fingerprint: str) -> dict[str, np.ndarray]:
+    """The arrays of a state file written by :func:`write_state` for the model ``fingerprint``;
+    :class:`StateFileError` if it is unreadable, truncated, corrupt, of another format or version,
+    or of another scenario's model."""
+    path = Path(path)
+
+    def fail(reason: str) -> StateFileError:
+        return StateFileError(f"state file {path}: {reason}")
+
+    try:
+        with np.load(path, allow_pickle=False) as data:
+            contents = {name: data[name] for name in data.files}
+    except FileNotFoundError:
+        raise
+    except (OSError, ValueError, EOFError, KeyError, zipfile.BadZipFile) as exc:
+        raise fail(f"unreadable or truncated ({type(exc).__name__}: {exc})") from exc
+    missing = [k for k in _HEADER if k not in contents]
+    if "format" in missing or str(contents.get("format")) != FORMAT:
+        raise fail(f"not a belief state file (format {contents.get('format', 'missing')!s:.60})")
+    if "version" in missing:
+        raise fail(f"format version 1 (unversioned); this release reads version {VERSION}")
+    version = int(contents["version"])
+    if version != VERSION:
+        raise fail(f"format version {version}; this release reads version {VERSION}")
+    if missing:
+        raise fail(f"header entries missing: {', '.join(missing)}")
+    body = {k: v for k, v in contents.items() if k not in _HEADER}
+    if array_digest(body) != str(contents["checksum"]):
+        raise fail("checksum mismatch: the file is corrupt")
+    if str(contents["fingerprint"]) != fingerprint:
+        raise fail(f"written for another scenario model (fingerprint {str(contents['fingerprint'])[:12]}…, "
+                   f"this scenario's is {fingerprint[:12]}…)")
+    return body
+
+
+def back_up(path: str | Path) -> Path | None:
+    """Rename an existing state file out of the way (``<name>.<UTC time>.bak``); its new path, or
+    None if there was none. Never overwrites an earlier backup."""
+    path = Path(path)
+    if not path.exists():
+        return None
+    stamp = time.strftime("%Y%m%dT%H%M%SZ", time.gmtime())
+    for n in range(1000):
+        backup = path.with_name(f"{path.name}.{stamp}{f'.{n}' if n else ''}.bak")
+        if not backup.exists():
+            os.rename(path, backup)
+            fsync_directory(path.parent)
+            return backup
+    raise StateFileError(f"state file {path}: no free backup name")
+
+
+class StateLock:
+    """An exclusive lock on ``<state file>.lock``: one belief server per state file. The kernel
+    releases it when the process dies, SIGKILL included."""
+
+    def __init__(self, path: str | Path) -> None:
+        self.path = Path(f"{path}.lock")
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        self._fd = os.open(self.path, os.O_RDWR | os.O_CREAT, 0o644)
+        try:
+            fcntl.flock(self._fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            os.close(self._fd)
+            raise StateFileError(f"state file {path}: in use by another process (lock {self.path})") from None
+
+    def release(self) -> None:
+        if self._fd >= 0:
+            fcntl.flock(self._fd, fcntl.LOCK_UN)
+            os.close(self._fd)
+            self._fd = -1
