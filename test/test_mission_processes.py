@@ -2,7 +2,6 @@
 
 import os
 import shutil
-import signal
 import subprocess
 import sys
 import time
@@ -27,32 +26,11 @@ from msg_adapters.paths import measured_cells  # noqa: E402
 from search_planner.model.belief import BeliefState  # noqa: E402
 from search_planner.model.scenario import load_scenario  # noqa: E402
 from search_planner.planning.planner import Planner  # noqa: E402
+from test.processes import BIN, start, stop  # noqa: E402
 from test.ros_helpers import Probe, wait_for  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
-BIN = Path(sys.executable).parent
 NODES = ("belief_server", "characterization_planner", "search_planner", "simulated_sensor")
-
-
-def start(executable: Path, *params: str) -> subprocess.Popen:
-    args = [str(executable), "--ros-args"]
-    for p in params:
-        args += ["-p", p]
-    return subprocess.Popen(args, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
-
-
-def stop(processes: list[subprocess.Popen]) -> list[int]:
-    for p in processes:
-        if p.poll() is None:
-            p.send_signal(signal.SIGINT)
-    codes = []
-    for p in processes:
-        try:
-            codes.append(p.wait(timeout=10))
-        except subprocess.TimeoutExpired:
-            p.kill()
-            codes.append(-9)
-    return codes
 
 
 def applied(probe: Probe) -> int:

@@ -72,6 +72,8 @@ class BeliefServer(ValidatedNode):
         """Lock the state file, then restore it, or back it up on ``reset_state``; a file that cannot
         be used stops the node (StateFileError) and stays untouched."""
         self._state_lock = StateLock(path)
+        for leftover in path.parent.glob(f".{path.name}.*.tmp"):  # a write cut short by a crash; ours (locked)
+            leftover.unlink(missing_ok=True)
         try:
             if reset:
                 backup = back_up(path)
