@@ -6,12 +6,18 @@ import sys
 
 from . import bench_evaluate, bench_inspect, bench_planners
 
+LONG = {"soak"}  # run only when named: `python -m benchmarks soak [--minutes 10]`
+
 SUITES = {"inspect": bench_inspect.main, "planners": bench_planners.main,
-          "evaluate": bench_evaluate.main, "nodes": lambda: __import__("benchmarks.bench_nodes").bench_nodes.main()}
+          "evaluate": bench_evaluate.main, "nodes": lambda: __import__("benchmarks.bench_nodes").bench_nodes.main(),
+          "soak": lambda args=(): __import__("benchmarks.bench_soak").bench_soak.main(list(args))}
 
 
 def main(argv: list[str]) -> int:
-    names = argv or list(SUITES)
+    if argv[:1] == ["soak"]:
+        SUITES["soak"](argv[1:])
+        return 0
+    names = argv or [n for n in SUITES if n not in LONG]
     for name in names:
         if name not in SUITES:
             print(f"unknown benchmark {name!r}; choose from {', '.join(SUITES)}", file=sys.stderr)

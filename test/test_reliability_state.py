@@ -280,7 +280,7 @@ def test_identity_is_every_field_and_stable():
     import struct
     h = hashlib.blake2b(struct.pack("<qddd", 5, 1.0, 2.0, 3.0), digest_size=8)
     h.update(b"search\0map")
-    assert identity(*base) == int.from_bytes(h.digest(), "little")
+    assert identity(*base) == int.from_bytes(h.digest(), "little", signed=True)
 
 
 def test_huge_and_far_away_values_are_dropped_not_crashing():

@@ -15,8 +15,10 @@ import fcntl
 import hashlib
 import os
 import tempfile
+import threading
 import time
 import zipfile
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
@@ -144,3 +146,60 @@ class StateLock:
             fcntl.flock(self._fd, fcntl.LOCK_UN)
             os.close(self._fd)
             self._fd = -1
+
+
+class BackgroundWriter:
+    """Writes the latest submitted snapshot with :func:`write_state` on its own thread, so a slow
+    fsync never holds up the caller; snapshots submitted while a write is under way are coalesced
+    (only the newest is written). Every written file is a complete, consistent snapshot."""
+
+    def __init__(self, path: str | Path, fingerprint: str, on_error: Callable[[Exception], None]) -> None:
+        self.path, self.fingerprint, self.on_error = Path(path), fingerprint, on_error
+        self.submitted = self.written = 0
+        self._pending: dict[str, np.ndarray] | None = None
+        self._cond = threading.Condition()
+        self._closed = False
+        self._thread = threading.Thread(target=self._run, name="state-writer", daemon=True)
+        self._thread.start()
+
+    def submit(self, arrays: dict[str, np.ndarray]) -> None:
+        """Queue ``arrays`` (which the caller must not modify afterwards) to be written."""
+        with self._cond:
+            self._pending = arrays
+            self.submitted += 1
+            self._cond.notify_all()
+
+    @property
+    def idle(self) -> bool:
+        """Nothing pending and no write under way."""
+        with self._cond:
+            return self._pending is None and self.written >= self.submitted
+
+    def flush(self, timeout: float = 10.0) -> bool:
+        """Wait until everything submitted so far is on disk (True) or ``timeout`` passes."""
+        with self._cond:
+            target = self.submitted
+            return self._cond.wait_for(lambda: self.written >= target, timeout)
+
+    def close(self, timeout: float = 10.0) -> None:
+        """Write what is pending, then stop the thread."""
+        self.flush(timeout)
+        with self._cond:
+            self._closed = True
+            self._cond.notify_all()
+        self._thread.join(timeout)
+
+    def _run(self) -> None:
+        while True:
+            with self._cond:
+                self._cond.wait_for(lambda: self._pending is not None or self._closed)
+                if self._pending is None:
+                    return
+                arrays, self._pending, number = self._pending, None, self.submitted
+            try:
+                write_state(self.path, self.fingerprint, arrays)
+            except Exception as exc:  # reported, and the next snapshot is tried again
+                self.on_error(exc)
+            with self._cond:
+                self.written = number
+                self._cond.notify_all()

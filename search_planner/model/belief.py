@@ -184,9 +184,9 @@ class BeliefState:
     # ------------------------------------------------------------------ persistence
 
     def to_arrays(self) -> dict[str, np.ndarray]:
-        """Everything the state holds as named arrays: every field of the evidence, the counters
-        and the identity window."""
-        out = {f"evidence.{f.name}": getattr(self.evidence, f.name) for f in fields(self.evidence)}
+        """A snapshot of everything the state holds as named arrays (copies): every field of the
+        evidence, the counters and the identity window."""
+        out = {f"evidence.{f.name}": np.array(getattr(self.evidence, f.name)) for f in fields(self.evidence)}
         out.update({f"counter.{k}": np.array(v, dtype=np.int64) for k, v in self.counters.as_dict().items()})
         out.update(self.window.to_arrays())
         return out

@@ -21,6 +21,7 @@ import hashlib
 import heapq
 import struct
 from dataclasses import dataclass, field
+from itertools import chain
 
 import numpy as np
 
@@ -30,12 +31,12 @@ _NO_HORIZON = -(2**63)
 
 
 def identity(topic: str, stamp_ns: int, frame_id: str, x: float, y: float, value: float) -> int:
-    """The 64-bit identity of a detection (stable across processes and restarts; ``-0.0 == 0.0``)."""
+    """The (signed) 64-bit identity of a detection (stable across processes and restarts; ``-0.0 == 0.0``)."""
     h = hashlib.blake2b(struct.pack("<qddd", stamp_ns, x + 0.0, y + 0.0, value + 0.0), digest_size=8)
     h.update(topic.encode())
     h.update(b"\0")
     h.update(frame_id.encode())
-    return int.from_bytes(h.digest(), "little")
+    return int.from_bytes(h.digest(), "little", signed=True)
 
 
 @dataclass
@@ -89,8 +90,8 @@ class DetectionWindow:
                "window.topics": np.array(sorted(self._topics), dtype=str)}
         for i, name in enumerate(sorted(self._topics)):
             w = self._topics[name]
-            out[f"window.{i}.stamps"] = np.array([s for s, _ in w.heap], dtype=np.int64)
-            out[f"window.{i}.keys"] = np.array([k for _, k in w.heap], dtype=np.uint64)
+            pairs = np.fromiter(chain.from_iterable(w.heap), dtype=np.int64, count=2 * len(w.heap)).reshape(-1, 2)
+            out[f"window.{i}.stamps"], out[f"window.{i}.keys"] = pairs[:, 0].copy(), pairs[:, 1].copy()
             out[f"window.{i}.horizon"] = np.array(w.horizon, dtype=np.int64)
         return out
 

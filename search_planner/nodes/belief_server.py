@@ -11,6 +11,7 @@ overwritten unless it was read (docs/reliability.md).
 from __future__ import annotations
 
 import threading
+import time
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -19,17 +20,23 @@ from geometry_msgs.msg import PointStamped
 from nav_msgs.msg import OccupancyGrid
 from nav_msgs.srv import GetMap
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
+from rclpy.qos import QoSProfile
 from std_msgs.msg import Float64MultiArray
 from std_srvs.srv import Trigger
 
 from msg_adapters.arrays import to_multiarray
 from msg_adapters.diagnostics import counters_status
 from msg_adapters.grids import probability_grid
-from search_planner.io.belief_file import StateFileError, StateLock, back_up
+from search_planner.io.belief_file import BackgroundWriter, StateFileError, StateLock, back_up
 from search_planner.model.belief import ENVIRONMENT, SEARCH, BeliefState, DetectionError
 from search_planner.model.detection_window import DEFAULT_CAPACITY, DUPLICATE, NEW
 
 from .common import DETECTION_QOS, LATCHED_QOS, ValidatedNode, at_least, run, topic_token
+
+# Detections as senders publish them, with a deep queue on this side: a burst (a resend after a fault,
+# `search-planner play`) waits here instead of overwriting detections not yet taken (docs/reliability.md).
+INBOX_QOS = QoSProfile(depth=20_000, history=DETECTION_QOS.history, reliability=DETECTION_QOS.reliability,
+                       durability=DETECTION_QOS.durability)
 
 
 class BeliefServer(ValidatedNode):
@@ -48,7 +55,10 @@ class BeliefServer(ValidatedNode):
         self.state = BeliefState(self.scenario, window=window)
         self.lock = threading.Lock()
         self._dirty = True
+        self._last_warning = -1.0
+        self._unsaved = False
         self._state_lock: StateLock | None = None
+        self._writer: BackgroundWriter | None = None
         if self.state_file:
             self._open_state(Path(self.state_file), reset)
         s = self.scenario
@@ -59,9 +69,9 @@ class BeliefServer(ValidatedNode):
         self.pub_certainty = self.create_publisher(OccupancyGrid, "belief/object_certainty", LATCHED_QOS)
         self.pub_diag = self.create_publisher(DiagnosticArray, "diagnostics", 10)
         self.create_subscription(PointStamped, "detections/search", lambda m: self._on_detection(SEARCH, m),
-                                 DETECTION_QOS)
+                                 INBOX_QOS)
         self.create_subscription(PointStamped, "detections/environment",
-                                 lambda m: self._on_detection(ENVIRONMENT, m), DETECTION_QOS)
+                                 lambda m: self._on_detection(ENVIRONMENT, m), INBOX_QOS)
         services = MutuallyExclusiveCallbackGroup()
         self.create_service(Trigger, "belief/reset", self._on_reset, callback_group=services)
         self.create_service(GetMap, "belief/get_object_certainty", self._on_get_map, callback_group=services)
@@ -89,8 +99,19 @@ class BeliefServer(ValidatedNode):
             self._state_lock.release()
             raise StateFileError(f"{exc}; the file is left untouched: fix or move it, or start over with "
                                  "-p reset_state:=true (the old file is kept as a backup)") from None
+        self._writer = BackgroundWriter(path, self.state.fingerprint, self._on_save_error)
+
+    def _on_save_error(self, exc: Exception) -> None:
+        self.get_logger().error(f"could not save the belief to {self.state_file}: {exc}",
+                                throttle_duration_sec=5.0)
 
     def destroy_node(self) -> None:
+        if self._writer:  # the final state reaches the disk before the lock is released
+            self._writer.flush()
+            with self.lock:
+                snapshot = self.state.to_arrays()
+            self._writer.submit(snapshot)
+            self._writer.close()
         if self._state_lock:
             self._state_lock.release()
         super().destroy_node()
@@ -108,15 +129,17 @@ class BeliefServer(ValidatedNode):
                 self._warn(f"dropped a {kind} detection: {exc}")
             else:
                 if verdict != NEW:
-                    why = ("already applied" if verdict == DUPLICATE
-                           else "older than the identity window, presumed applied")
-                    self._warn(f"ignored a {kind} detection: {why}")
+                    self._warn(f"ignored a {kind} detection: " + ("already applied" if verdict == DUPLICATE else
+                                                                  "older than the identity window, presumed applied"))
             self._dirty = True
 
     def _warn(self, what: str) -> None:
-        c = self.state.counters
-        self.get_logger().warning(f"{what} ({c.dropped} dropped, {c.duplicates} duplicates so far)",
-                                  throttle_duration_sec=1.0)
+        """At most one warning a second (checked here: rclpy's own throttling costs more than a detection)."""
+        now = time.monotonic()
+        if now - self._last_warning >= 1.0:
+            self._last_warning = now
+            c = self.state.counters
+            self.get_logger().warning(f"{what} ({c.dropped} dropped, {c.duplicates} duplicates so far)")
 
     def _on_reset(self, _request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
         with self.lock:
@@ -137,6 +160,16 @@ class BeliefServer(ValidatedNode):
     def _publish_if_changed(self) -> None:
         if self._dirty:
             self._publish()
+        self._save_if_idle()
+
+    def _save_if_idle(self) -> None:
+        """Snapshot the state for the writer unless a write is under way (then the next snapshot,
+        one period later, holds everything since): a save follows every batch, or covers it."""
+        if self._writer and self._unsaved and self._writer.idle:
+            with self.lock:
+                self._unsaved = False
+                snapshot = self.state.to_arrays()
+            self._writer.submit(snapshot)
 
     def _publish(self) -> None:
         s = self.scenario
@@ -144,11 +177,7 @@ class BeliefServer(ValidatedNode):
             self._dirty = False
             env, objects = self.state.beliefs()
             counters = self.state.counters.as_dict()
-            if self.state_file:
-                try:
-                    self.state.save(self.state_file)
-                except OSError as exc:
-                    self.get_logger().error(f"could not save the belief to {self.state_file}: {exc}")
+            self._unsaved = True
         stamp = self.get_clock().now().to_msg()
         self.pub_env.publish(to_multiarray(env.reshape(s.rows, s.cols, s.n_env), ("rows", "cols", "environments")))
         self.pub_obj.publish(to_multiarray(objects.reshape(s.rows, s.cols, -1), ("rows", "cols", "objects")))
