@@ -1,0 +1,81 @@
+"""belief_server never overwrites a belief it could not read: it refuses to start (exit 2, the
+reason and the path, the file untouched) unless told to start over with reset_state, which keeps
+the old file as a backup; one server per state file."""
+
+from __future__ import annotations
+
+import copy
+import subprocess
+
+import pytest
+import yaml
+
+from test.optional import need
+
+need("rclpy")
+
+from search_planner.io.belief_file import read_state  # noqa: E402
+from search_planner.model.belief import BeliefState  # noqa: E402
+from search_planner.model.fingerprint import model_fingerprint  # noqa: E402
+from search_planner.model.scenario import load_scenario, parse_scenario, scenario_text  # noqa: E402
+from search_planner.nodes.common import wait_until  # noqa: E402
+from test.processes import BIN, start, stop  # noqa: E402
+
+SMALL = load_scenario("small")
+
+
+def other_scenario():
+    doc = copy.deepcopy(yaml.safe_load(scenario_text("small")))
+    doc["objects"]["prior"] = [0.5, 0.5]  # same grid and shapes, another model
+    return parse_scenario(doc)
+
+
+def run_server(*params: str) -> subprocess.CompletedProcess:
+    return subprocess.run([str(BIN / "belief_server"), "--ros-args", "-p", "scenario:=small",
+                           *[a for p in params for a in ("-p", p)]], capture_output=True, text=True, timeout=60)
+
+
+@pytest.mark.parametrize("case", ["truncated", "other scenario", "garbage"])
+def test_unusable_state_file_stops_the_node_and_stays_untouched(tmp_path, case):
+    path = tmp_path / "belief.npz"
+    if case == "other scenario":
+        BeliefState(other_scenario()).save(path)
+    else:
+        BeliefState(SMALL).save(path)
+        data = path.read_bytes()
+        path.write_bytes(data[: len(data) // 2] if case == "truncated" else b"\x00garbage" * 50)
+    before = path.read_bytes()
+    done = run_server(f"state_file:={path}")
+    assert done.returncode == 2, done.stderr
+    assert "Traceback" not in done.stderr and str(path) in done.stderr
+    assert ("another scenario model" if case == "other scenario" else "unreadable or truncated") in done.stderr
+    assert "reset_state:=true" in done.stderr
+    assert path.read_bytes() == before
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["belief.npz", "belief.npz.lock"]
+
+
+def test_reset_state_starts_over_and_keeps_the_old_file(tmp_path):
+    path = tmp_path / "belief.npz"
+    BeliefState(other_scenario()).save(path)
+    old = path.read_bytes()
+    server = start(BIN / "belief_server", "scenario:=small", f"state_file:={path}", "reset_state:=true")
+    try:
+        assert wait_until(lambda: path.exists() and path.read_bytes() != old, 30)
+    finally:
+        assert stop([server]) == [0], server.stdout.read()
+    backups = list(tmp_path.glob("belief.npz.*.bak"))
+    assert len(backups) == 1 and backups[0].read_bytes() == old
+    fresh = read_state(path, model_fingerprint(SMALL))
+    assert int(fresh["counter.applied"]) == 0 and not fresh["evidence.log_lik_z"].any()
+
+
+def test_a_second_server_on_the_same_state_file_refuses(tmp_path):
+    path = tmp_path / "belief.npz"
+    first = start(BIN / "belief_server", "scenario:=small", f"state_file:={path}")
+    try:
+        assert wait_until(path.exists, 30)
+        second = run_server(f"state_file:={path}")
+        assert second.returncode == 2 and "in use by another process" in second.stderr, second.stderr
+    finally:
+        assert stop([first]) == [0]
+    read_state(path, model_fingerprint(SMALL))  # still a good file
