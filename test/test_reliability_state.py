@@ -89,7 +89,7 @@ def test_every_evidence_array_is_saved_generically(tmp_path, monkeypatch):
         @classmethod
         def empty(cls, scenario):
             base = CellEvidence.empty(scenario)
-            return cls(base.log_lik_z, base.log_lik_y, np.zeros(scenario.n_cells, dtype=np.int64))
+            return cls(base.log_lik_z, base.log_lik_y, visits=np.zeros(scenario.n_cells, dtype=np.int64))
 
     monkeypatch.setattr("search_planner.model.belief.CellEvidence", WithVisits)
     state = BeliefState(SMALL)
