@@ -12,6 +12,10 @@ INSTALL_REQUIRES = [
     "pyyaml>=6.0,<7",
     "matplotlib>=3.6,<4",
     "rosbags>=0.11,<0.12",
+    "pydantic>=2.6,<3",
+    "rasterio>=1.3,<2",
+    "pyproj>=3.5,<4",
+    "tqdm>=4.64,<5",
 ]
 EXTRAS = {
     "test": ["pytest>=7.4,<9", "hypothesis>=6.80,<7", "ruff>=0.4", "colcon-common-extensions>=0.3"],
@@ -22,11 +26,11 @@ setup(
     name=PACKAGE,
     version="0.1.0",
     packages=find_packages(exclude=["test", "test.*", "benchmarks"]),
-    package_data={PACKAGE: ["scenarios/*.yaml"]},
+    package_data={PACKAGE: ["scenarios/*.yaml", "scenarios/*.json"]},
     data_files=[
         ("share/ament_index/resource_index/packages", [f"resource/{PACKAGE}"]),
         (f"share/{PACKAGE}", ["package.xml"]),
-        (f"share/{PACKAGE}/scenarios", glob(f"{PACKAGE}/scenarios/*.yaml")),
+        (f"share/{PACKAGE}/scenarios", glob(f"{PACKAGE}/scenarios/*.yaml") + glob(f"{PACKAGE}/scenarios/*.json")),
         (f"share/{PACKAGE}/config", glob("config/*")),
         (f"share/{PACKAGE}/launch", glob("launch/*.launch.py")),
     ],

@@ -10,14 +10,25 @@ import math
 from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
-from typing import Any
+from typing import Any, NoReturn
 
 import numpy as np
 import yaml
+from pydantic import ValidationError
 
+from search_planner.io.geo import crs_name, projected_crs, same_crs
+from search_planner.io.rasters import PriorRaster, RasterError, read_classes_prior, read_geotiff_prior, read_npy_prior
 from search_planner.model.likelihood import environment_sensor_from_accuracy
+from search_planner.model.scenario_file import (
+    ROW_SUM_TOLERANCE,
+    ClassesPrior,
+    EnvironmentSensor,
+    GeoTiffPrior,
+    Grid,
+    ScenarioFile,
+    error_message,
+)
 
-ROW_SUM_TOLERANCE = 1e-9
 SIDES = ("west", "east")
 VEHICLES = ("search", "characterization", "combined")
 DEFAULT_MAX_VISITS = {"search": 3, "characterization": 1, "combined": 3}
@@ -61,6 +72,8 @@ class Scenario:
     characterization_trials: int = 20
     entropy_beta: float = 0.5
     seed: int = 0
+    crs: str | None = None  # projected CRS of the survey (docs/survey-data.md); None: a local map frame
+    crs_origin: tuple[float, float] | None = None  # the grid origin in that CRS; map (0, 0) is there
 
     @property
     def max_count(self) -> int:
@@ -97,57 +110,11 @@ class Scenario:
         )
 
 
-# ----------------------------------------------------------------------------- helpers
+# ----------------------------------------------------------------------------- building
 
 
-def _fail(key: str, value: Any, why: str) -> None:
+def _fail(key: str, value: Any, why: str) -> NoReturn:
     raise ScenarioError(f"{key} = {value!r}: {why}")
-
-
-def _mapping(value: Any, key: str, allowed: set[str], required: set[str] = frozenset()) -> dict:
-    if not isinstance(value, dict):
-        _fail(key, value, "must be a mapping")
-    for k in value:
-        if k not in allowed:
-            _fail(f"{key}.{k}" if key else str(k), value[k], f"unknown key (allowed: {', '.join(sorted(allowed))})")
-    for k in sorted(required):
-        if k not in value:
-            raise ScenarioError(f"{key + '.' if key else ''}{k}: required key is missing")
-    return value
-
-
-def _int(value: Any, key: str, minimum: int | None = None) -> int:
-    if isinstance(value, bool) or not isinstance(value, int):
-        _fail(key, value, "must be an integer")
-    if minimum is not None and value < minimum:
-        _fail(key, value, f"must be >= {minimum}")
-    return value
-
-
-def _real(value: Any, key: str) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        _fail(key, value, "must be a number")
-    if not math.isfinite(value):
-        _fail(key, value, "must be a finite number")
-    return float(value)
-
-
-def _probability(value: Any, key: str) -> float:
-    p = _real(value, key)
-    if not 0.0 <= p <= 1.0:
-        _fail(key, value, "must be a probability in [0, 1]")
-    return p
-
-
-def _distribution(value: Any, key: str, length: int | None = None) -> np.ndarray:
-    if not isinstance(value, list) or not value:
-        _fail(key, value, "must be a non-empty list of probabilities")
-    if length is not None and len(value) != length:
-        _fail(key, value, f"must have {length} entries (one per environment)")
-    p = np.array([_probability(v, f"{key}[{i}]") for i, v in enumerate(value)])
-    if abs(p.sum() - 1.0) > ROW_SUM_TOLERANCE:
-        _fail(key, value, f"must sum to 1 (sums to {p.sum():.12g})")
-    return p
 
 
 def _readonly(a: np.ndarray) -> np.ndarray:
@@ -156,159 +123,183 @@ def _readonly(a: np.ndarray) -> np.ndarray:
     return a
 
 
-# ----------------------------------------------------------------------------- parsing
+def parse_scenario(data: Any, default_name: str = "scenario", base_dir: str | Path | None = None) -> Scenario:
+    """Validate a parsed YAML document against docs/scenario-file.md and build a :class:`Scenario`.
 
-_TOP_KEYS = {
-    "name", "grid", "objects", "environments", "environment_sensor", "regions", "layout",
-    "loss", "missions", "characterization_trials", "entropy_beta", "seed",
-}
-_TOP_REQUIRED = {"grid", "objects", "environments", "environment_sensor", "regions", "layout", "missions"}
+    ``base_dir`` is where relative ``environment_prior`` paths are found (default: the working
+    directory; :func:`load_scenario` passes the scenario file's folder).
+    """
+    try:
+        doc = ScenarioFile.model_validate(data)
+    except ValidationError as exc:
+        raise ScenarioError(error_message(exc)) from None
+    m = len(doc.environments)
+    names = [env.name or f"w{j + 1}" for j, env in enumerate(doc.environments)]
+    for j, env_name in enumerate(names):
+        if env_name in names[:j]:
+            _fail(f"environments[{j}].name", env_name, "duplicate environment name")
+    env_sensor = _env_sensor(doc.environment_sensor, m)
 
-
-def parse_scenario(data: Any, default_name: str = "scenario") -> Scenario:
-    """Validate a parsed YAML document against docs/scenario-file.md and build a :class:`Scenario`."""
-    doc = _mapping(data, "", _TOP_KEYS, _TOP_REQUIRED)
-    name = doc.get("name", default_name)
-    if not isinstance(name, str) or not name:
-        _fail("name", name, "must be a non-empty string")
-
-    grid = _mapping(doc["grid"], "grid", {"rows", "cols", "resolution", "origin", "frame_id"}, {"rows", "cols"})
-    rows = _int(grid["rows"], "grid.rows", 1)
-    cols = _int(grid["cols"], "grid.cols", 1)
-    resolution = _real(grid.get("resolution", 1.0), "grid.resolution")
-    if resolution <= 0:
-        _fail("grid.resolution", grid["resolution"], "must be > 0")
-    origin = grid.get("origin", [0.0, 0.0])
-    if not isinstance(origin, list) or len(origin) != 2:
-        _fail("grid.origin", origin, "must be a list [x, y]")
-    origin_xy = (_real(origin[0], "grid.origin[0]"), _real(origin[1], "grid.origin[1]"))
-    frame_id = grid.get("frame_id", "map")
-    if not isinstance(frame_id, str) or not frame_id:
-        _fail("grid.frame_id", frame_id, "must be a non-empty string")
-
-    objects = _mapping(doc["objects"], "objects", {"max_count", "prior"}, {"max_count"})
-    max_count = _int(objects["max_count"], "objects.max_count", 1)
-    if "prior" in objects:
-        object_prior = _distribution(objects["prior"], "objects.prior")
-        if object_prior.size != max_count + 1:
-            _fail("objects.prior", objects["prior"], f"must have max_count + 1 = {max_count + 1} entries")
+    raster = _raster_prior(doc, m, Path(base_dir) if base_dir is not None else Path.cwd())
+    grid = _grid(doc.grid, raster)
+    if raster is None:
+        env_prior, labels = _layout_prior(doc, grid.rows, grid.cols, m)
     else:
+        env_prior, labels = raster.prior.reshape(-1, m), raster.labels
+
+    max_count = doc.objects.max_count
+    if doc.objects.prior is None:
         object_prior = np.full(max_count + 1, 1.0 / (max_count + 1))
+    elif len(doc.objects.prior) != max_count + 1:
+        _fail("objects.prior", doc.objects.prior, f"must have max_count + 1 = {max_count + 1} entries")
+    else:
+        object_prior = np.array(doc.objects.prior)
 
-    envs = doc["environments"]
-    if not isinstance(envs, list) or not envs:
-        _fail("environments", envs, "must be a non-empty list")
-    names, detection, false_alarm = [], [], []
-    for j, env in enumerate(envs):
-        key = f"environments[{j}]"
-        env = _mapping(env, key, {"name", "detection", "false_alarm"}, {"detection", "false_alarm"})
-        env_name = env.get("name", f"w{j + 1}")
-        if not isinstance(env_name, str) or not env_name:
-            _fail(f"{key}.name", env_name, "must be a non-empty string")
-        if env_name in names:
-            _fail(f"{key}.name", env_name, "duplicate environment name")
-        d = _real(env["detection"], f"{key}.detection")
-        if not 0.0 < d <= 1.0:
-            _fail(f"{key}.detection", env["detection"], "must be in (0, 1]")
-        f = _real(env["false_alarm"], f"{key}.false_alarm")
-        if not 0.0 <= f < 1.0:
-            _fail(f"{key}.false_alarm", env["false_alarm"], "must be in [0, 1)")
-        names.append(env_name)
-        detection.append(d)
-        false_alarm.append(f)
-    m = len(names)
+    missions = {}
+    for vehicle in VEHICLES:
+        spec = getattr(doc.missions, vehicle)
+        if spec.start.row >= grid.rows:
+            _fail(f"missions.{vehicle}.start.row", spec.start.row, f"must be < grid.rows = {grid.rows}")
+        missions[vehicle] = Mission(budget=spec.budget, start_row=spec.start.row, start_side=spec.start.side,
+                                    max_visits=spec.max_visits or DEFAULT_MAX_VISITS[vehicle])
 
-    env_sensor = _parse_env_sensor(doc["environment_sensor"], m)
+    return Scenario(
+        name=doc.name or default_name, rows=grid.rows, cols=grid.cols, resolution=grid.resolution,
+        origin=grid.origin, frame_id=doc.grid.frame_id,
+        object_prior=_readonly(object_prior), env_names=tuple(names),
+        detection=_readonly(np.array([e.detection for e in doc.environments])),
+        false_alarm=_readonly(np.array([e.false_alarm for e in doc.environments])),
+        env_sensor=_readonly(env_sensor), env_prior=_readonly(env_prior), region_names=tuple(labels),
+        over=doc.loss.over, under=doc.loss.under, unsearched_weight=doc.loss.unsearched_weight, missions=missions,
+        characterization_trials=doc.characterization_trials, entropy_beta=doc.entropy_beta, seed=doc.seed,
+        crs=grid.crs, crs_origin=grid.crs_origin,
+    )
 
-    regions_doc = doc["regions"]
-    if not isinstance(regions_doc, dict) or not regions_doc:
-        _fail("regions", regions_doc, "must be a non-empty mapping of name to distribution")
-    regions = {str(k): _distribution(v, f"regions.{k}", m) for k, v in regions_doc.items()}
 
-    layout = doc["layout"]
-    if not isinstance(layout, list):
-        _fail("layout", layout, "must be a list of strings, one per row")
-    if len(layout) != rows:
-        _fail("layout", f"<{len(layout)} rows>", f"must have grid.rows = {rows} rows")
+def _env_sensor(sensor: EnvironmentSensor, m: int) -> np.ndarray:
+    if (sensor.accuracy is None) == (sensor.matrix is None):
+        _fail("environment_sensor", sensor.model_dump(exclude_none=True), "give exactly one of 'accuracy' or 'matrix'")
+    if sensor.accuracy is not None:
+        if len(sensor.accuracy) != m:
+            _fail("environment_sensor.accuracy", sensor.accuracy, f"must be a list of {m} probabilities")
+        if m == 1 and sensor.accuracy[0] != 1.0:
+            _fail("environment_sensor.accuracy[0]", sensor.accuracy[0], "must be 1 with a single environment")
+        return environment_sensor_from_accuracy(np.array(sensor.accuracy))
+    if len(sensor.matrix) != m or any(len(row) != m for row in sensor.matrix):
+        _fail("environment_sensor.matrix", sensor.matrix, f"must be a {m}x{m} list of lists")
+    return _columns_sum_to_one(np.array(sensor.matrix), "environment_sensor.matrix")
+
+
+def _columns_sum_to_one(a: np.ndarray, key: str) -> np.ndarray:
+    for j in range(a.shape[1]):
+        if abs(a[:, j].sum() - 1.0) > ROW_SUM_TOLERANCE:
+            _fail(f"{key}[*][{j}]", a[:, j].tolist(), f"column must sum to 1 (sums to {a[:, j].sum():.12g})")
+    return a
+
+
+def _layout_prior(doc: ScenarioFile, rows: int, cols: int, m: int) -> tuple[np.ndarray, list[str]]:
+    """The prior from ``regions`` + ``layout`` (docs/scenario-file.md "Regions and layout")."""
+    for key in ("regions", "layout"):
+        if getattr(doc, key) is None:
+            raise ScenarioError(f"{key}: required key is missing (or give environment_prior)")
+    for name, p in doc.regions.items():
+        if len(p) != m:
+            _fail(f"regions.{name}", p, f"must have {m} entries (one per environment)")
+    if len(doc.layout) != rows:
+        _fail("layout", f"<{len(doc.layout)} rows>", f"must have grid.rows = {rows} rows")
     labels: list[str] = []
-    for r, line in enumerate(layout):
-        if not isinstance(line, str):
-            _fail(f"layout[{r}]", line, "must be a string of region names")
+    for r, line in enumerate(doc.layout):
         cells = line.split()
         if len(cells) != cols:
             _fail(f"layout[{r}]", line, f"ragged layout: has {len(cells)} cells, grid.cols = {cols}")
         for c, label in enumerate(cells):
-            if label not in regions:
-                _fail(f"layout[{r}][{c}]", label, f"unknown region (defined: {', '.join(sorted(regions))})")
+            if label not in doc.regions:
+                _fail(f"layout[{r}][{c}]", label, f"unknown region (defined: {', '.join(sorted(doc.regions))})")
         labels.extend(cells)
-    env_prior = np.array([regions[label] for label in labels])
-
-    loss = _mapping(doc.get("loss", {}), "loss", {"over", "under", "unsearched_weight"})
-    over = _real(loss.get("over", 3.0), "loss.over")
-    under = _real(loss.get("under", 1.0), "loss.under")
-    if over <= 0:
-        _fail("loss.over", loss["over"], "must be > 0")
-    if under <= 0:
-        _fail("loss.under", loss["under"], "must be > 0")
-    c_prime = _real(loss.get("unsearched_weight", 0.0), "loss.unsearched_weight")
-    if not 0.0 <= c_prime < 1.0:
-        _fail("loss.unsearched_weight", loss["unsearched_weight"], "must be in [0, 1)")
-
-    missions_doc = _mapping(doc["missions"], "missions", set(VEHICLES), set(VEHICLES))
-    missions = {v: _parse_mission(missions_doc[v], f"missions.{v}", v, rows) for v in VEHICLES}
-
-    trials = _int(doc.get("characterization_trials", 20), "characterization_trials", 0)
-    beta = _real(doc.get("entropy_beta", 0.5), "entropy_beta")
-    if beta <= 0:
-        _fail("entropy_beta", doc["entropy_beta"], "must be > 0")
-    seed = _int(doc.get("seed", 0), "seed", 0)
-
-    return Scenario(
-        name=name, rows=rows, cols=cols, resolution=resolution, origin=origin_xy, frame_id=frame_id,
-        object_prior=_readonly(object_prior), env_names=tuple(names),
-        detection=_readonly(np.array(detection)), false_alarm=_readonly(np.array(false_alarm)),
-        env_sensor=_readonly(env_sensor), env_prior=_readonly(env_prior), region_names=tuple(labels),
-        over=over, under=under, unsearched_weight=c_prime, missions=missions,
-        characterization_trials=trials, entropy_beta=beta, seed=seed,
-    )
+    return np.array([doc.regions[label] for label in labels]), labels
 
 
-def _parse_env_sensor(value: Any, m: int) -> np.ndarray:
-    sensor = _mapping(value, "environment_sensor", {"accuracy", "matrix"})
-    if ("accuracy" in sensor) == ("matrix" in sensor):
-        _fail("environment_sensor", value, "give exactly one of 'accuracy' or 'matrix'")
-    if "accuracy" in sensor:
-        acc = sensor["accuracy"]
-        if not isinstance(acc, list) or len(acc) != m:
-            _fail("environment_sensor.accuracy", acc, f"must be a list of {m} probabilities")
-        diag = [_probability(v, f"environment_sensor.accuracy[{j}]") for j, v in enumerate(acc)]
-        if m == 1 and diag[0] != 1.0:
-            _fail("environment_sensor.accuracy[0]", acc[0], "must be 1 with a single environment")
-        return environment_sensor_from_accuracy(np.array(diag))
-    mat = sensor["matrix"]
-    if not isinstance(mat, list) or len(mat) != m or any(not isinstance(r, list) or len(r) != m for r in mat):
-        _fail("environment_sensor.matrix", mat, f"must be a {m}x{m} list of lists")
-    a = np.array([[_probability(v, f"environment_sensor.matrix[{i}][{j}]") for j, v in enumerate(r)]
-                  for i, r in enumerate(mat)])
-    for j in range(m):
-        if abs(a[:, j].sum() - 1.0) > ROW_SUM_TOLERANCE:
-            _fail(f"environment_sensor.matrix[*][{j}]", a[:, j].tolist(),
-                  f"column must sum to 1 (sums to {a[:, j].sum():.12g})")
-    return a
+def _raster_prior(doc: ScenarioFile, m: int, base_dir: Path) -> PriorRaster | None:
+    """The prior of ``environment_prior`` (docs/survey-data.md), or None without one."""
+    prior = doc.environment_prior
+    if prior is None:
+        return None
+    for key in ("regions", "layout"):
+        if getattr(doc, key) is not None:
+            raise ScenarioError(f"{key}: give either environment_prior or regions + layout, not both")
+    if isinstance(prior, ClassesPrior):
+        key, file = "environment_prior.classes", prior.classes
+        confusion = np.array(prior.confusion)
+        if any(len(row) != m for row in prior.confusion):
+            _fail("environment_prior.confusion", prior.confusion, f"every row must have {m} entries (one per env)")
+        _columns_sum_to_one(confusion, "environment_prior.confusion")
+        if prior.base_rate is not None and len(prior.base_rate) != m:
+            _fail("environment_prior.base_rate", prior.base_rate, f"must have {m} entries (one per environment)")
+        base_rate = np.full(m, 1.0 / m) if prior.base_rate is None else np.array(prior.base_rate)
+    elif isinstance(prior, GeoTiffPrior):
+        key, file = "environment_prior.geotiff", prior.geotiff
+    else:
+        key, file = "environment_prior.npy", prior.npy
+    path = Path(file) if Path(file).is_absolute() else base_dir / file
+    try:
+        if isinstance(prior, ClassesPrior):
+            return read_classes_prior(path, confusion, base_rate)
+        if isinstance(prior, GeoTiffPrior):
+            return read_geotiff_prior(path, m, prior.normalise)
+        return read_npy_prior(path, m, prior.normalise)
+    except RasterError as exc:
+        _fail(key, file, str(exc))
 
 
-def _parse_mission(value: Any, key: str, vehicle: str, rows: int) -> Mission:
-    doc = _mapping(value, key, {"budget", "start", "max_visits"}, {"budget"})
-    budget = _int(doc["budget"], f"{key}.budget", 0)
-    start = _mapping(doc.get("start", {}), f"{key}.start", {"row", "side"})
-    row = _int(start.get("row", 0), f"{key}.start.row", 0)
-    if row >= rows:
-        _fail(f"{key}.start.row", row, f"must be < grid.rows = {rows}")
-    side = start.get("side", "west")
-    if side not in SIDES:
-        _fail(f"{key}.start.side", side, "must be 'west' or 'east'")
-    max_visits = _int(doc.get("max_visits", DEFAULT_MAX_VISITS[vehicle]), f"{key}.max_visits", 1)
-    return Mission(budget=budget, start_row=row, start_side=side, max_visits=max_visits)
+@dataclass(frozen=True)
+class _GridGeometry:
+    rows: int
+    cols: int
+    resolution: float
+    origin: tuple[float, float]
+    crs: str | None
+    crs_origin: tuple[float, float] | None
+
+
+def _grid(grid: Grid, raster: PriorRaster | None) -> _GridGeometry:
+    """Rows, cols, resolution, origin and CRS: from the scenario, from the raster, agreeing where both give them."""
+    given = {"rows": grid.rows, "cols": grid.cols, "resolution": grid.resolution,
+             "origin": None if grid.origin is None else tuple(grid.origin)}
+    if raster is not None:
+        source = f"the environment_prior raster {raster.path.name!r}"
+        found = {"rows": raster.prior.shape[0], "cols": raster.prior.shape[1],
+                 "resolution": raster.resolution, "origin": raster.origin}
+        for key, value in found.items():
+            if value is None:
+                continue
+            if given[key] is not None and not np.allclose(given[key], value, rtol=1e-9, atol=1e-6):
+                _fail(f"grid.{key}", grid.origin if key == "origin" else given[key],
+                      f"disagrees with {source}, which has {key} {value}")
+            given[key] = value
+    for key in ("rows", "cols"):
+        if given[key] is None:
+            raise ScenarioError(f"grid.{key}: required key is missing")
+    crs = grid.crs
+    if crs is not None:
+        try:
+            projected_crs(crs)
+        except ValueError as exc:
+            _fail("grid.crs", grid.crs, str(exc))
+    if raster is not None and raster.crs is not None:
+        if crs is not None and not same_crs(crs, raster.crs):
+            _fail("grid.crs", grid.crs, f"disagrees with the CRS of {source} ({crs_name(raster.crs)})")
+        if crs is None:
+            try:
+                projected_crs(raster.crs)
+            except ValueError as exc:
+                _fail("environment_prior", raster.path.name, f"the raster's CRS: {exc}")
+        crs = raster.crs
+    resolution = 1.0 if given["resolution"] is None else float(given["resolution"])
+    origin = (0.0, 0.0) if given["origin"] is None else (float(given["origin"][0]), float(given["origin"][1]))
+    if crs is None:
+        return _GridGeometry(given["rows"], given["cols"], resolution, origin, None, None)
+    # docs/survey-data.md "Frames": the map frame is the CRS translated to the grid origin.
+    return _GridGeometry(given["rows"], given["cols"], resolution, (0.0, 0.0), crs, origin)
 
 
 # ----------------------------------------------------------------------------- loading
@@ -336,9 +327,11 @@ def scenario_text(source: str | Path) -> str:
 def load_scenario(source: str | Path) -> Scenario:
     """Load a scenario from a YAML path or a packaged scenario's name (e.g. ``paper``)."""
     text = scenario_text(source)
-    default_name = Path(source).stem if Path(source).is_file() else str(source)
+    is_file = Path(source).is_file()
+    default_name = Path(source).stem if is_file else str(source)
     try:
         data = yaml.safe_load(text)
     except yaml.YAMLError as exc:
         raise ScenarioError(f"scenario = {str(source)!r}: not valid YAML: {exc}") from None
-    return parse_scenario(data, default_name)
+    base_dir = Path(source).resolve().parent if is_file else Path(str(resources.files("search_planner") / "scenarios"))
+    return parse_scenario(data, default_name, base_dir)

@@ -1,0 +1,61 @@
+"""Coordinate reference systems of survey data (docs/survey-data.md "Frames"): checking a
+scenario's CRS and carrying map-frame points to it and to WGS84 longitude/latitude."""
+
+from __future__ import annotations
+
+from functools import lru_cache
+
+import numpy as np
+from pyproj import CRS, Transformer
+from pyproj.exceptions import CRSError
+
+WGS84 = "EPSG:4326"
+
+
+@lru_cache(maxsize=32)
+def _crs(text: str) -> CRS:
+    try:
+        return CRS.from_user_input(text)
+    except CRSError as exc:
+        raise ValueError(f"not a CRS pyproj accepts ({exc})") from None
+
+
+def projected_crs(text: str) -> CRS:
+    """The CRS of ``text`` if it is projected (metres on a plane); a ValueError saying why not otherwise."""
+    crs = _crs(text)
+    if crs.is_geographic:
+        raise ValueError(f"{crs.name} is geographic (degrees): give a projected CRS in metres, "
+                         "e.g. the survey's UTM zone (EPSG:326xx / 327xx)")
+    if not crs.is_projected:
+        raise ValueError(f"{crs.name} is not a projected CRS: give one in metres on a plane, e.g. a UTM zone")
+    return crs
+
+
+def same_crs(a: str, b: str) -> bool:
+    """Whether two CRS descriptions mean the same CRS (EPSG:32619 and its WKT are the same)."""
+    return _crs(a).equals(_crs(b), ignore_axis_order=True)
+
+
+def crs_name(text: str) -> str:
+    """A short readable name: the authority code if there is one, else the CRS's name."""
+    crs = _crs(text)
+    code = crs.to_authority()
+    return f"{code[0]}:{code[1]}" if code else crs.name
+
+
+@lru_cache(maxsize=32)
+def _to_wgs84(crs: str) -> Transformer:
+    return Transformer.from_crs(_crs(crs), _crs(WGS84), always_xy=True)
+
+
+def to_lonlat(crs: str, x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Longitude and latitude (degrees, WGS84) of points ``(x, y)`` in ``crs``."""
+    lon, lat = _to_wgs84(crs).transform(np.asarray(x, dtype=float), np.asarray(y, dtype=float))
+    return np.asarray(lon), np.asarray(lat)
+
+
+def from_lonlat(crs: str, lon: np.ndarray, lat: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Points of ``crs`` at WGS84 longitude/latitude (the inverse of :func:`to_lonlat`)."""
+    x, y = _to_wgs84(crs).transform(np.asarray(lon, dtype=float), np.asarray(lat, dtype=float),
+                                    direction="INVERSE")
+    return np.asarray(x), np.asarray(y)

@@ -1,0 +1,215 @@
+"""The scenario file's typed models (pydantic v2): the one definition of its keys, types,
+defaults and ranges (docs/scenario-file.md), and of its published JSON Schema.
+
+Checks that relate keys to each other (lengths against the environment count, layout against
+regions, start rows against the grid, raster priors) are made when the validated file becomes a
+:class:`search_planner.model.scenario.Scenario`.
+"""
+
+from __future__ import annotations
+
+from typing import Annotated, Any, Literal
+
+from pydantic import (
+    AfterValidator,
+    BaseModel,
+    BeforeValidator,
+    ConfigDict,
+    Discriminator,
+    Field,
+    Tag,
+    ValidationError,
+    WithJsonSchema,
+    model_validator,
+)
+from pydantic_core import PydanticCustomError
+
+ROW_SUM_TOLERANCE = 1e-9
+SCHEMA_ID = "https://search-planner.example.com/scenario.schema.json"
+
+
+def _sums_to_one(p: list[float]) -> list[float]:
+    total = sum(p)
+    if abs(total - 1.0) > ROW_SUM_TOLERANCE:
+        raise PydanticCustomError("sum", "must sum to 1 (sums to {total})", {"total": f"{total:.12g}"})
+    return p
+
+
+def _epsg(value: Any) -> Any:
+    """An EPSG integer becomes ``EPSG:<n>``; anything else is validated as a string."""
+    if isinstance(value, int) and not isinstance(value, bool):
+        return f"EPSG:{value}"
+    return value
+
+
+Probability = Annotated[float, Field(ge=0.0, le=1.0)]
+Distribution = Annotated[list[Probability], Field(min_length=1), AfterValidator(_sums_to_one)]
+Crs = Annotated[
+    str, BeforeValidator(_epsg),
+    WithJsonSchema({"anyOf": [{"type": "string"}, {"type": "integer", "minimum": 1}],
+                    "description": "a projected CRS: any string pyproj accepts (EPSG:32619, WKT, PROJ) "
+                                   "or an EPSG code"}),
+]
+
+
+class _Model(BaseModel):
+    """Strict types (no silent float -> int, no bool as number), finite floats, unknown keys refused."""
+
+    model_config = ConfigDict(extra="forbid", strict=True, allow_inf_nan=False, frozen=True)
+
+    @model_validator(mode="before")
+    @classmethod
+    def _known_keys(cls, data: Any) -> Any:
+        if isinstance(data, dict):
+            allowed = set(cls.model_fields)
+            for key, value in data.items():
+                if key not in allowed:
+                    raise PydanticCustomError("unknown_key", "unknown key (allowed: {allowed})",
+                                              {"key": str(key), "value": value, "allowed": ", ".join(sorted(allowed))})
+        return data
+
+
+class Grid(_Model):
+    """The cell grid; with a raster prior rows, cols, resolution, origin and crs come from the raster."""
+
+    rows: int | None = Field(None, ge=1, description="cells north-south (required without a raster prior)")
+    cols: int | None = Field(None, ge=1, description="cells east-west (required without a raster prior)")
+    resolution: float | None = Field(None, gt=0, description="cell side in metres (default 1)")
+    origin: list[float] | None = Field(None, min_length=2, max_length=2,
+                                       description="[x, y] of the grid's south-west corner (default [0, 0])")
+    frame_id: str = Field("map", min_length=1, description="ROS frame of paths, grids and detections")
+    crs: Crs | None = Field(None, description="projected CRS the origin is given in (enables GeoJSON/GeoTIFF)")
+
+
+class Objects(_Model):
+    max_count: int = Field(ge=1, description="L: at most this many objects per cell")
+    prior: Distribution | None = Field(None, description="P(X = x), x = 0..L (default uniform)")
+
+
+class Environment(_Model):
+    name: str | None = Field(None, min_length=1, description="label (default w<j>)")
+    detection: float = Field(gt=0.0, le=1.0, description="D_j, detection probability")
+    false_alarm: float = Field(ge=0.0, lt=1.0, description="F_j, probability of one or more false alarms")
+
+
+class EnvironmentSensor(_Model):
+    """Exactly one of ``accuracy`` (diagonal, errors spread evenly) or ``matrix``."""
+
+    accuracy: list[Probability] | None = Field(None, description="a_jj, one per environment")
+    matrix: list[list[Probability]] | None = Field(None, description="a[i][j] = P(Y = w_i | E = w_j)")
+
+
+class GeoTiffPrior(_Model):
+    geotiff: str = Field(min_length=1, description="GeoTIFF, band j = P(E = w_j); relative to the scenario file")
+    normalise: bool = Field(False, description="divide each cell by its band sum instead of requiring 1")
+
+
+class ClassesPrior(_Model):
+    classes: str = Field(min_length=1, description="single-band raster of class indices 0..C-1")
+    confusion: list[list[Probability]] = Field(min_length=1, description="confusion[c][j] = P(class c | E = w_j)")
+    base_rate: Distribution | None = Field(None, description="P(E = w_j) before the classifier (default uniform)")
+
+
+class NpyPrior(_Model):
+    npy: str = Field(min_length=1, description="numpy .npy array [rows, cols, m], row 0 at the grid origin")
+    normalise: bool = Field(False, description="divide each cell by its sum instead of requiring 1")
+
+
+PRIOR_FORMS = ("geotiff", "classes", "npy")
+
+
+def _prior_form(value: Any) -> str | None:
+    if isinstance(value, dict):
+        forms = [form for form in PRIOR_FORMS if form in value]
+        return forms[0] if len(forms) == 1 else None
+    return None
+
+
+EnvironmentPrior = Annotated[
+    Annotated[GeoTiffPrior, Tag("geotiff")] | Annotated[ClassesPrior, Tag("classes")]
+    | Annotated[NpyPrior, Tag("npy")],
+    Discriminator(_prior_form, custom_error_type="prior_form",
+                  custom_error_message="must be a mapping with exactly one of 'geotiff', 'classes' or 'npy'"),
+]
+
+
+class Loss(_Model):
+    over: float = Field(3.0, gt=0.0, description="loss of over-estimating an object count")
+    under: float = Field(1.0, gt=0.0, description="loss of under-estimating an object count")
+    unsearched_weight: float = Field(0.0, ge=0.0, lt=1.0, description="c': weight of unsearched cells")
+
+
+class Start(_Model):
+    row: int = Field(0, ge=0, description="row of the outside start cell")
+    side: Literal["west", "east"] = Field("west", description="side of the grid the vehicle starts on")
+
+
+class MissionSpec(_Model):
+    budget: int = Field(ge=0, description="moves the vehicle may make")
+    start: Start = Field(default_factory=Start)
+    max_visits: int | None = Field(None, ge=1, description="visit cap per cell (default 3; characterization 1)")
+
+
+class Missions(_Model):
+    search: MissionSpec
+    characterization: MissionSpec
+    combined: MissionSpec
+
+
+class ScenarioFile(_Model):
+    """A search_planner scenario (docs/scenario-file.md). Give the environment prior either as
+    ``regions`` + ``layout`` or as ``environment_prior``, not both."""
+
+    model_config = ConfigDict(title="search_planner scenario",
+                              json_schema_extra={"$id": SCHEMA_ID})
+
+    name: str | None = Field(None, min_length=1, description="default: the file's name")
+    grid: Grid
+    objects: Objects
+    environments: list[Environment] = Field(min_length=1, description="order = index 1..m")
+    environment_sensor: EnvironmentSensor
+    regions: dict[str, Distribution] | None = Field(None, min_length=1,
+                                                    description="name -> P(E) of the region's cells")
+    layout: list[str] | None = Field(None, description="one string of region names per row, row 0 first")
+    environment_prior: EnvironmentPrior | None = Field(None, description="per-cell prior from a raster or array")
+    loss: Loss = Field(default_factory=Loss)
+    missions: Missions
+    characterization_trials: int = Field(20, ge=0, description="N-bar samples; 0 = exact enumeration")
+    entropy_beta: float = Field(0.5, gt=0.0, description="beta of the entropy objective")
+    seed: int = Field(0, ge=0, description="seed of sampled values and simulations")
+
+
+# ----------------------------------------------------------------------------- error messages
+
+_REASONS = {
+    "int_type": "must be an integer", "int_from_float": "must be an integer", "float_type": "must be a number",
+    "finite_number": "must be a finite number", "string_type": "must be a string", "bool_type": "must be true or false",
+    "list_type": "must be a list", "dict_type": "must be a mapping", "model_type": "must be a mapping",
+    "model_attributes_type": "must be a mapping", "greater_than": "must be > {gt}",
+    "greater_than_equal": "must be >= {ge}", "less_than": "must be < {lt}", "less_than_equal": "must be <= {le}",
+    "literal_error": "must be one of {expected}", "too_short": "must have at least {min_length} entries",
+    "too_long": "must have at most {max_length} entries", "string_too_short": "must be a non-empty string",
+}
+
+
+def key_path(loc: tuple[Any, ...]) -> str:
+    """``('environments', 0, 'detection')`` -> ``environments[0].detection`` (discriminator tags dropped)."""
+    text = ""
+    for i, part in enumerate(loc):
+        if i and loc[i - 1] == "environment_prior" and part in PRIOR_FORMS:
+            continue  # the tag of the tagged union, not a key
+        text += f"[{part}]" if isinstance(part, int) else (f".{part}" if text else str(part))
+    return text
+
+
+def error_message(error: ValidationError, root: str = "scenario") -> str:
+    """pydantic's first error as ``key = value: reason`` (or ``key: required key is missing``)."""
+    first = error.errors(include_url=False)[0]
+    key, kind, ctx = key_path(first["loc"]), first["type"], first.get("ctx", {})
+    if kind == "missing":
+        return f"{key}: required key is missing"
+    value = first.get("input")
+    if kind == "unknown_key":
+        key, value = (f"{key}.{ctx['key']}" if key else ctx["key"]), ctx["value"]
+    reason = _REASONS[kind].format(**ctx) if kind in _REASONS else first["msg"]
+    return f"{key or root} = {value!r}: {reason}"
