@@ -20,6 +20,9 @@ def test_bar_on_a_terminal():
     bar(1000, 1000)
     text = stream.getvalue()
     assert "25%" in text and "250/1000" in text and "100%" in text and text.endswith("\n")
+    quarter = next(line for line in text.split("\r") if "250/1000" in line)
+    filled = quarter[quarter.index("[") + 1:quarter.index("]")]
+    assert filled.count("#") == len(filled) // 4  # tqdm's bar drawn to the fraction done
 
 
 def test_no_bar_when_not_a_terminal():

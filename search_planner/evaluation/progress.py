@@ -1,18 +1,23 @@
-"""A terminal progress bar for long work (Monte Carlo); silent unless its stream is a TTY."""
+"""A terminal progress bar for long work (Monte Carlo), drawn by tqdm; silent unless its stream is a TTY."""
 
 from __future__ import annotations
 
 import sys
-import time
 from typing import TextIO
+
+from tqdm import tqdm
+
+BAR_FORMAT = "{desc} [{bar}] {percentage:3.0f}% {n_fmt}/{total_fmt}  {elapsed} elapsed, ETA {remaining} "
 
 
 class ProgressBar:
+    """A ``progress(done, total)`` callback that draws a tqdm bar on ``stream`` (default stderr)."""
+
     def __init__(self, label: str, stream: TextIO | None = None, width: int = 30) -> None:
         self.label = label
         self.stream = stream or sys.stderr
         self.width = width
-        self.start = time.perf_counter()
+        self._bar: tqdm | None = None
 
     @staticmethod
     def wanted(stream: TextIO | None = None) -> bool:
@@ -20,12 +25,18 @@ class ProgressBar:
         return hasattr(stream, "isatty") and stream.isatty()
 
     def __call__(self, done: int, total: int) -> None:
-        elapsed = time.perf_counter() - self.start
-        fraction = done / total if total else 1.0
-        filled = int(self.width * fraction)
-        eta = elapsed / fraction - elapsed if fraction > 0 else 0.0
-        bar = "#" * filled + "." * (self.width - filled)
-        self.stream.write(f"\r{self.label} [{bar}] {fraction:4.0%} {done}/{total}  {elapsed:.1f} s, ETA {eta:.0f} s ")
+        if self._bar is None or self._bar.total != total:
+            # nrows fixed: tqdm draws nothing when a pseudo-terminal reports no size (rows -1)
+            self._close()
+            self._bar = tqdm(total=total, desc=self.label, file=self.stream, bar_format=BAR_FORMAT, ascii=" #",
+                             ncols=len(self.label) + self.width + 60, nrows=20, mininterval=0.1)
+        self._bar.n = done
         if done >= total:
-            self.stream.write("\n")
-        self.stream.flush()
+            self._close()
+        else:
+            self._bar.refresh()
+
+    def _close(self) -> None:
+        if self._bar is not None:
+            self._bar.close()
+            self._bar = None
