@@ -18,7 +18,7 @@ INSTALL_REQUIRES = [
     "tqdm>=4.64,<5",
 ]
 EXTRAS = {
-    "test": ["pytest>=7.4,<9", "hypothesis>=6.80,<7", "ruff>=0.4", "colcon-common-extensions>=0.3"],
+    "test": ["pytest>=7.4,<9", "hypothesis>=6.80,<7", "jsonschema>=4.18,<5", "ruff>=0.4", "colcon-common-extensions>=0.3"],
     "bench": ["scipy>=1.10,<2"],
 }
 

@@ -24,6 +24,13 @@ def replay(args: argparse.Namespace) -> tuple[dict[str, Any], str]:
 
         plot_mission(result.scenario, result.state.environment(), result.state.objects(), None,
                      {"search (re-planned)": result.search_plan}, Path(args.figures) / "replay.png")
+    if args.geojson or args.geotiff:
+        from search_planner.cli.geo_output import write_geojson, write_geotiffs
+
+        if args.geojson:
+            write_geojson(args.geojson, result.scenario, result.search_plan, result.state.environment())
+        if args.geotiff:
+            write_geotiffs(args.geotiff, result.scenario, result.state.environment(), result.state.objects())
     return result.to_json(), format_replay(args.bag, result)
 
 
@@ -78,6 +85,10 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("bag", metavar="BAG", help="a rosbag2 folder (MCAP or sqlite3)")
     p.add_argument("--scenario", help="scenario file or packaged name (default: the one recorded in the bag)")
     p.add_argument("--figures", metavar="DIR", help="write replay.png: final beliefs and the re-planned path")
+    p.add_argument("--geojson", metavar="FILE",
+                   help="write the re-planned search path and its cells as GeoJSON (lon/lat; needs grid.crs)")
+    p.add_argument("--geotiff", metavar="DIR",
+                   help="write the final belief as GeoTIFFs in the scenario's CRS (needs grid.crs)")
     p = add_command(sub, "record", "record the mission topics of a running graph to a rosbag2 bag",
                     _command(record), scenario=False)
     p.add_argument("bag", metavar="BAG", help="the bag folder to create")

@@ -6,11 +6,11 @@ import argparse
 import sys
 from collections.abc import Sequence
 
-from search_planner.cli import bag_commands, evaluate_command, inspect_command, plan_command
+from search_planner.cli import bag_commands, evaluate_command, inspect_command, plan_command, schema_command
 from search_planner.cli.common import UsageError
 from search_planner.model.scenario import ScenarioError
 
-COMMANDS = (inspect_command, plan_command, evaluate_command, bag_commands)
+COMMANDS = (inspect_command, plan_command, evaluate_command, bag_commands, schema_command)
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -18,6 +18,10 @@ def run(args: argparse.Namespace) -> None:
         result = Planner(scenario).plan(args.vehicle, args.method, exact=args.exact)
     except (MethodError, PlanError) as exc:
         raise UsageError(f"--vehicle {args.vehicle} --method {args.method}: {exc}") from None
+    if args.geojson:
+        from search_planner.cli.geo_output import write_geojson
+
+        write_geojson(args.geojson, scenario, result, scenario.env_prior)
     emit(args, result.to_json(), lambda: format_plan(scenario, result))
 
 
@@ -29,3 +33,5 @@ def register(sub: argparse._SubParsersAction) -> None:
                       help="planning objective (default: proposed)")
     plan.add_argument("--exact", action="store_true",
                       help="characterization gain with exact Pbar (enumeration) instead of sampling")
+    plan.add_argument("--geojson", metavar="FILE",
+                      help="also write the path and its measured cells as GeoJSON (lon/lat; needs grid.crs)")

@@ -25,7 +25,6 @@ from pydantic import (
 from pydantic_core import PydanticCustomError
 
 ROW_SUM_TOLERANCE = 1e-9
-SCHEMA_ID = "https://search-planner.example.com/scenario.schema.json"
 
 
 def _sums_to_one(p: list[float]) -> list[float]:
@@ -160,8 +159,7 @@ class ScenarioFile(_Model):
     """A search_planner scenario (docs/scenario-file.md). Give the environment prior either as
     ``regions`` + ``layout`` or as ``environment_prior``, not both."""
 
-    model_config = ConfigDict(title="search_planner scenario",
-                              json_schema_extra={"$id": SCHEMA_ID})
+    model_config = ConfigDict(title="search_planner scenario")
 
     name: str | None = Field(None, min_length=1, description="default: the file's name")
     grid: Grid

@@ -1,3 +1,4 @@
+# yaml-language-server: $schema=./scenario.schema.json
 # The paper's numerical illustration (§VII): sensors, region distributions, losses and budgets
 # as published. The paper's region figure is not available; this 10x10 layout is a
 # reconstruction that honours what its text states (see docs/scenarios.md).

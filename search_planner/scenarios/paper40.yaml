@@ -1,3 +1,4 @@
+# yaml-language-server: $schema=./scenario.schema.json
 # The paper scenario scaled 4x: every cell of the reconstructed 10x10 layout becomes a 4x4 block
 # (40x40 cells), budgets scaled to match. Used by the planner benchmark (40x40, budget 400).
 name: paper40

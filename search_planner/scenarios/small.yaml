@@ -1,3 +1,4 @@
+# yaml-language-server: $schema=./scenario.schema.json
 # A small 3x4 scenario with two seabed types: quick to plan exactly and to enumerate.
 name: small
 grid: {rows: 3, cols: 4, resolution: 5.0, origin: [0.0, 0.0], frame_id: map}

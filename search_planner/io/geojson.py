@@ -1,0 +1,96 @@
+"""Plans on a chart (docs/survey-data.md "GeoJSON"): a planned path and its measured cells as
+RFC 7946 GeoJSON in WGS84 longitude/latitude, for a scenario with a CRS."""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from search_planner.io.geo import crs_name, to_lonlat
+from search_planner.model.scenario import Scenario
+from search_planner.model.sensor_model import SensorModel
+from search_planner.planning.planner import PlanResult
+
+
+class GeoError(ValueError):
+    """Geographic output asked of a scenario that has no CRS."""
+
+
+def crs_points(scenario: Scenario, x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Map-frame points in the scenario's CRS: the map frame is the CRS translated to the grid origin."""
+    if scenario.crs is None or scenario.crs_origin is None:
+        raise GeoError(f"scenario {scenario.name!r} has no grid.crs: geographic output needs one "
+                       "(docs/survey-data.md)")
+    return np.asarray(x, dtype=float) + scenario.crs_origin[0], np.asarray(y, dtype=float) + scenario.crs_origin[1]
+
+
+def cell_accuracy(scenario: Scenario, result: PlanResult, env_belief: np.ndarray,
+                  model: SensorModel | None = None) -> np.ndarray | None:
+    """Per cell and visit count the anticipated accuracy the plan's objective multiplies: ``A_i(k)``
+    (eq:anticipated_accuracy) for a search path, ``C_i(k)`` for a combined one, None for characterization."""
+    model = model or SensorModel.for_scenario(scenario)
+    k_max = result.lanes.max_visits
+    if result.vehicle == "search":
+        return model.anticipated_accuracy(env_belief)[:, : k_max + 1]
+    if result.vehicle == "combined":
+        return model.combined_accuracy(env_belief, k_max)
+    return None
+
+
+def _lonlat(scenario: Scenario, x: np.ndarray, y: np.ndarray) -> list[list[float]]:
+    lon, lat = to_lonlat(scenario.crs, *crs_points(scenario, x, y))
+    return [[float(a), float(b)] for a, b in zip(np.atleast_1d(lon), np.atleast_1d(lat), strict=True)]
+
+
+def cell_polygon(scenario: Scenario, row: int, col: int) -> list[list[list[float]]]:
+    """The cell's outline, counter-clockwise from its south-west corner (RFC 7946 exterior ring)."""
+    x0 = scenario.origin[0] + col * scenario.resolution
+    y0 = scenario.origin[1] + row * scenario.resolution
+    res = scenario.resolution
+    xs = np.array([x0, x0 + res, x0 + res, x0, x0])
+    ys = np.array([y0, y0, y0 + res, y0 + res, y0])
+    return [_lonlat(scenario, xs, ys)]
+
+
+def plan_geojson(scenario: Scenario, result: PlanResult, accuracy: np.ndarray | None = None) -> dict[str, Any]:
+    """A FeatureCollection: the path (a LineString through the start and every position, at cell
+    centres, with the heading into each vertex) and one Polygon per measured cell with its visit
+    count and, given ``accuracy [K, k_max+1]``, its anticipated accuracy after those visits."""
+    waypoints = result.lanes.waypoints(result.plan, scenario)
+    xs = np.array([w[0] for w in waypoints])
+    ys = np.array([w[1] for w in waypoints])
+    yaws = [w[2] for w in waypoints]
+    start = (result.lanes.start_row, result.lanes.outside_col(result.lanes.start_side))
+    path = {
+        "type": "Feature",
+        "geometry": {"type": "LineString", "coordinates": _lonlat(scenario, xs, ys)},
+        "properties": {
+            "kind": "path", "vehicle": result.vehicle, "method": result.method, "cost": result.cost,
+            "objective": result.objective, "optimal": result.optimal,
+            "cells": [list(start), *[list(p) for p in result.positions]],
+            "yaw_rad": yaws,  # map frame, REP-103: 0 east, counter-clockwise
+            "grid_bearing_deg": [(90.0 - math.degrees(y)) % 360.0 for y in yaws],  # clockwise from grid north
+            "crs": crs_name(scenario.crs),
+        },
+    }
+    counts = result.visit_counts()
+    cells = []
+    for r, c in zip(*np.nonzero(counts), strict=True):
+        visits = int(counts[r, c])
+        properties: dict[str, Any] = {"kind": "measured_cell", "row": int(r), "col": int(c), "visits": visits}
+        if accuracy is not None:
+            properties["anticipated_accuracy"] = float(accuracy[r * scenario.cols + c, visits])
+        cells.append({"type": "Feature", "properties": properties,
+                      "geometry": {"type": "Polygon", "coordinates": cell_polygon(scenario, int(r), int(c))}})
+    return {"type": "FeatureCollection", "features": [path, *cells]}
+
+
+def write_plan_geojson(path: str | Path, scenario: Scenario, result: PlanResult, env_belief: np.ndarray,
+                       model: SensorModel | None = None) -> None:
+    """Write :func:`plan_geojson` of ``result`` (planned on ``env_belief``) to ``path``."""
+    document = plan_geojson(scenario, result, cell_accuracy(scenario, result, env_belief, model))
+    Path(path).write_text(json.dumps(document, allow_nan=False) + "\n")
