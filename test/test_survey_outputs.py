@@ -1,0 +1,169 @@
+"""Geographic outputs (docs/survey-data.md): plan/replay --geojson in WGS84 lon/lat, replay
+--geotiff in the scenario's CRS, and the refusals without a CRS."""
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+import rasterio
+import yaml
+from pyproj import Transformer
+
+from search_planner.io.bags import open_writer, typestore
+from search_planner.model.scenario import load_scenario
+
+SCENARIOS = Path(__file__).resolve().parents[1] / "search_planner" / "scenarios"
+# UTM zone 19N: central meridian 69 W. With this origin the centres of grid column 0 lie at
+# easting 500000, i.e. exactly on the central meridian (longitude -69).
+ORIGIN = (499_995.0, 4_700_000.0)
+
+
+def cli(*argv, cwd=None):
+    return subprocess.run([sys.executable, "-m", "search_planner", *argv], capture_output=True, text=True,
+                          timeout=120, cwd=cwd)
+
+
+@pytest.fixture
+def utm_scenario(tmp_path) -> Path:
+    doc = yaml.safe_load((SCENARIOS / "paper.yaml").read_text())
+    doc["grid"].update(crs="EPSG:32619", origin=list(ORIGIN))
+    path = tmp_path / "utm.yaml"
+    path.write_text(yaml.safe_dump(doc))
+    return path
+
+
+def test_map_frame_is_the_crs_translated_to_the_origin(utm_scenario):
+    s = load_scenario(utm_scenario)
+    assert s.origin == (0.0, 0.0) and s.crs_origin == ORIGIN and s.crs == "EPSG:32619"
+    assert s.cell_centre(0, 0) == (5.0, 5.0)  # map frame, as without a CRS
+
+
+@pytest.mark.parametrize("vehicle", ["search", "characterization", "combined"])
+def test_plan_geojson_round_trips_to_the_cell_centres(utm_scenario, tmp_path, vehicle):
+    out = tmp_path / "plan.geojson"
+    run = cli("plan", str(utm_scenario), "--vehicle", vehicle, "--geojson", str(out), "--json")
+    assert run.returncode == 0, run.stderr
+    plan = json.loads(run.stdout)
+    doc = json.loads(out.read_text())
+    assert doc["type"] == "FeatureCollection" and "crs" not in doc  # RFC 7946: WGS84 only, no crs member
+    path, *cells = doc["features"]
+    assert path["geometry"]["type"] == "LineString"
+    start = [0, -1]  # every packaged mission starts at row 0, west
+    assert path["properties"]["cells"] == [start, *plan["positions"]]
+
+    to_utm = Transformer.from_crs("EPSG:4326", "EPSG:32619", always_xy=True)
+    lon, lat = np.array(path["geometry"]["coordinates"]).T
+    east, north = to_utm.transform(lon, lat)
+    rows, cols = np.array(path["properties"]["cells"]).T
+    # cell centres in the CRS: origin + ((c + 0.5) res, (r + 0.5) res), res = 10 m
+    assert np.abs(east - (ORIGIN[0] + (cols + 0.5) * 10.0)).max() < 0.01
+    assert np.abs(north - (ORIGIN[1] + (rows + 0.5) * 10.0)).max() < 0.01
+    on_meridian = cols == 0
+    np.testing.assert_allclose(lon[on_meridian], -69.0, atol=1e-12)
+    assert 42.0 < lat.min() < lat.max() < 42.5  # 4.70e6 m north of the equator
+
+    # headings: yaw 0 east; along the outside column north (+pi/2) at the start of every packaged mission
+    yaw = np.array(path["properties"]["yaw_rad"])
+    bearing = np.array(path["properties"]["grid_bearing_deg"])
+    steps = np.diff(np.array(path["properties"]["cells"]), axis=0)
+    moving = np.any(steps != 0, axis=1)
+    np.testing.assert_allclose(yaw[1:][moving], np.arctan2(steps[moving, 0], steps[moving, 1]))
+    np.testing.assert_allclose(bearing[1:][moving & (steps[:, 1] == 1)], 90.0)  # due east
+    np.testing.assert_allclose(bearing[1:][moving & (steps[:, 0] == 1)], 0.0)  # due (grid) north
+
+    measured = {tuple(m) for m in plan["measured"]}
+    assert {(c["properties"]["row"], c["properties"]["col"]) for c in cells} == measured
+    assert sum(c["properties"]["visits"] for c in cells) == len(plan["measured"])
+    for cell in cells:
+        ring = np.array(cell["geometry"]["coordinates"][0])
+        assert ring.shape == (5, 2) and np.array_equal(ring[0], ring[-1])
+        x, y = to_utm.transform(ring[:, 0], ring[:, 1])
+        r, c = cell["properties"]["row"], cell["properties"]["col"]
+        corners_x = ORIGIN[0] + 10.0 * np.array([c, c + 1, c + 1, c, c])
+        corners_y = ORIGIN[1] + 10.0 * np.array([r, r, r + 1, r + 1, r])
+        assert np.abs(x - corners_x).max() < 0.01 and np.abs(y - corners_y).max() < 0.01
+        shoelace = np.sum(ring[:-1, 0] * ring[1:, 1] - ring[1:, 0] * ring[:-1, 1])
+        assert shoelace > 0  # counter-clockwise exterior ring (RFC 7946 right-hand rule)
+    if vehicle == "characterization":
+        assert all("anticipated_accuracy" not in c["properties"] for c in cells)
+    else:
+        accuracy = [c["properties"]["anticipated_accuracy"] for c in cells]
+        assert all(0.0 < a <= 1.0 for a in accuracy)
+
+
+def test_anticipated_accuracy_of_the_cells_is_the_objective(utm_scenario, tmp_path):
+    """The search objective is sum_i log A_i(k_i) (eq:search_objective) over every cell: the
+    measured cells' accuracies times A_i(0) of the rest give exp(objective)."""
+    from search_planner.model.sensor_model import SensorModel
+
+    out = tmp_path / "plan.geojson"
+    run = cli("plan", str(utm_scenario), "--geojson", str(out), "--json")
+    objective = json.loads(run.stdout)["objective"]
+    s = load_scenario(utm_scenario)
+    a0 = SensorModel.for_scenario(s).anticipated_accuracy(s.env_prior)[:, 0]
+    cells = json.loads(out.read_text())["features"][1:]
+    measured = {c["properties"]["row"] * s.cols + c["properties"]["col"] for c in cells}
+    log_total = sum(np.log(c["properties"]["anticipated_accuracy"]) for c in cells)
+    log_total += sum(np.log(a0[i]) for i in range(s.n_cells) if i not in measured)
+    assert log_total == pytest.approx(objective, abs=1e-9)
+
+
+def test_geographic_output_needs_a_crs(tmp_path):
+    run = cli("plan", "paper", "--geojson", str(tmp_path / "x.geojson"))
+    assert run.returncode == 2 and "Traceback" not in run.stderr
+    assert "--geojson" in run.stderr and "grid.crs" in run.stderr
+    assert not (tmp_path / "x.geojson").exists()
+
+
+def write_bag(path: Path, scenario_text: str, detections) -> None:
+    store = typestore()
+    point, header = store.types["geometry_msgs/msg/PointStamped"], store.types["std_msgs/msg/Header"]
+    time_, xyz = store.types["builtin_interfaces/msg/Time"], store.types["geometry_msgs/msg/Point"]
+    with open_writer(path, "mcap", scenario_text) as writer:
+        conns = {k: writer.add_connection(f"/detections/{k}", "geometry_msgs/msg/PointStamped", typestore=store)
+                 for k in ("search", "environment")}
+        for i, (kind, x, y, z) in enumerate(detections):
+            msg = point(header=header(stamp=time_(sec=i, nanosec=0), frame_id="map"), point=xyz(x=x, y=y, z=z))
+            writer.write(conns[kind], 10 + i, store.serialize_cdr(msg, "geometry_msgs/msg/PointStamped"))
+
+
+def test_replay_geotiff_and_geojson(utm_scenario, tmp_path):
+    # map frame (x, y) = CRS - origin: (35, 75) is cell (7, 3); (95, 5) is cell (0, 9)
+    bag = tmp_path / "bag"
+    write_bag(bag, utm_scenario.read_text(), [("environment", 35.0, 75.0, 2.0), ("environment", 35.0, 75.0, 2.0),
+                                               ("search", 35.0, 75.0, 1.0), ("environment", 95.0, 5.0, 0.0)])
+    tifs, geojson = tmp_path / "tifs", tmp_path / "replay.geojson"
+    run = cli("replay", str(bag), "--geotiff", str(tifs), "--geojson", str(geojson), "--json")
+    assert run.returncode == 0, run.stderr
+    out = json.loads(run.stdout)
+    s = load_scenario(utm_scenario)
+    assert sorted(p.name for p in tifs.iterdir()) == ["environment_w1.tif", "environment_w2.tif",
+                                                     "environment_w3.tif", "object_certainty.tif"]
+    environment = np.array(out["environment"])  # [rows][cols][m], grid order
+    for j, name in enumerate(s.env_names):
+        with rasterio.open(tifs / f"environment_{name}.tif") as dataset:
+            assert dataset.crs.to_epsg() == 32619 and dataset.count == 1
+            assert dataset.transform.a == 10.0 and dataset.transform.e == -10.0  # north-up, square
+            assert (dataset.transform.c, dataset.transform.f) == (ORIGIN[0], ORIGIN[1] + 100.0)  # north-west corner
+            image = dataset.read(1)
+            assert np.array_equal(image[::-1], environment[:, :, j])
+            # the pixel at the CRS point of the detected cell's centre holds that cell's belief
+            row, col = dataset.index(ORIGIN[0] + 35.0, ORIGIN[1] + 75.0)
+            assert (row, col) == (2, 3)  # raster row 0 is grid row 9
+            assert image[row, col] == environment[7, 3, j]
+    assert environment[7, 3, 2] > s.env_prior[7 * s.cols + 3, 2]  # two y = w3 raised P(w3) there
+    with rasterio.open(tifs / "object_certainty.tif") as dataset:
+        np.testing.assert_array_equal(dataset.read(1)[::-1], np.array(out["objects"]).max(axis=2))
+    path = json.loads(geojson.read_text())["features"][0]
+    assert path["properties"]["cells"][1:] == out["search_plan"]["positions"]
+
+
+def test_replay_geotiff_needs_a_crs(tmp_path):
+    bag = tmp_path / "bag"
+    write_bag(bag, (SCENARIOS / "small.yaml").read_text(), [("search", 2.5, 2.5, 1.0)])
+    run = cli("replay", str(bag), "--geotiff", str(tmp_path / "t"))
+    assert run.returncode == 2 and "--geotiff" in run.stderr and "grid.crs" in run.stderr
+    assert "Traceback" not in run.stderr
