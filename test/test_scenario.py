@@ -140,3 +140,26 @@ def test_cli_rejects_bad_scenario_without_traceback(doc, tmp_path):
     assert "environments[0].detection = 0.0" in run.stderr
     assert "Traceback" not in run.stderr
     assert run.stdout == ""
+
+
+def test_grid_crs_forms(doc):
+    from pyproj import CRS
+
+    doc["grid"].update(crs=32619, origin=[500000.0, 4700000.0])
+    s = parse_scenario(doc)
+    assert s.crs == "EPSG:32619" and s.crs_origin == (500000.0, 4700000.0) and s.origin == (0.0, 0.0)
+    doc["grid"]["crs"] = CRS.from_epsg(32619).to_wkt()  # WKT, as a raster carries it
+    assert CRS.from_user_input(parse_scenario(doc).crs).to_epsg() == 32619
+    doc["grid"].pop("crs")
+    assert parse_scenario(doc).crs is None and parse_scenario(doc).origin == (500000.0, 4700000.0)
+
+
+@pytest.mark.parametrize(("crs", "shown"), [
+    (4326, "geographic"), ("EPSG:4979", "geographic"), ("not a crs", "not a CRS pyproj accepts"),
+    (True, "must be a string"), ("EPSG:4978", "not a projected CRS"),
+])
+def test_grid_crs_refused(doc, crs, shown):
+    doc["grid"]["crs"] = crs
+    with pytest.raises(ScenarioError) as err:
+        parse_scenario(doc)
+    assert str(err.value).startswith("grid.crs = ") and shown in str(err.value)
