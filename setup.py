@@ -17,8 +17,12 @@ INSTALL_REQUIRES = [
     "pyproj>=3.5,<4",
     "tqdm>=4.64,<5",
 ]
+# "cluster": running studies on a Dask cluster (docs/cluster.md); the tests start a real one.
+CLUSTER = ["dask[distributed]>=2024.1,<2028"]
 EXTRAS = {
-    "test": ["pytest>=7.4,<9", "hypothesis>=6.80,<7", "jsonschema>=4.18,<5", "ruff>=0.4", "colcon-common-extensions>=0.3"],
+    "cluster": CLUSTER,
+    "test": ["pytest>=7.4,<9", "hypothesis>=6.80,<7", "jsonschema>=4.18,<5", "ruff>=0.4",
+             "colcon-common-extensions>=0.3", *CLUSTER],
     "bench": ["scipy>=1.10,<2"],
 }
 
