@@ -65,3 +65,21 @@ def test_schema_and_parser_both_refuse(path, value):
     assert list(validator().iter_errors(bad)), "the schema accepts it"
     with pytest.raises(ScenarioError):
         parse_scenario(bad)
+
+
+def test_state_schema_agrees_with_the_state_parser():
+    from search_planner.cli.schema_command import json_schema
+    from search_planner.io.mission_state import StateError, parse_mission_state
+
+    schema = json_schema("state")
+    jsonschema.Draft202012Validator.check_schema(schema)
+    check = jsonschema.Draft202012Validator(schema)
+    good = {"used": 12, "position": {"row": 2, "col": 3, "heading": "east"},
+            "detections": [{"row": 2, "col": 3, "sensor": "search", "value": 1}]}
+    check.validate(good)
+    parse_mission_state(good)
+    for bad in ({**good, "used": "12"}, {**good, "colour": 1},
+                {**good, "detections": [{"row": 2, "col": 3, "sensor": "sonar", "value": 1}]}):
+        assert list(check.iter_errors(bad))
+        with pytest.raises(StateError):
+            parse_mission_state(bad)
