@@ -16,7 +16,6 @@ import numpy as np
 import yaml
 from pydantic import ValidationError
 
-from search_planner.io.geo import crs_name, projected_crs, same_crs
 from search_planner.io.rasters import PriorRaster, RasterError, read_classes_prior, read_geotiff_prior, read_npy_prior
 from search_planner.model.likelihood import environment_sensor_from_accuracy
 from search_planner.model.scenario_file import (
@@ -280,6 +279,10 @@ def _grid(grid: Grid, raster: PriorRaster | None) -> _GridGeometry:
         if given[key] is None:
             raise ScenarioError(f"grid.{key}: required key is missing")
     crs = grid.crs
+    if crs is None and (raster is None or raster.crs is None):
+        return _GridGeometry(given["rows"], given["cols"], *_resolution_origin(given), None, None)
+    from search_planner.io.geo import crs_name, projected_crs, same_crs  # pyproj: only for a CRS
+
     if crs is not None:
         try:
             projected_crs(crs)
@@ -294,12 +297,15 @@ def _grid(grid: Grid, raster: PriorRaster | None) -> _GridGeometry:
             except ValueError as exc:
                 _fail("environment_prior", raster.path.name, f"the raster's CRS: {exc}")
         crs = raster.crs
+    resolution, origin = _resolution_origin(given)
+    # docs/survey-data.md "The CRS and the map frame": the map frame is the CRS translated to the grid origin.
+    return _GridGeometry(given["rows"], given["cols"], resolution, (0.0, 0.0), crs, origin)
+
+
+def _resolution_origin(given: dict[str, Any]) -> tuple[float, tuple[float, float]]:
     resolution = 1.0 if given["resolution"] is None else float(given["resolution"])
     origin = (0.0, 0.0) if given["origin"] is None else (float(given["origin"][0]), float(given["origin"][1]))
-    if crs is None:
-        return _GridGeometry(given["rows"], given["cols"], resolution, origin, None, None)
-    # docs/survey-data.md "Frames": the map frame is the CRS translated to the grid origin.
-    return _GridGeometry(given["rows"], given["cols"], resolution, (0.0, 0.0), crs, origin)
+    return resolution, origin
 
 
 # ----------------------------------------------------------------------------- loading
