@@ -10,13 +10,18 @@ import numpy as np
 import pytest
 import rasterio
 import yaml
-from rasterio.transform import Affine, from_origin
+from rasterio.transform import Affine
 
 from search_planner.model.scenario import ScenarioError, load_scenario
 
 PAPER_YAML = Path(__file__).resolve().parents[1] / "search_planner" / "scenarios" / "paper.yaml"
 UTM19N = "EPSG:32619"
 WEST, NORTH = 500000.0, 4_700_100.0  # north-west corner of the test rasters
+
+
+def from_origin(west: float, north: float, xsize: float, ysize: float) -> Affine:
+    """A north-up transform: top-left corner (west, north), pixels xsize wide and ysize high."""
+    return Affine(xsize, 0.0, west, 0.0, -ysize, north)
 
 
 def write_tif(path: Path, bands: np.ndarray, transform=None, crs=UTM19N, nodata=None, dtype="float64") -> Path:

@@ -14,11 +14,11 @@ from search_planner.model.scenario import Scenario
 
 def grid_transform(scenario: Scenario):
     """The north-up affine transform of the grid in its CRS (raster row 0 = grid row rows-1)."""
-    from rasterio.transform import from_origin
+    from rasterio.transform import Affine
 
     west, south = crs_points(scenario, scenario.origin[0], scenario.origin[1])
     north = float(south) + scenario.rows * scenario.resolution
-    return from_origin(float(west), north, scenario.resolution, scenario.resolution)
+    return Affine(scenario.resolution, 0.0, float(west), 0.0, -scenario.resolution, north)
 
 
 def _file_name(label: str) -> str:
