@@ -163,3 +163,17 @@ def test_grid_crs_refused(doc, crs, shown):
     with pytest.raises(ScenarioError) as err:
         parse_scenario(doc)
     assert str(err.value).startswith("grid.crs = ") and shown in str(err.value)
+
+
+@pytest.mark.parametrize(("path", "value", "message"), [
+    (("environments", 0, "detection"), 0.0, "environments[0].detection = 0.0: must be in (0, 1]"),
+    (("environments", 1, "false_alarm"), 1.0, "environments[1].false_alarm = 1.0: must be in [0, 1)"),
+    (("loss", "unsearched_weight"), -0.5, "loss.unsearched_weight = -0.5: must be in [0, 1)"),
+    (("regions", "A3", 2), 1.5, "regions.A3[2] = 1.5: must be in [0, 1]"),
+    (("missions", "search", "budget"), -1, "missions.search.budget = -1: must be >= 0"),
+    (("loss", "over"), 0, "loss.over = 0: must be > 0"),
+])
+def test_range_messages_state_the_documented_range(doc, path, value, message):
+    with pytest.raises(ScenarioError) as err:
+        parse_scenario(_set(copy.deepcopy(doc), path, value))
+    assert str(err.value) == message

@@ -183,8 +183,8 @@ _REASONS = {
     "int_type": "must be an integer", "int_from_float": "must be an integer", "float_type": "must be a number",
     "finite_number": "must be a finite number", "string_type": "must be a string", "bool_type": "must be true or false",
     "list_type": "must be a list", "dict_type": "must be a mapping", "model_type": "must be a mapping",
-    "model_attributes_type": "must be a mapping", "greater_than": "must be > {gt}",
-    "greater_than_equal": "must be >= {ge}", "less_than": "must be < {lt}", "less_than_equal": "must be <= {le}",
+    "model_attributes_type": "must be a mapping", "greater_than": "must be > {gt:g}",
+    "greater_than_equal": "must be >= {ge:g}", "less_than": "must be < {lt:g}", "less_than_equal": "must be <= {le:g}",
     "literal_error": "must be one of {expected}", "too_short": "must have at least {min_length} entries",
     "too_long": "must have at most {max_length} entries", "string_too_short": "must be a non-empty string",
 }
@@ -200,6 +200,49 @@ def key_path(loc: tuple[Any, ...]) -> str:
     return text
 
 
+def _schema_node(model: type[BaseModel], loc: tuple[Any, ...]) -> dict[str, Any] | None:
+    """The JSON-Schema node of the value at ``loc`` (None where it is not one plain node)."""
+    schema = model.model_json_schema()
+
+    def plain(node: dict[str, Any]) -> dict[str, Any] | None:
+        if "$ref" in node:
+            node = schema["$defs"][node["$ref"].rsplit("/", 1)[-1]]
+        options = [n for n in node.get("anyOf", [node]) if n.get("type") != "null"]
+        if len(options) != 1:
+            return None
+        return plain(options[0]) if "$ref" in options[0] or "anyOf" in options[0] else options[0]
+
+    node: dict[str, Any] | None = schema
+    for part in loc:
+        node = plain(node) if node is not None else None
+        if node is None:
+            return None
+        if isinstance(part, int):
+            node = node.get("items")
+        elif part in node.get("properties", {}):
+            node = node["properties"][part]
+        elif isinstance(node.get("additionalProperties"), dict):
+            node = node["additionalProperties"]
+        else:
+            return None
+    return plain(node) if node is not None else None
+
+
+def _range(model: type[BaseModel], loc: tuple[Any, ...]) -> str | None:
+    """``must be in (0, 1]`` for a value with two bounds in the schema, else None."""
+    node = _schema_node(model, loc)
+    if node is None:
+        return None
+    low = ("(", node["exclusiveMinimum"]) if "exclusiveMinimum" in node else ("[", node.get("minimum"))
+    high = (")", node["exclusiveMaximum"]) if "exclusiveMaximum" in node else ("]", node.get("maximum"))
+    if low[1] is None or high[1] is None:
+        return None
+    return f"must be in {low[0]}{low[1]:g}, {high[1]:g}{high[0]}"
+
+
+_BOUNDS = {"greater_than", "greater_than_equal", "less_than", "less_than_equal"}
+
+
 def error_message(error: ValidationError, root: str = "scenario") -> str:
     """pydantic's first error as ``key = value: reason`` (or ``key: required key is missing``)."""
     first = error.errors(include_url=False)[0]
@@ -210,4 +253,6 @@ def error_message(error: ValidationError, root: str = "scenario") -> str:
     if kind == "unknown_key":
         key, value = (f"{key}.{ctx['key']}" if key else ctx["key"]), ctx["value"]
     reason = _REASONS[kind].format(**ctx) if kind in _REASONS else first["msg"]
+    if kind in _BOUNDS:
+        reason = _range(ScenarioFile, first["loc"]) or reason
     return f"{key or root} = {value!r}: {reason}"
