@@ -30,11 +30,12 @@ def crs_points(scenario: Scenario, x: np.ndarray, y: np.ndarray) -> tuple[np.nda
 
 def cell_accuracy(scenario: Scenario, result: PlanResult, env_belief: np.ndarray,
                   model: SensorModel | None = None) -> np.ndarray | None:
-    """Per cell and visit count the anticipated accuracy the plan's objective multiplies: ``A_i(k)``
-    (eq:anticipated_accuracy) for a search path, ``C_i(k)`` for a combined one, None for characterization."""
+    """Per cell and visit count the anticipated accuracy of the path's cells: ``A_i(k)``
+    (eq:anticipated_accuracy) for a search path and for ``no-env`` (which plans with it), ``C_i(k)``
+    for a combined path, None for characterization (its objective is no accuracy)."""
     model = model or SensorModel.for_scenario(scenario)
     k_max = result.lanes.max_visits
-    if result.vehicle == "search":
+    if result.vehicle == "search" or result.method == "no-env":
         return model.anticipated_accuracy(env_belief)[:, : k_max + 1]
     if result.vehicle == "combined":
         return model.combined_accuracy(env_belief, k_max)
