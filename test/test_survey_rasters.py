@@ -192,6 +192,8 @@ def _bad_cases():
         ("rotated transform", THREE, {"transform": rotated}, "environment_prior.geotiff", "rotated"),
         ("south-up", THREE, {"transform": Affine(10.0, 0.0, WEST, 0.0, 10.0, NORTH)},
          "environment_prior.geotiff", "not north-up"),
+        ("no georeferencing", THREE, {"transform": Affine.identity(), "crs": None},
+         "environment_prior.geotiff", "no georeferencing"),
         ("geographic CRS", THREE, {"crs": "EPSG:4326", "transform": from_origin(-69.0, 42.0, 1e-4, 1e-4)},
          "environment_prior", "geographic"),
     ]

@@ -39,12 +39,14 @@ def _open(path: Path):
         raise RasterError(f"no such file ({path})")
     try:
         with warnings.catch_warnings():
-            warnings.simplefilter("error", NotGeoreferencedWarning)
-            return rasterio.open(path)
-    except NotGeoreferencedWarning:
-        raise RasterError("has no georeferencing (no geotransform); give a GeoTIFF or use {npy: FILE}") from None
+            warnings.simplefilter("ignore", NotGeoreferencedWarning)  # refused below, with the reason
+            dataset = rasterio.open(path)
     except RasterioIOError as exc:
         raise RasterError(f"cannot be read as a raster ({exc})") from None
+    if dataset.transform.is_identity:  # what GDAL reports for a raster without a geotransform
+        dataset.close()
+        raise RasterError("has no georeferencing (no geotransform); give a georeferenced GeoTIFF or use {npy: FILE}")
+    return dataset
 
 
 def _cell(raster_row: int, col: int, height: int) -> str:
