@@ -16,6 +16,7 @@ INSTALL_REQUIRES = [
     "rasterio>=1.3,<2",
     "pyproj>=3.5,<4",
     "tqdm>=4.64,<5",
+    "numba>=0.61,<1",  # the lane optimiser's (max, +) kernel (docs/scaling.md)
 ]
 # "cluster": running studies on a Dask cluster (docs/cluster.md); the tests start a real one.
 CLUSTER = ["dask[distributed]>=2024.1,<2028"]

@@ -8,15 +8,17 @@ from pathlib import Path
 import numpy as np
 
 from search_planner.cli.common import UsageError
+from search_planner.model.cell_evidence import CellEvidence
 from search_planner.model.scenario import Scenario
 from search_planner.planning.planner import PlanResult
 
 
-def write_geojson(path: str, scenario: Scenario, result: PlanResult, env_belief: np.ndarray) -> None:
+def write_geojson(path: str, scenario: Scenario, result: PlanResult, env_belief: np.ndarray,
+                  evidence: CellEvidence | None = None) -> None:
     from search_planner.io.geojson import GeoError, write_plan_geojson
 
     try:
-        write_plan_geojson(path, scenario, result, env_belief)
+        write_plan_geojson(path, scenario, result, env_belief, evidence=evidence)
     except GeoError as exc:
         raise UsageError(f"--geojson {path}: {exc}") from None
     except OSError as exc:

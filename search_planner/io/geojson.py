@@ -11,6 +11,7 @@ from typing import Any
 import numpy as np
 
 from search_planner.io.geo import crs_name, to_lonlat
+from search_planner.model.cell_evidence import CellEvidence
 from search_planner.model.scenario import Scenario
 from search_planner.model.sensor_model import SensorModel
 from search_planner.planning.planner import PlanResult
@@ -29,16 +30,21 @@ def crs_points(scenario: Scenario, x: np.ndarray, y: np.ndarray) -> tuple[np.nda
 
 
 def cell_accuracy(scenario: Scenario, result: PlanResult, env_belief: np.ndarray,
-                  model: SensorModel | None = None) -> np.ndarray | None:
-    """Per cell and visit count the anticipated accuracy of the path's cells: ``A_i(k)``
-    (eq:anticipated_accuracy) for a search path and for ``no-env`` (which plans with it), ``C_i(k)``
-    for a combined path, None for characterization (its objective is no accuracy)."""
+                  model: SensorModel | None = None, evidence: CellEvidence | None = None) -> np.ndarray | None:
+    """Per cell and number of (further) visits the anticipated accuracy of the path's cells:
+    ``A_i(k)`` (eq:anticipated_accuracy) for a search path and for ``no-env`` (which plans with it),
+    ``C_i(k)`` for a combined path, conditioned on ``evidence`` when given (a mission in flight,
+    docs/replanning.md); None for characterization (its objective is no accuracy)."""
     model = model or SensorModel.for_scenario(scenario)
     k_max = result.lanes.max_visits
+    groups = None if evidence is None else model.evidence_groups(evidence, env_belief)
     if result.vehicle == "search" or result.method == "no-env":
-        return model.anticipated_accuracy(env_belief)[:, : k_max + 1]
+        table = (model.anticipated_accuracy(env_belief) if groups is None
+                 else model.anticipated_accuracy_given(groups, env_belief))
+        return table[:, : k_max + 1]
     if result.vehicle == "combined":
-        return model.combined_accuracy(env_belief, k_max)
+        return (model.combined_accuracy(env_belief, k_max) if groups is None
+                else model.combined_accuracy_given(groups, env_belief, k_max))
     return None
 
 
@@ -65,14 +71,13 @@ def plan_geojson(scenario: Scenario, result: PlanResult, accuracy: np.ndarray | 
     xs = np.array([w[0] for w in waypoints])
     ys = np.array([w[1] for w in waypoints])
     yaws = [w[2] for w in waypoints]
-    start = (result.lanes.start_row, result.lanes.outside_col(result.lanes.start_side))
     path = {
         "type": "Feature",
         "geometry": {"type": "LineString", "coordinates": _lonlat(scenario, xs, ys)},
         "properties": {
             "kind": "path", "vehicle": result.vehicle, "method": result.method, "cost": result.cost,
             "objective": result.objective, "optimal": result.optimal,
-            "cells": [list(start), *[list(p) for p in result.positions]],
+            "cells": [list(scenario.cell_of(x, y)) for x, y in zip(xs, ys, strict=True)],
             "yaw_rad": yaws,  # map frame, REP-103: 0 east, counter-clockwise
             "grid_bearing_deg": [(90.0 - math.degrees(y)) % 360.0 for y in yaws],  # clockwise from grid north
             "crs": crs_name(scenario.crs),
@@ -91,7 +96,7 @@ def plan_geojson(scenario: Scenario, result: PlanResult, accuracy: np.ndarray | 
 
 
 def write_plan_geojson(path: str | Path, scenario: Scenario, result: PlanResult, env_belief: np.ndarray,
-                       model: SensorModel | None = None) -> None:
-    """Write :func:`plan_geojson` of ``result`` (planned on ``env_belief``) to ``path``."""
-    document = plan_geojson(scenario, result, cell_accuracy(scenario, result, env_belief, model))
+                       model: SensorModel | None = None, evidence: CellEvidence | None = None) -> None:
+    """Write :func:`plan_geojson` of ``result`` (planned on ``env_belief`` and ``evidence``) to ``path``."""
+    document = plan_geojson(scenario, result, cell_accuracy(scenario, result, env_belief, model, evidence))
     Path(path).write_text(json.dumps(document, allow_nan=False) + "\n")
