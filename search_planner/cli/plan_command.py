@@ -29,6 +29,10 @@ def run(args: argparse.Namespace) -> None:
     except (MethodError, PlanError) as exc:
         where = f" --state {args.state}" if args.state else ""
         raise UsageError(f"--vehicle {args.vehicle} --method {args.method}{where}: {exc}") from None
+    if args.geojson:
+        from search_planner.cli.geo_output import write_geojson
+
+        write_geojson(args.geojson, scenario, result, scenario.env_prior, evidence)
     emit(args, result.to_json(), lambda: format_plan(scenario, result))
 
 
@@ -43,3 +47,5 @@ def register(sub: argparse._SubParsersAction) -> None:
     plan.add_argument("--state", metavar="STATE.yaml",
                       help="re-plan a mission in flight: the rest of the mission from this state file "
                            "(position, moves used, detections so far; docs/state-file.md)")
+    plan.add_argument("--geojson", metavar="FILE",
+                      help="also write the path and its measured cells as GeoJSON (lon/lat; needs grid.crs)")
