@@ -6,11 +6,18 @@ import argparse
 import sys
 from collections.abc import Sequence
 
-from search_planner.cli import bag_commands, evaluate_command, inspect_command, plan_command
+from search_planner.cli import (
+    bag_commands,
+    evaluate_command,
+    inspect_command,
+    plan_command,
+    robustness_command,
+    sweep_command,
+)
 from search_planner.cli.common import UsageError
 from search_planner.model.scenario import ScenarioError
 
-COMMANDS = (inspect_command, plan_command, evaluate_command, bag_commands)
+COMMANDS = (inspect_command, plan_command, evaluate_command, sweep_command, robustness_command, bag_commands)
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -29,14 +36,14 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     try:
-        args.func(args)
+        status = args.func(args)
     except (ScenarioError, UsageError) as exc:
         print(f"search-planner: error: {exc}", file=sys.stderr)
         return 2
     except BrokenPipeError:  # e.g. piped into head
         sys.stderr.close()
         return 0
-    return 0
+    return status or 0
 
 
 if __name__ == "__main__":  # pragma: no cover

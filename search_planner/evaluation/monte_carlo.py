@@ -17,6 +17,7 @@ from typing import Any
 
 import numpy as np
 
+from search_planner.evaluation.intervals import mean_ci, paired_difference_ci, reduction_ci
 from search_planner.evaluation.simulation import MeasurementTables, Truth, draw_truth
 from search_planner.model.accuracy import estimated_accuracy_combined
 from search_planner.model.cell_evidence import CellEvidence
@@ -51,8 +52,10 @@ class EvaluationResult:
     seconds: float
     records: dict[str, TrialRecord] = field(default_factory=dict)
 
-    def summary(self) -> dict[str, dict[str, float]]:
-        baseline = float(np.mean(self.error[BASELINE[self.mode]]))
+    def summary(self) -> dict[str, dict[str, Any]]:
+        """Per method: means, medians, error reduction and their 95 % intervals (docs/trade-studies.md)."""
+        base_err = self.error[BASELINE[self.mode]]
+        baseline = float(np.mean(base_err))
         out = {}
         for method in MODES[self.mode]:
             err, perf = self.error[method], self.performance[method]
@@ -62,8 +65,21 @@ class EvaluationResult:
                 "perf_mean": float(np.mean(perf)),
                 "perf_median": float(np.median(perf)),
                 "error_reduction": float(1.0 - np.mean(err) / baseline) if baseline > 0 else 0.0,
+                "error_mean_ci": list(mean_ci(err)),
+                "perf_mean_ci": list(mean_ci(perf)),
+                "error_reduction_ci": list(reduction_ci(err, base_err)),
             }
         return out
+
+    def error_difference(self, a: str, b: str) -> tuple[float, tuple[float, float]]:
+        """Mean paired error difference ``err(a) − err(b)`` and its 95 % interval (< 0: ``a`` errs less)."""
+        diff = self.error[a] - self.error[b]
+        return float(np.mean(diff)), paired_difference_ci(self.error[a], self.error[b])
+
+    def perf_difference(self, a: str, b: str) -> tuple[float, tuple[float, float]]:
+        """Mean paired performance difference ``perf(a) − perf(b)`` and its 95 % interval."""
+        diff = self.performance[a] - self.performance[b]
+        return float(np.mean(diff)), paired_difference_ci(self.performance[a], self.performance[b])
 
     def quantiles(self, q: tuple[float, ...] = (0.1, 0.25, 0.75, 0.9)) -> dict[str, dict[str, list[float]]]:
         return {m: {"error": np.quantile(self.error[m], q).tolist(),

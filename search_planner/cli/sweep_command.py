@@ -1,0 +1,100 @@
+"""``search-planner sweep``: the Monte Carlo study over a grid of scenario edits (docs/trade-studies.md)."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from concurrent.futures import ProcessPoolExecutor
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from search_planner.cli.common import UsageError, add_command, at_least, emit
+from search_planner.model.scenario import ScenarioError, scenario_text
+
+
+def scenario_document(source: str) -> tuple[dict[str, Any], str]:
+    """The parsed YAML document of a scenario file or packaged scenario, and its default name."""
+    try:
+        document = yaml.safe_load(scenario_text(source))
+    except yaml.YAMLError as exc:
+        raise ScenarioError(f"scenario = {source!r}: not valid YAML: {exc}") from None
+    if not isinstance(document, dict):
+        raise ScenarioError(f"scenario = {source!r}: must be a mapping")
+    return document, Path(source).stem if Path(source).is_file() else str(source)
+
+
+def chunk_mapper(jobs: int, scheduler: str | None):
+    """``mapper(func, chunks, progress=)`` on ``jobs`` local processes or a Dask ``scheduler``."""
+    try:
+        from search_planner.parallel import map_chunks
+    except ImportError:  # the parallel module is not there: local processes only
+        map_chunks = None
+
+    def mapper(func, chunks, progress=None):
+        if map_chunks is not None:
+            return map_chunks(func, chunks, jobs=jobs, scheduler=scheduler, progress=progress)
+        if scheduler:
+            raise UsageError(f"--scheduler {scheduler}: this installation has no Dask support")
+        if jobs <= 1:
+            out = []
+            for chunk in chunks:
+                out.append(func(chunk))
+                if progress:
+                    progress(len(out), len(chunks))
+            return out
+        with ProcessPoolExecutor(max_workers=jobs) as pool:
+            futures = [pool.submit(func, c) for c in chunks]
+            out = []
+            for future in futures:
+                out.append(future.result())
+                if progress:
+                    progress(len(out), len(chunks))
+            return out
+
+    return mapper
+
+
+def add_parallel_arguments(parser: argparse.ArgumentParser) -> None:
+    where = parser.add_mutually_exclusive_group()
+    where.add_argument("--jobs", type=int, default=1, help="local worker processes (results do not depend on it)")
+    where.add_argument("--scheduler", metavar="ADDRESS", help="run on this Dask cluster (tcp://host:port)")
+
+
+def run(args: argparse.Namespace) -> int:
+    from search_planner.evaluation.progress import ProgressBar
+    from search_planner.evaluation.sweep import SweepError, parse_axis, run_sweep
+    from search_planner.evaluation.trade_report import format_sweep, write_sweep
+
+    at_least(args.trials, 1, "--trials")
+    at_least(args.jobs, 1, "--jobs")
+    at_least(args.seed, 0, "--seed")
+    document, name = scenario_document(args.scenario)
+    try:
+        axes = [parse_axis(text) for text in args.set]
+        progress = None if args.json or not ProgressBar.wanted() else ProgressBar(f"sweep {args.mode}")
+        payload = run_sweep(document, name, axes, args.mode, args.trials, args.seed,
+                            chunk_mapper(args.jobs, args.scheduler), progress)
+    except SweepError as exc:
+        raise UsageError(str(exc)) from None
+    written = write_sweep(payload, [a.key for a in axes], args.mode, Path(args.out)) if args.out else []
+    emit(args, payload, lambda: format_sweep(payload, args.mode, written))
+    failed = [p for p in payload["points"] if "error" in p]
+    for point in failed:
+        print(f"search-planner: sweep point {json.dumps(point['set'])} failed: {point['error']}", file=sys.stderr)
+    return 1 if failed else 0
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    sweep = add_command(sub, "sweep", "the Monte Carlo study over a grid of scenario-file edits", run)
+    sweep.add_argument("--mode", choices=("separate", "combined"), required=True,
+                       help="separate: characterization vehicle then search vehicle; combined: one vehicle")
+    sweep.add_argument("--set", action="append", required=True, metavar="KEY=V1,V2,...",
+                       help="a dotted scenario key and its values (a single value for a list key sets every "
+                            "entry); several --set make a grid")
+    sweep.add_argument("--trials", type=int, required=True, help="Monte Carlo trials per point")
+    sweep.add_argument("--seed", type=int, default=0, help="seed of every point's trials (default 0)")
+    add_parallel_arguments(sweep)
+    sweep.add_argument("--out", metavar="DIR", help="write sweep.csv, sweep.json and the plot there")
