@@ -91,7 +91,8 @@ def run_layout(task: LayoutTask) -> dict[str, Any]:
                      "difference": {}}
             for rival in RIVALS[mode]:
                 mean, ci = result.error_difference("proposed", rival)
-                entry["difference"][rival] = {"mean": mean, "ci": list(ci)}
+                tied = bool(np.array_equal(result.error["proposed"], result.error[rival]))
+                entry["difference"][rival] = {"mean": mean, "ci": list(ci), "tied": tied}
             out[mode] = entry
     except Exception as exc:  # noqa: BLE001 -- one failing layout must not lose the others
         out["error"] = f"{type(exc).__name__}: {exc}"
@@ -108,7 +109,8 @@ def summarise(layouts: list[dict[str, Any]]) -> dict[str, Any]:
 
     ``proposed_beats_…`` counts a layout when proposed's mean error is below every rival's on that
     layout's trials (point estimates); ``significant`` when, for every rival, the interval of the
-    paired difference lies below 0; ``significantly_worse`` when for some rival it lies above 0.
+    paired difference lies below 0; ``significantly_worse`` when for some rival it lies above 0;
+    ``tied`` when proposed's errors equal some rival's in every trial (the same path).
     """
     good = [entry for entry in layouts if "error" not in entry]
     out: dict[str, Any] = {"layouts": len(good), "failed": [{"index": e["index"], "error": e["error"]}
@@ -120,7 +122,9 @@ def summarise(layouts: list[dict[str, Any]]) -> dict[str, Any]:
         worse = [any(excludes_zero(e[mode]["difference"][r]["ci"]) > 0 for r in rivals) for e in good]
         headline = _share(wins)
         section: dict[str, Any] = {key: headline["share"], "count": headline["count"], "ci": headline["ci"],
-                                   "significant": _share(sig), "significantly_worse": _share(worse)}
+                                   "significant": _share(sig), "significantly_worse": _share(worse),
+                                   "tied": _share([any(e[mode]["difference"][r].get("tied", False) for r in rivals)
+                                                   for e in good])}
         if len(rivals) > 1:
             for rival in rivals:
                 section[f"proposed_beats_{rival}"] = _share([e[mode]["difference"][rival]["mean"] < 0 for e in good])
