@@ -36,18 +36,32 @@ def random_layout(rng: np.random.Generator, rows: int, cols: int, regions: Seque
     if len(regions) > rows * cols:
         raise ValueError(f"{len(regions)} regions do not fit in a {rows}x{cols} grid")
     owner = np.full((rows, cols), -1)
-    for k, cell in enumerate(rng.choice(rows * cols, size=len(regions), replace=False)):
-        owner[divmod(int(cell), cols)] = k
+    frontier: list[tuple[int, int]] = []  # unassigned cells next to an assigned one, in discovery order
+    on_frontier: set[tuple[int, int]] = set()
 
-    def assigned_neighbours(r: int, c: int) -> list[int]:
-        return [owner[r + dr, c + dc] for dr, dc in NEIGHBOURS
-                if 0 <= r + dr < rows and 0 <= c + dc < cols and owner[r + dr, c + dc] >= 0]
+    def neighbours(r: int, c: int) -> list[tuple[int, int]]:
+        return [(r + dr, c + dc) for dr, dc in NEIGHBOURS if 0 <= r + dr < rows and 0 <= c + dc < cols]
 
-    while (owner < 0).any():
-        frontier = [(r, c) for r, c in zip(*np.nonzero(owner < 0), strict=True) if assigned_neighbours(r, c)]
-        r, c = frontier[int(rng.integers(len(frontier)))]
-        choices = assigned_neighbours(r, c)
-        owner[r, c] = choices[int(rng.integers(len(choices)))]
+    def assign(cell: tuple[int, int], region: int) -> None:
+        owner[cell] = region
+        for n in neighbours(*cell):
+            if owner[n] < 0 and n not in on_frontier:
+                frontier.append(n)
+                on_frontier.add(n)
+
+    seeds = [divmod(int(i), cols) for i in rng.choice(rows * cols, size=len(regions), replace=False)]
+    for k, cell in enumerate(seeds):
+        owner[cell] = k
+    for k, cell in enumerate(seeds):
+        assign(cell, k)
+    while frontier:
+        pick = int(rng.integers(len(frontier)))
+        cell = frontier[pick]
+        frontier[pick] = frontier[-1]
+        frontier.pop()
+        on_frontier.discard(cell)
+        choices = [owner[n] for n in neighbours(*cell) if owner[n] >= 0]
+        assign(cell, int(choices[int(rng.integers(len(choices)))]))
     return [[regions[k] for k in row] for row in owner]
 
 

@@ -48,7 +48,7 @@ def write_sweep(payload: dict[str, Any], keys: list[str], mode: str, folder: Pat
         writer = csv.writer(stream)
         header = [*keys, "method"]
         for field in CSV_FIELDS:
-            header += [f"{field}_low", f"{field}_high"] if field.endswith("_ci") else [field]
+            header += [f"{field[:-3]}_low", f"{field[:-3]}_high"] if field.endswith("_ci") else [field]
         writer.writerow([*header, "error"])
         for point in payload["points"]:
             values = [point["set"][k] for k in keys]

@@ -1,0 +1,145 @@
+"""``search-planner sweep`` (docs/trade-studies.md): key edits, grid order, validation before any
+trial, each point equal to ``evaluate`` on a hand-edited scenario file, files, a failing point."""
+
+import csv
+import json
+
+import pytest
+import yaml
+
+from search_planner.cli.main import main
+from search_planner.evaluation import sweep
+from search_planner.evaluation.sweep import Axis, SweepError, grid, parse_axis, run_point, run_sweep, set_key
+from search_planner.model.scenario import scenario_text
+
+SMALL = yaml.safe_load(scenario_text("small"))
+
+
+def run_json(capsys, *argv):
+    assert main([*argv, "--json"]) == 0
+    return json.loads(capsys.readouterr().out)
+
+
+def test_parse_axis_reads_values_as_yaml():
+    assert parse_axis("environment_sensor.accuracy=0.8, 0.95") == Axis("environment_sensor.accuracy", (0.8, 0.95))
+    assert parse_axis("missions.search.start.side=west,east").values == ("west", "east")
+    assert parse_axis("missions.search.budget=10").values == (10,)
+    for bad in ("novalue", "=1,2", "key=", "key=1,,2"):
+        with pytest.raises(SweepError):
+            parse_axis(bad)
+
+
+def test_set_key_edits_a_copy():
+    doc = set_key(SMALL, "environment_sensor.accuracy", 0.7)
+    assert doc["environment_sensor"]["accuracy"] == [0.7, 0.7]  # a scalar sets every entry of a list
+    assert SMALL["environment_sensor"]["accuracy"] == [0.85, 0.9]  # the original is untouched
+    assert set_key(SMALL, "environments.1.detection", 0.5)["environments"][1] == {
+        "name": "sand", "detection": 0.5, "false_alarm": 0.1}
+    assert set_key(SMALL, "loss.over", 5.0)["loss"] == {"over": 5.0}  # absent keys are created
+    assert set_key(SMALL, "environment_sensor.accuracy", [0.6, 0.9])["environment_sensor"]["accuracy"] == [0.6, 0.9]
+    for key in ("environments.7.detection", "grid.rows.x", "a..b"):
+        with pytest.raises(SweepError):
+            set_key(SMALL, key, 1)
+
+
+def test_grid_order_last_axis_fastest():
+    points = grid([Axis("a", (1, 2)), Axis("b", ("x", "y", "z"))])
+    assert points == [{"a": 1, "b": "x"}, {"a": 1, "b": "y"}, {"a": 1, "b": "z"},
+                      {"a": 2, "b": "x"}, {"a": 2, "b": "y"}, {"a": 2, "b": "z"}]
+    with pytest.raises(SweepError):
+        grid([Axis("a", (1,)), Axis("a", (2,))])
+
+
+@pytest.mark.parametrize("mode", ["combined", "separate"])
+def test_each_point_equals_evaluate_on_the_edited_file(capsys, tmp_path, mode):
+    swept = run_json(capsys, "sweep", "small", "--mode", mode, "--set", "environment_sensor.accuracy=0.7,0.97",
+                     "--set", "missions.combined.budget=9,14", "--trials", "120", "--seed", "4")
+    assert [p["set"] for p in swept["points"]] == [
+        {"environment_sensor.accuracy": a, "missions.combined.budget": b} for a in (0.7, 0.97) for b in (9, 14)]
+    text = scenario_text("small")
+    for point in swept["points"]:
+        accuracy, budget = point["set"].values()
+        # the edited scenario written by hand, as a user would
+        edited = text.replace("accuracy: [0.85, 0.9]", f"accuracy: [{accuracy}, {accuracy}]").replace(
+            "combined:         {budget: 14", f"combined:         {{budget: {budget}")
+        assert edited.count(str(accuracy)) >= 2 and edited != text
+        path = tmp_path / "edited.yaml"
+        path.write_text(edited)
+        alone = run_json(capsys, "evaluate", str(path), "--mode", mode, "--trials", "120", "--seed", "4")
+        alone.pop("seconds")
+        point["result"].pop("seconds")
+        assert point["result"] == alone
+    methods = swept["points"][0]["result"]["methods"]
+    assert methods != swept["points"][3]["result"]["methods"]  # the edits matter
+
+
+def test_jobs_do_not_change_results(capsys):
+    argv = ["sweep", "small", "--mode", "combined", "--set", "loss.over=1,3,6", "--trials", "60", "--seed", "2"]
+    one, two = run_json(capsys, *argv, "--jobs", "1"), run_json(capsys, *argv, "--jobs", "2")
+    for a, b in zip(one["points"], two["points"], strict=True):
+        a["result"].pop("seconds"), b["result"].pop("seconds")
+    assert one == two
+
+
+@pytest.mark.parametrize(("flag", "named"), [
+    ("environment_sensor.acuracy=0.9", "environment_sensor.acuracy"),
+    ("environment_sensor.accuracy=0.9,1.5", "1.5"),
+    ("missions.characterization.budget=5,-1", "missions.characterization.budget"),
+    ("loss.over=0", "loss.over"),
+    ("environments.5.detection=0.5", "environments.5.detection"),
+    ("grid=3", "grid"),
+])
+def test_bad_keys_and_values_exit_2_naming_them(capsys, flag, named):
+    assert main(["sweep", "small", "--mode", "combined", "--set", flag, "--trials", "5"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "\n" not in err and err.startswith("search-planner: error:") and named in err
+    assert "Traceback" not in err
+
+
+def test_every_point_is_validated_before_any_trial():
+    calls = []
+
+    def mapper(func, chunks, progress=None):
+        calls.append(chunks)
+        return [func(c) for c in chunks]
+
+    with pytest.raises(SweepError, match="1.2"):
+        run_sweep(SMALL, "small", [Axis("environment_sensor.accuracy", (0.8, 0.9, 1.2))], "combined", 5, 0, mapper)
+    assert calls == []
+
+
+def test_a_failing_point_is_reported_and_the_others_kept(monkeypatch):
+    from search_planner.evaluation.monte_carlo import Evaluation
+
+    original = Evaluation.run
+
+    def run(self, trials, seed, **kwargs):
+        if self.scenario.over == 2.0:
+            raise RuntimeError("planted failure")
+        return original(self, trials, seed, **kwargs)
+
+    monkeypatch.setattr(Evaluation, "run", run)
+    payload = run_sweep(SMALL, "small", [Axis("loss.over", (1.0, 2.0, 3.0))], "combined", 30, 1,
+                        lambda f, chunks, progress=None: [f(c) for c in chunks])
+    failed, kept = payload["points"][1], [payload["points"][0], payload["points"][2]]
+    assert failed["result"] is None and "planted failure" in failed["error"]
+    for point in kept:
+        assert "error" not in point
+        assert set(point["result"]["methods"]) == {"proposed", "entropy", "lawnmower", "no-env"}
+    assert run_point(sweep.PointTask(0, set_key(SMALL, "loss.over", 2.0), "small", "combined", 5, 0))[2]
+
+
+def test_out_writes_json_csv_and_plot(capsys, tmp_path):
+    argv = ["sweep", "small", "--mode", "separate", "--set", "missions.characterization.budget=4,9", "--trials", "40",
+            "--out", str(tmp_path)]
+    printed = run_json(capsys, *argv)
+    assert json.loads((tmp_path / "sweep.json").read_text()) == printed
+    rows = list(csv.DictReader((tmp_path / "sweep.csv").open()))
+    assert [(r["missions.characterization.budget"], r["method"]) for r in rows] == [
+        (b, m) for b in ("4", "9") for m in ("proposed", "entropy", "none")]
+    first = printed["points"][0]["result"]["methods"]["proposed"]
+    assert float(rows[0]["error_reduction_low"]) == pytest.approx(first["error_reduction_ci"][0])
+    assert (tmp_path / "sweep.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert main(argv[:-2]) == 0  # the readable table
+    table = capsys.readouterr().out
+    assert "missions.characterization.budget=4" in table and "%" in table
