@@ -5,7 +5,6 @@ from __future__ import annotations
 import argparse
 import json
 import sys
-from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 from typing import Any
 
@@ -27,32 +26,14 @@ def scenario_document(source: str) -> tuple[dict[str, Any], str]:
 
 
 def chunk_mapper(jobs: int, scheduler: str | None):
-    """``mapper(func, chunks, progress=)`` on ``jobs`` local processes or a Dask ``scheduler``."""
-    try:
-        from search_planner.parallel import map_chunks
-    except ImportError:  # the parallel module is not there: local processes only
-        map_chunks = None
+    """``mapper(func, chunks, progress=)`` on ``jobs`` local processes or the Dask cluster at ``scheduler``."""
+    from search_planner.parallel import ClusterError, map_chunks
 
     def mapper(func, chunks, progress=None):
-        if map_chunks is not None:
+        try:
             return map_chunks(func, chunks, jobs=jobs, scheduler=scheduler, progress=progress)
-        if scheduler:
-            raise UsageError(f"--scheduler {scheduler}: this installation has no Dask support")
-        if jobs <= 1:
-            out = []
-            for chunk in chunks:
-                out.append(func(chunk))
-                if progress:
-                    progress(len(out), len(chunks))
-            return out
-        with ProcessPoolExecutor(max_workers=jobs) as pool:
-            futures = [pool.submit(func, c) for c in chunks]
-            out = []
-            for future in futures:
-                out.append(future.result())
-                if progress:
-                    progress(len(out), len(chunks))
-            return out
+        except ClusterError as exc:
+            raise UsageError(f"--scheduler {scheduler}: {exc}") from None
 
     return mapper
 

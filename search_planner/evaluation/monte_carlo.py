@@ -85,8 +85,22 @@ class EvaluationResult:
         return {m: {"error": np.quantile(self.error[m], q).tolist(),
                     "perf": np.quantile(self.performance[m], q).tolist()} for m in MODES[self.mode]}
 
+    def comparisons(self) -> list[dict[str, Any]]:
+        """Every pair of methods (in method order): mean paired differences ``a − b`` of error and of
+        performance with 95 % intervals; "a beats b" only where the error interval lies below 0."""
+        methods = MODES[self.mode]
+        out = []
+        for i, a in enumerate(methods):
+            for b in methods[i + 1:]:
+                err, err_ci = self.error_difference(a, b)
+                perf, perf_ci = self.perf_difference(a, b)
+                out.append({"a": a, "b": b, "error_difference": err, "error_difference_ci": list(err_ci),
+                            "perf_difference": perf, "perf_difference_ci": list(perf_ci)})
+        return out
+
     def to_json(self) -> dict[str, Any]:
-        return {"methods": self.summary(), "trials": self.trials, "seconds": self.seconds}
+        return {"methods": self.summary(), "comparisons": self.comparisons(), "trials": self.trials,
+                "seconds": self.seconds}
 
 
 class Evaluation:

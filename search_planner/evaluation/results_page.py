@@ -4,22 +4,34 @@
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import sys
 from pathlib import Path
 
 import numpy as np
+import yaml
 
+from search_planner.evaluation import claims
 from search_planner.evaluation.figures import evaluation_figures
+from search_planner.evaluation.intervals import excludes_zero
 from search_planner.evaluation.monte_carlo import BASELINE, Evaluation, EvaluationResult
 from search_planner.evaluation.progress import ProgressBar
+from search_planner.evaluation.robustness import run_robustness
+from search_planner.evaluation.sweep import Axis, point_document, run_sweep
+from search_planner.evaluation.trade_figures import plot_robustness
+from search_planner.evaluation.trade_report import write_sweep
 from search_planner.model.environment_loss import bayes_environment_estimate
-from search_planner.model.likelihood import environment_sensor_from_accuracy
-from search_planner.model.scenario import load_scenario
+from search_planner.model.scenario import load_scenario, parse_scenario, scenario_text
+from search_planner.parallel import map_chunks
 
 SHARP = 0.99
-PAPER_REDUCTION = {"combined": {"proposed": 0.85, "entropy": 0.56, "lawnmower": 0.60},
-                   "separate": {"proposed": 0.60, "entropy": 0.16}}
+PAPER_REDUCTION = claims.PAPER_REDUCTION
+# The sensitivity study (docs/trade-studies.md): one axis at a time, everything else as in `paper`.
+SENSITIVITY = {
+    "separate": (Axis("environment_sensor.accuracy", (0.80, 0.85, 0.90, 0.95, 0.99)),
+                 Axis("missions.characterization.budget", (15, 25, 35, 45, 55))),
+    "combined": (Axis("environment_sensor.accuracy", (0.80, 0.85, 0.90, 0.95, 0.99)),
+                 Axis("missions.combined.budget", (40, 50, 60, 70, 80))),
+}
 
 
 def environment_miss_rate(evaluation: Evaluation, method: str, trials: int, seed: int) -> float:
@@ -38,112 +50,202 @@ def environment_miss_rate(evaluation: Evaluation, method: str, trials: int, seed
     return misses / searched
 
 
+def _ci(value: float, ci: list[float], pct: bool) -> str:
+    if pct:
+        return f"{value:.1%} [{ci[0]:.1%}, {ci[1]:.1%}]"
+    return f"{value:.3f} [{ci[0]:.3f}, {ci[1]:.3f}]"
+
+
 def _table(result: EvaluationResult) -> list[str]:
     summary, q = result.summary(), result.quantiles()
     paper = PAPER_REDUCTION[result.mode]
-    rows = ["| method | error mean | error median | error q10–q90 | perf mean | perf median | error reduction "
-            "| paper |", "|---|---|---|---|---|---|---|---|"]
+    rows = ["| method | error mean [95 % CI] | error median | error q10–q90 | perf mean [95 % CI] | perf median "
+            "| error reduction [95 % CI] | paper |", "|---|---|---|---|---|---|---|---|"]
     for method, r in summary.items():
         ref = f"{paper[method]:.0%}" if method in paper else ("baseline" if method == BASELINE[result.mode] else "—")
-        rows.append(f"| {method} | {r['error_mean']:.4f} | {r['error_median']:.4f} | "
-                    f"{q[method]['error'][0]:.3f}–{q[method]['error'][3]:.3f} | {r['perf_mean']:.3f} | "
-                    f"{r['perf_median']:.3f} | **{r['error_reduction']:.1%}** | {ref} |")
+        rows.append(f"| {method} | {_ci(r['error_mean'], r['error_mean_ci'], False)} | {r['error_median']:.4f} | "
+                    f"{q[method]['error'][0]:.3f}–{q[method]['error'][3]:.3f} | "
+                    f"{_ci(r['perf_mean'], r['perf_mean_ci'], False)} | {r['perf_median']:.3f} | "
+                    f"**{_ci(r['error_reduction'], r['error_reduction_ci'], True)}** | {ref} |")
     return rows
 
 
-def write_page(out: Path, trials: int, seed: int, jobs: int) -> Path:
-    scenario = load_scenario("paper")
-    figures = out / "figures"
-    sections, results = [], {}
-    for mode in ("combined", "separate"):
-        evaluation = Evaluation(scenario, mode)
-        progress = ProgressBar(f"results {mode}") if ProgressBar.wanted() else None
-        result = evaluation.run(trials, seed, jobs=jobs, progress=progress)
-        results[mode] = (evaluation, result)
-        paths = evaluation_figures(scenario, evaluation.paths, result, figures)
-        sections.append((mode, result, [p.relative_to(out) for p in paths]))
-    sharp = dataclasses.replace(scenario, name="paper, environment sensor 0.99",
-                                env_sensor=environment_sensor_from_accuracy(np.full(scenario.n_env, SHARP)))
-    sharp_results = {}
-    for mode in ("combined", "separate"):
-        progress = ProgressBar(f"sensitivity {mode}") if ProgressBar.wanted() else None
-        sharp_results[mode] = Evaluation(sharp, mode).run(trials, seed, jobs=jobs, progress=progress)
-    evaluation, combined = results["combined"]
-    miss = environment_miss_rate(evaluation, "proposed", min(trials, 2000), seed)
+def comparisons_table(result: EvaluationResult) -> list[str]:
+    """Every pair of methods: paired differences with intervals, and the verdict they allow."""
+    rows = ["| A − B | error difference [95 % CI] | who errs less | perf difference [95 % CI] | who performs better |",
+            "|---|---|---|---|---|"]
+    for c in result.comparisons():
+        a, b = c["a"], c["b"]
+        err_side = excludes_zero(c["error_difference_ci"])
+        perf_side = excludes_zero(c["perf_difference_ci"])
+        identical = np.array_equal(result.performance[a], result.performance[b])
+        better = "identical in every trial" if identical else {1: a, -1: b, 0: "not distinguishable"}[perf_side]
+        rows.append(f"| {a} − {b} | {_ci(c['error_difference'], c['error_difference_ci'], False)} | "
+                    f"{ {-1: a, 1: b, 0: 'not distinguishable'}[err_side] } | "
+                    f"{_ci(c['perf_difference'], c['perf_difference_ci'], False)} | "
+                    f"{better} |")
+    return rows
+
+
+def mode_section(mode: str, result: EvaluationResult, figures: list[Path], jobs: int) -> list[str]:
+    title = {"combined": "Both sensors on one vehicle (combined)",
+             "separate": "Sensors on separate vehicles (separate)"}[mode]
+    lines = [f"## {title}", "", *_table(result), "",
+             f"{result.trials:,} trials in {result.seconds:.1f} s on {jobs} process(es). Paired differences "
+             "(same trials; a verdict only where the 95 % interval excludes 0):", "",
+             *comparisons_table(result), ""]
+    lines += [f"![{p.stem}]({p.as_posix()})" for p in figures]
+    return [*lines, ""]
+
+
+def differences_section(results: dict[str, EvaluationResult], evaluation: Evaluation, miss: float,
+                        miss_trials: int) -> list[str]:
+    s_comb = results["combined"].summary()
     n_searched = int(np.count_nonzero(evaluation.counts["proposed"]))
-    s_comb, s_sep = combined.summary(), results["separate"][1].summary()
+    return [
+        "## Where ours differ from the paper, and why",
+        "",
+        f"- **Combined, proposed error reduction**: {s_comb['proposed']['error_reduction']:.0%} here against 85 % "
+        f"in the paper, and below entropy ({s_comb['entropy']['error_reduction']:.0%}) and lawnmower "
+        f"({s_comb['lawnmower']['error_reduction']:.0%}). The error is the "
+        "`|Σ log â − Σ log a|` over the searched cells (docs/evaluation.md). It is zero in a trial only if "
+        "`δ*_W` picks the true environment in every searched cell. With one environment measurement per cell "
+        f"and sensor accuracies 0.90–0.94, `δ*_W` misses the true environment in {miss:.1%} of the cells the "
+        f"proposed path searches (measured over {miss_trials:,} trials), i.e. {miss * n_searched:.1f} of its "
+        f"{n_searched} searched cells per trial; all of them are right in only about "
+        f"{(1 - miss) ** n_searched:.0%} of the trials. The paper's figures plot 'the negative log of the "
+        "results' of products of accuracies and do not define the error more precisely; a signed or "
+        "product-scale error would give different reductions.",
+        "- The reduction a path achieves scales with how many *uncertain* cells it searches: the proposed "
+        "path maximises expected estimated accuracy and goes for A2/A5, which carry environment uncertainty, "
+        "while the lawnmower spends much of its budget on A1 (known, no error possible). This makes the "
+        "layout decisive, and ours is a reconstruction (docs/scenarios.md): the paper's figure is not "
+        "available. The random-layout study below measures how much the orderings depend on it.",
+        "- Separate vehicles: our reductions are smaller than the paper's, for the same two reasons.",
+        "",
+    ]
+
+
+def sensitivity_section(document: dict, sweeps: dict[str, dict[str, dict]], trials: int, seed: int,
+                        figures: list[Path]) -> list[str]:
+    """Tables and plots of the one-axis sweeps (``search-planner sweep``)."""
+    lines = ["## Sensitivity: environment-sensor accuracy and budget", "",
+             f"Built with `search-planner sweep paper --mode MODE --set KEY=V1,… --trials {trials} --seed {seed}`: "
+             "one key at a time, everything else as in `paper`. `environment_sensor.accuracy` sets every "
+             "`a_ii` (the paper: 0.90/0.92/0.94). The budget swept is the characterization vehicle's in separate "
+             "mode and the one vehicle's in combined mode (where there is no characterization leg: its "
+             "budget is the characterization budget). Cells: error reduction [95 % CI]; last column: the rivals "
+             "proposed errs significantly less than (paired interval below 0) / significantly more than.", ""]
+    for mode, per_key in sweeps.items():
+        for key, payload in per_key.items():
+            methods = list(payload["points"][0]["result"]["methods"]) if payload["points"][0]["result"] else []
+            lines += [f"**{mode}, `{key}`**", "",
+                      "| " + " | ".join([key, *methods, "proposed beats / loses to"]) + " |",
+                      "|" + "---|" * (len(methods) + 2)]
+            for point in payload["points"]:
+                value = point["set"][key]
+                if point.get("result") is None:
+                    lines.append(f"| {value} | failed: {point.get('error')} |")
+                    continue
+                rows = point["result"]["methods"]
+                wins, losses = claims.proposed_record(point["result"]["comparisons"])
+                lines.append("| " + " | ".join([str(value), *(_ci(rows[m]["error_reduction"],
+                                                                     rows[m]["error_reduction_ci"], True)
+                                                                 for m in methods),
+                                                 f"{', '.join(wins) or '—'} / {', '.join(losses) or '—'}"]) + " |")
+            lines.append("")
+    lines += [f"![{p.stem}]({p.as_posix()})" for p in figures]
+    return [*lines, ""]
+
+
+def robustness_section(summary: dict, layouts: int, trials: int, seed: int, figure: Path) -> list[str]:
+    sep, comb = summary["separate"], summary["combined"]
+
+    def share(entry: dict) -> str:
+        return f"{entry['share']:.1%} [{entry['ci'][0]:.1%}, {entry['ci'][1]:.1%}]"
+
+    def headline(section: dict, key: str) -> str:
+        return f"{section[key]:.1%} [{section['ci'][0]:.1%}, {section['ci'][1]:.1%}]"
+
+    rows = ["| mode | proposed errs less than | share of layouts [95 % Wilson] | significantly less | "
+            "significantly more | same errors (same path) |", "|---|---|---|---|---|---|",
+            f"| separate | entropy | {headline(sep, 'proposed_beats_entropy')} | {share(sep['significant'])} | "
+            f"{share(sep['significantly_worse'])} | {share(sep['tied'])} |",
+            f"| combined | entropy and lawnmower | {headline(comb, 'proposed_beats_entropy_and_lawnmower')} | "
+            f"{share(comb['significant'])} | {share(comb['significantly_worse'])} | {share(comb['tied'])} |",
+            f"| combined | entropy | {share(comb['proposed_beats_entropy'])} | | | |",
+            f"| combined | lawnmower | {share(comb['proposed_beats_lawnmower'])} | | | |"]
+    quantiles = ["| mode | method | median error reduction | q10 – q90 over layouts |", "|---|---|---|---|"]
+    for mode in ("separate", "combined"):
+        for method, q in summary[mode]["error_reduction_quantiles"].items():
+            if method != BASELINE[mode] and q:
+                quantiles.append(f"| {mode} | {method} | {q['median']:.1%} | {q['q10']:.1%} – {q['q90']:.1%} |")
+    failed = summary["failed"]
+    return ["## Beyond one layout: random region layouts", "",
+            f"`search-planner robustness paper --layouts {layouts} --trials {trials} --seed {seed}`: {layouts} "
+            "random layouts of the five regions (each region one 4-connected patch, seeded flood fill; "
+            "docs/trade-studies.md), every other setting as in `paper`, both modes, "
+            f"{trials} trials per layout and mode. A layout counts for proposed when its mean error (on that "
+            "layout's trials) is below the rival's; the 'significantly' columns use the paired interval.", "",
+            *rows, "", *quantiles, "",
+            *([f"{len(failed)} layout(s) failed: " + "; ".join(f"{f['index']}: {f['error']}" for f in failed), ""]
+              if failed else []),
+            f"![{figure.stem}]({figure.as_posix()})", ""]
+
+
+def write_page(out: Path, trials: int, seed: int, jobs: int, sweep_trials: int, layouts: int,
+               layout_trials: int, scheduler: str | None = None) -> Path:
+    scenario = load_scenario("paper")
+    document = yaml.safe_load(scenario_text("paper"))
+    figures = out / "figures"
+
+    def mapper(func, chunks, progress=None):
+        return map_chunks(func, chunks, jobs=jobs, scheduler=scheduler, progress=progress)
+
+    def bar(label: str) -> ProgressBar | None:
+        return ProgressBar(label) if ProgressBar.wanted() else None
+
+    evaluations, results, mode_lines = {}, {}, []
+    for mode in ("combined", "separate"):
+        evaluations[mode] = Evaluation(scenario, mode)
+        results[mode] = evaluations[mode].run(trials, seed, jobs=jobs, progress=bar(f"results {mode}"))
+        paths = evaluation_figures(scenario, evaluations[mode].paths, results[mode], figures)
+        mode_lines += mode_section(mode, results[mode], [p.relative_to(out) for p in paths], jobs)
+    sharp_doc = point_document(document, {"environment_sensor.accuracy": SHARP})
+    sharp = Evaluation(parse_scenario(sharp_doc, "paper"), "combined").run(trials, seed, jobs=jobs,
+                                                                            progress=bar("sharp sensor"))
+    sweeps: dict[str, dict[str, dict]] = {}
+    sweep_figures = []
+    for mode, axes in SENSITIVITY.items():
+        sweeps[mode] = {}
+        for axis in axes:
+            payload = run_sweep(document, "paper", [axis], mode, sweep_trials, seed, mapper,
+                                bar(f"sweep {mode} {axis.key}"))
+            stem = f"sensitivity_{mode}_{axis.key.split('.')[-2] if axis.key.endswith('budget') else 'accuracy'}"
+            written = write_sweep(payload, [axis.key], mode, figures, stem)
+            sweep_figures.append(written[-1].relative_to(out))
+            sweeps[mode][axis.key] = payload
+    robust, per_layout = run_robustness(document, "paper", layouts, layout_trials, seed, mapper,
+                                        bar("random layouts"))
+    robust_figure = plot_robustness(per_layout, figures / "robustness_layouts.png").relative_to(out)
+    miss_trials = min(trials, 2000)
+    miss = environment_miss_rate(evaluations["combined"], "proposed", miss_trials, seed)
     lines = [
         "# Results: the paper's Monte Carlo study",
         "",
         "Regenerate with `make results` (`python -m search_planner.evaluation.results_page`): the packaged `paper`",
         f"scenario, {trials:,} trials per mode, seed {seed}; the same numbers come from",
         f"`search-planner evaluate paper --mode MODE --trials {trials} --seed {seed}` for any `--jobs`.",
-        "Definitions: docs/evaluation.md. Error reduction = 1 − mean error / mean error of the baseline",
-        "(`no-env` for combined, `none` for separate); the paper's figures are in the last column.",
+        "Definitions: docs/evaluation.md; intervals: docs/trade-studies.md (95 %, normal for means and paired",
+        "differences, delta method for error reductions, Wilson for shares of layouts). Error reduction =",
+        "1 − mean error / mean error of the baseline (`no-env` for combined, `none` for separate); the paper's",
+        "figures are in the last column. The verdict on each of the paper's claims is in the last section.",
         "",
-    ]
-    for mode, result, paths in sections:
-        title = {"combined": "Both sensors on one vehicle (combined)",
-                 "separate": "Sensors on separate vehicles (separate)"}[mode]
-        lines += [f"## {title}", "", *_table(result), "",
-                  f"{result.trials:,} trials in {result.seconds:.1f} s on {jobs} process(es).", ""]
-        lines += [f"![{p.stem}]({p.as_posix()})" for p in paths]
-        lines.append("")
-    lines += [
-        "## Where ours differ from the paper, and why",
-        "",
-        "What agrees:",
-        "",
-        f"- **Separate vehicles, the paper's main claim**: characterizing where the proposed gain points "
-        f"reduces the error more than entropy does ({s_sep['proposed']['error_reduction']:.0%} vs "
-        f"{s_sep['entropy']['error_reduction']:.0%}; paper 60 % vs 16 %).",
-        f"- **Combined, performance**: the proposed path equals the no-env path, so their actual search "
-        f"performance is identical trial by trial ({s_comb['proposed']['perf_mean']:.3f} both), as the paper "
-        f"notes for its Figs. 4 b.1 and b.4; the lawnmower has by far the worst actual performance "
-        f"({s_comb['lawnmower']['perf_mean']:.2f}) because it spends its budget on A1, the least informative "
-        f"seabed.",
-        "- The lawnmower's error is lower than entropy's, as in the paper, because it searches A1 where the "
-        "environment is known.",
-        "",
-        "What does not:",
-        "",
-        f"- **Combined, proposed error reduction**: {s_comb['proposed']['error_reduction']:.0%} here against 85 % "
-        f"in the paper, and below entropy ({s_comb['entropy']['error_reduction']:.0%}) and lawnmower "
-        f"({s_comb['lawnmower']['error_reduction']:.0%}). The error is the "
-        "`|Σ log â − Σ log a|` over the searched cells. It is zero in a trial only if `δ*_W` picks the "
-        "true environment in every searched cell. With one environment measurement per cell and "
-        "sensor accuracies 0.90–0.94, "
-        f"`δ*_W` misses the true environment in {miss:.1%} of the cells the proposed path searches "
-        f"(measured here over {min(trials, 2000):,} trials), i.e. {miss * n_searched:.1f} of its {n_searched} "
-        f"searched cells per trial; all of them are right in only about {(1 - miss) ** n_searched:.0%} of the "
-        "trials. With the paper's sensor accuracies, its remark that the error is 'very close to zero' in many "
-        "trials is therefore not reproduced under these definitions; with a sharper sensor it is (the "
-        "sensitivity study below). The paper's figures plot 'the negative log of the results' of "
-        "products of accuracies and do not define the error more precisely; a signed or product-scale error "
-        "would give different reductions.",
-        "- The reduction a path achieves scales with how many *uncertain* cells it searches: the proposed "
-        "path maximises expected estimated accuracy and goes for A2/A5, which carry environment uncertainty, "
-        "while the lawnmower spends much of its budget on A1 (known, no error possible). This makes the "
-        "layout decisive, and ours is a reconstruction (docs/scenarios.md): the paper's figure is not "
-        "available.",
-        "- Separate vehicles: our reductions are smaller than the paper's, for the same two reasons.",
-        "",
-        f"## Sensitivity: a sharper environment sensor ({SHARP})",
-        "",
-        f"The same study with every `a_ii = {SHARP}` instead of 0.90/0.92/0.94 (all else equal), "
-        f"{trials:,} trials per mode. It tests the explanation above: if the combined gap is the "
-        "environment sensor's error rate, a sharper sensor should close it.",
-        "",
-        *_table(sharp_results["combined"]),
-        "",
-        *_table(sharp_results["separate"]),
-        "",
-        f"With the sharper sensor the combined proposed method reaches "
-        f"{sharp_results['combined'].summary()['proposed']['error_reduction']:.0%} (paper: 85 %), and its "
-        f"median error is {sharp_results['combined'].summary()['proposed']['error_median']:.3f}, which is the "
-        "paper's 'very close to zero in many trials'. The combined results are governed by the environment "
-        "sensor's accuracy more than by the choice of path. The separate-vehicle ordering (proposed well ahead "
-        "of entropy) holds at both accuracies.",
+        *mode_lines,
+        *differences_section(results, evaluations["combined"], miss, miss_trials),
+        *sensitivity_section(document, sweeps, sweep_trials, seed, sweep_figures),
+        *robustness_section(robust, layouts, layout_trials, seed, robust_figure),
+        *claims.claims_section(evaluations, results, sharp, SHARP, sweeps, robust),
     ]
     out.mkdir(parents=True, exist_ok=True)
     page = out / "results.md"
@@ -153,12 +255,17 @@ def write_page(out: Path, trials: int, seed: int, jobs: int) -> Path:
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m search_planner.evaluation.results_page", description=__doc__)
-    parser.add_argument("--trials", type=int, default=10_000)
+    parser.add_argument("--trials", type=int, default=10_000, help="trials per mode of the main study")
+    parser.add_argument("--sweep-trials", type=int, default=3_000, help="trials per sensitivity point")
+    parser.add_argument("--layouts", type=int, default=200, help="random layouts")
+    parser.add_argument("--layout-trials", type=int, default=300, help="trials per layout and mode")
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--jobs", type=int, default=2)
+    parser.add_argument("--scheduler", metavar="ADDRESS", help="run sweeps and layouts on this Dask cluster")
     parser.add_argument("--out", default="docs", help="folder for results.md and figures/ (default: docs)")
     args = parser.parse_args(argv)
-    print(write_page(Path(args.out), args.trials, args.seed, args.jobs))
+    print(write_page(Path(args.out), args.trials, args.seed, args.jobs, args.sweep_trials, args.layouts,
+                     args.layout_trials, args.scheduler))
     return 0
 
 
