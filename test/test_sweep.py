@@ -143,3 +143,22 @@ def test_out_writes_json_csv_and_plot(capsys, tmp_path):
     assert main(argv[:-2]) == 0  # the readable table
     table = capsys.readouterr().out
     assert "missions.characterization.budget=4" in table and "%" in table
+
+
+def test_on_a_dask_cluster_the_results_are_the_same(capsys):
+    import distributed  # the "test" extra installs it (make test must not skip)
+    argv = ["sweep", "small", "--mode", "combined", "--set", "loss.over=1,3", "--trials", "40", "--seed", "6"]
+    local = run_json(capsys, *argv)
+    with distributed.LocalCluster(n_workers=1, threads_per_worker=1, processes=False,
+                                  dashboard_address=None) as cluster:
+        remote = run_json(capsys, *argv, "--scheduler", cluster.scheduler_address)
+    for a, b in zip(local["points"], remote["points"], strict=True):
+        a["result"].pop("seconds"), b["result"].pop("seconds")
+    assert local == remote
+
+
+def test_an_unreachable_scheduler_exits_2(capsys):
+    argv = ["sweep", "small", "--mode", "combined", "--set", "loss.over=1", "--trials", "5",
+            "--scheduler", "tcp://127.0.0.1:9"]
+    assert main(argv) == 2
+    assert "--scheduler" in capsys.readouterr().err
