@@ -256,9 +256,9 @@ def write_page(out: Path, trials: int, seed: int, jobs: int, sweep_trials: int, 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m search_planner.evaluation.results_page", description=__doc__)
     parser.add_argument("--trials", type=int, default=10_000, help="trials per mode of the main study")
-    parser.add_argument("--sweep-trials", type=int, default=3_000, help="trials per sensitivity point")
+    parser.add_argument("--sweep-trials", type=int, default=2_000, help="trials per sensitivity point")
     parser.add_argument("--layouts", type=int, default=200, help="random layouts")
-    parser.add_argument("--layout-trials", type=int, default=300, help="trials per layout and mode")
+    parser.add_argument("--layout-trials", type=int, default=200, help="trials per layout and mode")
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--jobs", type=int, default=2)
     parser.add_argument("--scheduler", metavar="ADDRESS", help="run sweeps and layouts on this Dask cluster")
