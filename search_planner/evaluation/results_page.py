@@ -126,7 +126,7 @@ def differences_section(results: dict[str, EvaluationResult], evaluation: Evalua
     ]
 
 
-def sensitivity_section(document: dict, sweeps: dict[str, dict[str, dict]], trials: int, seed: int,
+def sensitivity_section(sweeps: dict[str, dict[str, dict]], trials: int, seed: int,
                         figures: list[Path]) -> list[str]:
     """Tables and plots of the one-axis sweeps (``search-planner sweep``)."""
     lines = ["## Sensitivity: environment-sensor accuracy and budget", "",
@@ -221,7 +221,7 @@ def write_page(out: Path, trials: int, seed: int, jobs: int, sweep_trials: int, 
         for axis in axes:
             payload = run_sweep(document, "paper", [axis], mode, sweep_trials, seed, mapper,
                                 bar(f"sweep {mode} {axis.key}"))
-            stem = f"sensitivity_{mode}_{axis.key.split('.')[-2] if axis.key.endswith('budget') else 'accuracy'}"
+            stem = f"sensitivity_{mode}_{'budget' if axis.key.endswith('budget') else 'accuracy'}"
             written = write_sweep(payload, [axis.key], mode, figures, stem)
             sweep_figures.append(written[-1].relative_to(out))
             sweeps[mode][axis.key] = payload
@@ -243,7 +243,7 @@ def write_page(out: Path, trials: int, seed: int, jobs: int, sweep_trials: int, 
         "",
         *mode_lines,
         *differences_section(results, evaluations["combined"], miss, miss_trials),
-        *sensitivity_section(document, sweeps, sweep_trials, seed, sweep_figures),
+        *sensitivity_section(sweeps, sweep_trials, seed, sweep_figures),
         *robustness_section(robust, layouts, layout_trials, seed, robust_figure),
         *claims.claims_section(evaluations, results, sharp, SHARP, sweeps, robust),
     ]
