@@ -96,6 +96,7 @@ def test_each_layout_equals_evaluate_on_that_layout(capsys, tmp_path):
     low, high = summary["combined"]["ci"]
     assert 0 <= low <= summary["combined"]["proposed_beats_entropy_and_lawnmower"] <= high <= 1
     written = json.loads((tmp_path / "robustness.json").read_text())
+    assert written == summary and len(summary["per_layout"]) == 3
     assert (tmp_path / "robustness.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     base = yaml.safe_load(scenario_text("small"))
     for entry in written["per_layout"]:

@@ -25,7 +25,7 @@ def run(args: argparse.Namespace) -> int:
     summary, per_layout = run_robustness(document, name, args.layouts, args.trials, args.seed,
                                          chunk_mapper(args.jobs, args.scheduler), progress)
     written = write_robustness(summary, per_layout, Path(args.out)) if args.out else []
-    emit(args, summary, lambda: format_robustness(summary, args.trials, written))
+    emit(args, {**summary, "per_layout": per_layout}, lambda: format_robustness(summary, args.trials, written))
     return 1 if summary["failed"] else 0
 
 
