@@ -12,13 +12,18 @@ INSTALL_REQUIRES = [
     "pyyaml>=6.0,<7",
     "matplotlib>=3.6,<4",
     "rosbags>=0.11,<0.12",
-    "pydantic>=2,<3",
+    "pydantic>=2.6,<3",
+    "rasterio>=1.3,<2",
+    "pyproj>=3.5,<4",
+    "tqdm>=4.64,<5",
+    "numba>=0.61,<1",  # the lane optimiser's (max, +) kernel (docs/scaling.md)
 ]
 # "cluster": running studies on a Dask cluster (docs/cluster.md); the tests start a real one.
 CLUSTER = ["dask[distributed]>=2024.1,<2028"]
 EXTRAS = {
     "cluster": CLUSTER,
-    "test": ["pytest>=7.4,<9", "hypothesis>=6.80,<7", "ruff>=0.4", "colcon-common-extensions>=0.3", *CLUSTER],
+    "test": ["pytest>=7.4,<9", "hypothesis>=6.80,<7", "jsonschema>=4.18,<5", "ruff>=0.4",
+             "colcon-common-extensions>=0.3", *CLUSTER],
     "bench": ["scipy>=1.10,<2"],
 }
 
@@ -26,11 +31,11 @@ setup(
     name=PACKAGE,
     version="0.1.0",
     packages=find_packages(exclude=["test", "test.*", "benchmarks"]),
-    package_data={PACKAGE: ["scenarios/*.yaml"]},
+    package_data={PACKAGE: ["scenarios/*.yaml", "scenarios/*.json"]},
     data_files=[
         ("share/ament_index/resource_index/packages", [f"resource/{PACKAGE}"]),
         (f"share/{PACKAGE}", ["package.xml"]),
-        (f"share/{PACKAGE}/scenarios", glob(f"{PACKAGE}/scenarios/*.yaml")),
+        (f"share/{PACKAGE}/scenarios", glob(f"{PACKAGE}/scenarios/*.yaml") + glob(f"{PACKAGE}/scenarios/*.json")),
         (f"share/{PACKAGE}/config", glob("config/*")),
         (f"share/{PACKAGE}/launch", glob("launch/*.launch.py")),
     ],
