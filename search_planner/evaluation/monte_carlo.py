@@ -18,6 +18,7 @@ import numpy as np
 
 from search_planner.evaluation.intervals import mean_ci, paired_difference_ci, reduction_ci
 from search_planner.evaluation.simulation import MeasurementTables, Truth, draw_truth
+from search_planner.evaluation.visit_beliefs import VisitBeliefs
 from search_planner.model.accuracy import estimated_accuracy_combined
 from search_planner.model.cell_evidence import CellEvidence
 from search_planner.model.posterior import mixture_object_posterior
@@ -141,43 +142,43 @@ class Evaluation:
         truth = draw_truth(rng, self.scenario)
         return truth, MeasurementTables.draw(rng, self.scenario, truth, self.visits_per_cell)
 
-    def fly(self, tables: MeasurementTables, truth: Truth, method: str, index: int = 0, seed: int = 0
-            ) -> tuple[np.ndarray, np.ndarray, np.ndarray, CellEvidence]:
+    def fly(self, tables: MeasurementTables, truth: Truth, method: str, index: int = 0, seed: int = 0,
+            beliefs: VisitBeliefs | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray, CellEvidence]:
         """Fly ``method``: (search visit counts, anticipated accuracy, actual accuracy, evidence).
 
-        ``index`` and ``seed`` (the trial's) seed the sampled characterization gain of re-plans."""
+        ``index`` and ``seed`` (the trial's) seed the sampled characterization gain of re-plans;
+        ``beliefs`` (the trial's :class:`VisitBeliefs`, computed here if not given) serve open loop."""
         s = self.scenario
         if self.replan == "pass":
             counts, evidence = self._closed_loop(tables, method, [seed, index])
+            post, p_z = evidence.object_posteriors(s)
+            env = evidence.environment_belief(s)
         else:
-            counts, evidence = self._open_loop(tables, method)
-        post, p_z = evidence.object_posteriors(s)
+            beliefs = beliefs or VisitBeliefs.of(s, tables)
+            counts, env_counts = self._open_loop(method, beliefs)
+            evidence = beliefs.evidence(counts, env_counts)
+            post, p_z = beliefs.search(counts)
+            env = beliefs.environment_belief(env_counts)
         if self.mode == "combined" and method != "no-env":
-            anticipated = estimated_accuracy_combined(post, evidence.environment_belief(s), s.over, s.under)
+            anticipated = estimated_accuracy_combined(post, env, s.over, s.under)
         else:
-            env = s.env_prior if method == "no-env" else evidence.environment_belief(s)
+            env = s.env_prior if method == "no-env" else env
             anticipated = mixture_object_posterior(post, p_z, env, s.object_prior).max(axis=-1)
         actual = post[np.arange(s.n_cells), truth.environment].max(axis=-1)
         return counts, anticipated, actual, evidence
 
-    def _open_loop(self, tables: MeasurementTables, method: str) -> tuple[np.ndarray, CellEvidence]:
-        """Paths planned before the mission (the separate search path once the y's are in)."""
-        s = self.scenario
-        evidence = CellEvidence.empty(s)
+    def _open_loop(self, method: str, beliefs: VisitBeliefs) -> tuple[np.ndarray, np.ndarray]:
+        """(search, environment) visit counts of the paths planned before the mission (the
+        separate search path once the y's are in)."""
+        none = np.zeros(self.scenario.n_cells, dtype=np.int64)
         if self.mode == "combined":
             counts = self.counts[method]
-            evidence.add_search(s, *tables.visits(counts, tables.z))
-            if method != "no-env":
-                evidence.add_environment(s, *tables.visits(counts, tables.y))
-            return counts, evidence
+            return counts, none if method == "no-env" else counts
         if method == "none":
-            counts = self.counts["none"]
-        else:
-            evidence.add_environment(s, *tables.visits(self.counts[method], tables.y))
-            replanned = self.planner.plan("search", "proposed", env_belief=evidence.environment_belief(s))
-            counts = replanned.visit_counts().ravel()
-        evidence.add_search(s, *tables.visits(counts, tables.z))
-        return counts, evidence
+            return self.counts["none"], none
+        env_counts = self.counts[method]
+        replanned = self.planner.plan("search", "proposed", env_belief=beliefs.environment_belief(env_counts))
+        return replanned.visit_counts().ravel(), env_counts
 
     def _closed_loop(self, tables: MeasurementTables, method: str, key: list[int]
                      ) -> tuple[np.ndarray, CellEvidence]:
@@ -186,7 +187,8 @@ class Evaluation:
         evidence = CellEvidence.empty(s)
         if self.mode == "combined":
             if method == "lawnmower":
-                return self._open_loop(tables, method)
+                counts = self.counts[method]
+                return counts, VisitBeliefs.of(s, tables).evidence(counts, counts)
             fly_replanning(self.planner, self.paths[method], method, evidence, tables,
                            measure_y=method != "no-env", key=key)
         else:
@@ -203,9 +205,10 @@ class Evaluation:
                                                                          dict[str, TrialRecord]]:
         """``{method: (err, perf)}`` of trial ``index`` (and its beliefs when ``keep``)."""
         truth, tables = self.draws(index, seed)
+        beliefs = VisitBeliefs.of(self.scenario, tables) if self.replan == "never" else None
         out, records = {}, {}
         for method in MODES[self.mode]:
-            counts, anticipated, actual, evidence = self.fly(tables, truth, method, index, seed)
+            counts, anticipated, actual, evidence = self.fly(tables, truth, method, index, seed, beliefs)
             searched = counts > 0
             log_a = np.log(np.maximum(actual[searched], ACCURACY_FLOOR))
             log_hat = np.log(np.maximum(anticipated[searched], ACCURACY_FLOOR))
