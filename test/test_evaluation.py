@@ -132,7 +132,8 @@ def test_same_seed_same_json_for_any_jobs(mode):
     assert one == two
     assert set(one["methods"]) == set(MODES[mode]) and one["trials"] == 450
     for row in one["methods"].values():
-        assert set(row) == {"error_mean", "error_median", "perf_mean", "perf_median", "error_reduction"}
+        assert set(row) == {"error_mean", "error_median", "perf_mean", "perf_median", "error_reduction",
+                            "error_mean_ci", "perf_mean_ci", "error_reduction_ci"}
     other = _evaluate_json("small", "--mode", mode, "--trials", "450", "--seed", "6")
     assert other != one
     baseline = "none" if mode == "separate" else "no-env"
