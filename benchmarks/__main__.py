@@ -4,10 +4,12 @@ from __future__ import annotations
 
 import sys
 
-from . import bench_evaluate, bench_inspect, bench_planners
+from . import bench_evaluate, bench_inspect, bench_planners, bench_survey
 
 SUITES = {"inspect": bench_inspect.main, "planners": bench_planners.main,
-          "evaluate": bench_evaluate.main, "nodes": lambda: __import__("benchmarks.bench_nodes").bench_nodes.main()}
+          "evaluate": bench_evaluate.main,
+          "survey": bench_survey.main, "scaling": bench_survey.scaling,
+          "nodes": lambda: __import__("benchmarks.bench_nodes").bench_nodes.main()}
 
 
 def main(argv: list[str]) -> int:

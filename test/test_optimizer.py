@@ -140,13 +140,29 @@ def test_checkpointed_backtracking_finds_the_same_optimum(problem):
 
 
 def test_partial_convolution_against_a_direct_loop():
-    from search_planner.planning.maxplus import partial_convolution
+    from search_planner.planning.maxplus import _convolve
 
     rng = np.random.default_rng(0)
-    src = rng.normal(size=(3, 2, 2, 17))
-    src[0, 1, 0, :5] = -np.inf
-    gain = rng.normal(size=(3, 2, 6))
-    out = partial_convolution(src, gain)
-    for i, a, b, c in np.ndindex(src.shape):
-        best = max((src[i, a, b, c - p] + gain[i, a, p - 1] for p in range(1, 7) if c - p >= 0), default=-np.inf)
-        assert out[i, a, b, c] == best
+    for size, p_max in ((17, 6), (5, 9), (40, 40)):
+        row = rng.normal(size=size)
+        row[: size // 3] = -np.inf
+        gain = np.concatenate([[0.0], rng.normal(size=p_max)])
+        out = np.empty(size)
+        _convolve(row, gain, p_max, out)
+        for c in range(size):
+            best = max((row[c - p] + gain[p] for p in range(1, p_max + 1) if c - p >= 0), default=-np.inf)
+            assert out[c] == best
+
+
+def test_near_ties_of_1e9_are_told_apart():
+    """Two plans 1e-9 apart (found by hypothesis; 4bc3659 returned the worse one or failed to
+    back-track): the optimiser must return the better one exactly."""
+    model = LanesModel(2, 4, 1, 0, 14, 3)
+    first = np.zeros((2, 4, 4))
+    first[0, 0, 1], first[0, 0, 2], first[0, 3, 1], first[1, 3, 2] = 1e-9, 1.0, 1.0, 2.0
+    second = np.zeros((2, 4, 4))
+    second[0, 0, 1], second[0, 0, 2], second[1, 1, 2], second[1, 3, 1] = 1e-9, 1.0, 1.0, 1.0
+    for values in (first, second):
+        best = best_plan(model, values)[1]
+        assert best == 2.0 + 1e-9
+        assert optimise_lanes(model, values).value == best

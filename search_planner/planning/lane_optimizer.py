@@ -34,7 +34,7 @@ import numpy as np
 
 from search_planner.planning.base import LanePlan, Pass, PlanError, plan_value
 from search_planner.planning.exhaustive import best_plan
-from search_planner.planning.maxplus import partial_convolution
+from search_planner.planning.maxplus import lane_step
 
 if TYPE_CHECKING:
     from search_planner.planning.lanes import LanesModel
@@ -102,9 +102,7 @@ class _LaneDP:
             self.base_before = np.concatenate([[0.0], np.cumsum(full[:, 0])])
         self.partial_side = {PARTIAL_EVEN: model.start_side, PARTIAL_ODD: 1 - model.start_side}
         sides = [self.partial_side[PARTIAL_EVEN], self.partial_side[PARTIAL_ODD]]
-        # [r, n, p-1, mode, 1, 1]: the partial gain of both partial modes, shaped to broadcast
         self._partial_sides = np.array(sides)
-        self._option_cache: dict[tuple, list[tuple]] = {}
 
     # ------------------------------------------------------------------ forward pass
     #
@@ -123,28 +121,6 @@ class _LaneDP:
     def _partial_gain(self, mode: int, r: int, n: int) -> np.ndarray:
         return self.gains[r, self.partial_side[mode], n, 1:]  # p = 1..cols
 
-    def _step_options(self, r: int) -> list[tuple]:
-        """Row ``r``'s options grouped by (end_here, partial?): the pass counts ``n``, the parity
-        ``q[m_out]`` of ``m_in`` they need, the least ``m_in`` ``[n, m_out]`` and whether they can
-        start the walk with no incoming edge ``[n, m_out]``. Cached per kind of row."""
-        key = (r == self.s, r == self.rows - 1, bool(self.partial_rows[r]))
-        if key not in self._option_cache:
-            is_s = int(key[0])
-            m_out = np.arange(1 if key[1] else self.mmax + 1)
-            groups: dict[tuple[int, int], list[int]] = {}
-            for end_here, n, pe in self._row_options(r):
-                groups.setdefault((end_here, pe), []).append(n)
-            options = []
-            for (end_here, pe), ns in groups.items():
-                n = np.array(ns)[:, None]
-                need = self._need(n + pe, m_out[None], is_s, end_here)
-                q = (m_out + is_s + end_here) % 2
-                starts = (m_out >= 1) | bool(is_s and end_here)
-                options.append((end_here, pe, ns, m_out.size, q, np.clip(need, 1, self.mmax + 1),
-                                (q[None] == 0) & (need <= 0) & starts[None]))
-            self._option_cache[key] = options
-        return self._option_cache[key]
-
     def _need(self, passes, m_out, is_s: int, end_here: int):
         """The least ``m_in`` for a row with ``m_out`` to host ``passes``: occupancy ``(m_in + m_out +
         is_s + end_here) / 2`` of at least ``passes`` (one more on a start row that hosts no pass)."""
@@ -153,78 +129,13 @@ class _LaneDP:
             need = need + 2 * (np.asarray(passes) > 0)
         return need
 
-    def _sources(self, state: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """``suffix[q, t]``: best over incoming ``m_in >= t`` of parity ``q`` (edge cost charged)."""
-        suffix = np.full((2, self.mmax + 2, *state.shape[1:]), NEG)
-        for t in range(self.mmax, 0, -1):
-            suffix[:, t] = suffix[:, t + 1]
-            if t <= self.cap:
-                np.maximum(suffix[t % 2, t, ..., t:], state[t, ..., : self.cap + 1 - t],
-                           out=suffix[t % 2, t, ..., t:])
-        return suffix, np.isfinite(suffix).any(axis=tuple(range(2, suffix.ndim)))
-
     def _step(self, r: int, state: np.ndarray) -> np.ndarray:
-        new = np.full_like(state, NEG)
-        if r != self.s:
-            np.maximum(new[0], state[0] + self.full[r, 0], out=new[0])
-        suffix, alive = self._sources(state)
-        before = None
-        if r <= self.s:
-            before = np.full(state.shape[1:], NEG)
-            before[:, 0, 0, 0] = self.base_before[r]
-        for end_here, pe, ns, size, q, threshold, can_start in self._step_options(r):
-            starting = can_start if before is not None else np.zeros_like(can_start)
-            live = alive[q[None], threshold].any(axis=1) | starting.any(axis=1)  # [n]
-            if not live.any():
-                continue
-            src = suffix[q[None], threshold]  # [n, m_out, mode, e, par, c] (a copy)
-            if starting.any():
-                src[starting] = np.maximum(src[starting], before)
-            if pe:
-                # slices with the same (n, q, threshold, starting) are the same source: convolve once
-                keys = np.stack(np.broadcast_arrays(np.arange(len(ns))[:, None], q[None], threshold,
-                                                    starting), axis=-1).reshape(-1, 4)
-                _, first, inverse = np.unique(keys, axis=0, return_index=True, return_inverse=True)
-                self._apply_partial(new[:size, PARTIAL_EVEN:, 1], ns, src[:, :, PARTIAL_EVEN:, 0], r,
-                                    first, inverse.reshape(-1))
-                continue
-            for i, n in enumerate(ns):
-                if live[i]:
-                    self._apply(new[:size], src[i], end_here, n, r)
-        return new
-
-    def _apply_partial(self, target: np.ndarray, ns: list[int], stacked: np.ndarray, r: int,
-                       first: np.ndarray, inverse: np.ndarray) -> None:
-        """A partial pass ends the walk here: ``max_p src[c - p] + gain(p)`` for every ``n`` at once.
-
-        ``stacked[n, m_out]`` slices ``first`` are the distinct ones, ``inverse`` maps every slice to its.
-        """
-        if r == self.free_partial_row:
-            conv = stacked
-        else:
-            n_count, m_count = stacked.shape[:2]
-            flat = stacked.reshape(n_count * m_count, *stacked.shape[2:])
-            which_n = first // m_count
-            gain = self.gains[r][self._partial_sides[None], np.array(ns)[which_n][:, None], 1:]  # [U, mode, p]
-            unique = partial_convolution(np.ascontiguousarray(flat[first]), np.ascontiguousarray(gain))
-            conv = unique[inverse].reshape(stacked.shape)
-        for i, n in enumerate(ns):
-            shift = n * (self.cols + 1)
-            width = self.cap + 1 - shift
-            if width > 0:
-                src = conv[i, ..., ::-1, :] if n % 2 else conv[i]
-                np.maximum(target[..., shift:], src[..., :width] + self.full[r, n], out=target[..., shift:])
-
-    def _apply(self, target: np.ndarray, src: np.ndarray, end_here: int, n: int, r: int) -> None:
-        """target[m_out, mode, e, par, c] = max(target, src shifted by the row's cost, plus its value)."""
-        shift = n * (self.cols + 1)
-        width = self.cap + 1 - shift
-        if width <= 0:
-            return
-        if n % 2:
-            src = src[:, :, :, ::-1]
-        dst, src = (target[:, NONE, 1], src[:, NONE, 0]) if end_here else (target, src)
-        np.maximum(dst[..., shift:], src[..., :width] + self.full[r, n], out=dst[..., shift:])
+        """The state after row ``r`` (compiled: :func:`~.maxplus.lane_step`)."""
+        has_before = r <= self.s
+        return lane_step(state, self.full[r], self.gains[r], self._partial_sides, int(r == self.s),
+                         r == self.rows - 1, bool(self.partial_rows[r]), r == self.free_partial_row,
+                         r != self.s, float(self.base_before[r]) if has_before else 0.0, has_before,
+                         self.no_start_pass)
 
     def checkpoint_every(self) -> int:
         """Keep every row's state if they fit in ``HISTORY_LIMIT_BYTES``, else every ``K``-th
@@ -286,31 +197,32 @@ class _LaneDP:
 
     def _predecessor(self, r: int, state: np.ndarray, mode: int, kind: int, e: int, par: int, c: int,
                      value: float):
-        def close(a: float, b: float) -> bool:
-            return abs(a - b) <= 1e-9 * max(1.0, abs(b))
-
+        """The option and state entry row ``r``'s ``value`` came from. The forward pass's float
+        operations are repeated exactly, so the match is exact (no tolerance to mistake a near-tie)."""
         is_s = int(r == self.s)
-        if kind == 0 and r != self.s and close(state[0, mode, e, par, c] + self.full[r, 0], value):
-            return _Choice(), (0, e, par, c, value - self.full[r, 0])
+        full = self.full[r]
+        if kind == 0 and r != self.s and state[0, mode, e, par, c] + full[0] == value:
+            return _Choice(), (0, e, par, c, state[0, mode, e, par, c])
         for end_here, n, pe in self._row_options(r):
             if end_here and (e != 1 or pe != int(mode != NONE)):
                 continue
             q = (kind + is_s + end_here) % 2
             need = self._need(n + pe, kind, is_s, end_here)
             prev_e, prev_par = (0 if end_here else e), par ^ (n % 2)
+            gains = self._partial_gain(mode, r, n) if pe else None
             for p in range(1, self.cols + 1) if pe else (0,):
                 row_cost = n * (self.cols + 1) + p
-                gain = self._partial_gain(mode, r, n)[p - 1] if pe else 0.0
-                row_value = self.full[r, n] + gain
+                gain = gains[p - 1] if pe else None
                 for m_in in range(max(1, need), self.mmax + 1):
                     c_prev = c - row_cost - m_in
-                    if m_in % 2 == q and c_prev >= 0 and close(state[m_in, mode, prev_e, prev_par, c_prev]
-                                                               + row_value, value):
-                        return _Choice(n, kind, bool(end_here), p), (m_in, prev_e, prev_par, c_prev,
-                                                                      value - row_value)
+                    if m_in % 2 != q or c_prev < 0:
+                        continue
+                    source = state[m_in, mode, prev_e, prev_par, c_prev]
+                    if _reaches(source, gain, full[n], value):
+                        return _Choice(n, kind, bool(end_here), p), (m_in, prev_e, prev_par, c_prev, source)
                 starts = kind >= 1 or (is_s and end_here)
                 if (r <= self.s and q == 0 and need <= 0 and starts and prev_e == 0 and prev_par == 0
-                        and c == row_cost and close(self.base_before[r] + row_value, value)):
+                        and c == row_cost and _reaches(self.base_before[r], gain, full[n], value)):
                     return _Choice(n, kind, bool(end_here), p), (BEFORE, 0, 0, 0, self.base_before[r])
         raise RuntimeError(f"lane optimiser: no predecessor at row {r}")  # a bug, never bad input
 
@@ -341,6 +253,11 @@ class _LaneDP:
                 raise RuntimeError("lane optimiser: walk cannot host the passes")  # a bug
         events.sort(key=lambda ev: ev[0])
         return LanePlan(tuple(p for _, p in events))
+
+
+def _reaches(source: float, gain: float | None, row_value: float, value: float) -> bool:
+    """Whether ``source`` plus the row's (partial) gain gives ``value``, in the kernel's float order."""
+    return (source if gain is None else source + gain) + row_value == value
 
 
 def _euler_trail(multiplicity: list[int], start: int, end: int) -> list[int]:

@@ -10,23 +10,112 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+FAST = {"nnan"}  # no NaN ever reaches the kernels (capped values are -inf, never -inf - -inf)
 
-@njit(cache=True, nogil=True, fastmath={"nnan"})
-def partial_convolution(src: np.ndarray, gain: np.ndarray) -> np.ndarray:
-    """``out[l, a, b, c] = max_{p=1..P} src[l, a, b, c - p] + gain[l, a, p - 1]`` (``-inf`` if none).
 
-    ``src`` is ``[L, A, B, C]``, ``gain`` ``[L, A, P]``; ``c - p < 0`` contributes nothing.
+@njit(cache=True, nogil=True, fastmath=FAST, inline="always")
+def _add_max(dst: np.ndarray, src: np.ndarray, value: float) -> None:
+    """``dst = max(dst, src + value)`` elementwise (equal lengths); a loop LLVM vectorises."""
+    for c in range(dst.shape[0]):
+        v = src[c] + value
+        if v > dst[c]:
+            dst[c] = v
+
+
+@njit(cache=True, nogil=True, fastmath=FAST)
+def _convolve(row: np.ndarray, gain: np.ndarray, p_max: int, out: np.ndarray) -> None:
+    """``out[c] = max_{p=1..p_max} row[c - p] + gain[p]`` (``-inf`` where no ``p`` fits)."""
+    n_c = row.shape[0]
+    out[:] = -np.inf
+    for p in range(1, min(p_max, n_c - 1) + 1):
+        _add_max(out[p:], row[: n_c - p], gain[p])
+
+
+@njit(cache=True, nogil=True, fastmath=FAST)
+def lane_step(state: np.ndarray, full_r: np.ndarray, gain_r: np.ndarray, partial_sides: np.ndarray,
+              is_s: int, is_last: bool, partial_ok: bool, free_partial: bool, skip_zero: bool,
+              before: float, has_before: bool, no_start_pass: bool) -> np.ndarray:
+    """One row of the lane DP (lane_optimizer._LaneDP, docs/planning.md "Exact optimiser").
+
+    ``state[m, mode, e, par, c]`` before the row -> the state after it. ``full_r[n]``: the row's
+    value with ``n`` full passes; ``gain_r[side, n, p]``: what a partial pass of ``p`` cells adds;
+    ``before``: the value of the rows above when the walk starts on this row (``has_before``).
     """
-    n_l, n_a, n_b, n_c = src.shape
-    n_p = gain.shape[2]
-    out = np.full(src.shape, -np.inf)
-    for i in range(n_l):
-        for a in range(n_a):
-            for b in range(n_b):
-                row = src[i, a, b]
-                dst = out[i, a, b]
-                for p in range(1, min(n_p, n_c - 1) + 1):
-                    g = gain[i, a, p - 1]
-                    for c in range(p, n_c):
-                        dst[c] = max(dst[c], row[c - p] + g)
-    return out
+    n_m, _, _, _, n_c = state.shape
+    mmax = n_m - 1
+    max_visits = full_r.shape[0] - 1
+    cols = gain_r.shape[2] - 1
+    neg = -np.inf
+    new = np.full(state.shape, neg)
+    if skip_zero:  # the walk's support has ended: the row gets no pass
+        for mode in range(3):
+            for e in range(2):
+                for par in range(2):
+                    _add_max(new[0, mode, e, par], state[0, mode, e, par], full_r[0])
+    # suffix[q, t]: best over incoming m_in >= t of parity q, its m_in moves charged
+    suffix = np.full((2, mmax + 2, 3, 2, 2, n_c), neg)
+    alive = np.zeros((2, mmax + 2), np.bool_)
+    for t in range(mmax, 0, -1):
+        for q in range(2):
+            suffix[q, t] = suffix[q, t + 1]
+            alive[q, t] = alive[q, t + 1]
+        if t < n_c:
+            qt = t % 2
+            for mode in range(3):
+                for e in range(2):
+                    for par in range(2):
+                        _add_max(suffix[qt, t, mode, e, par, t:], state[t, mode, e, par, : n_c - t], 0.0)
+                        alive[qt, t] = alive[qt, t] or state[t, mode, e, par, : n_c - t].max() > -np.inf
+    m_out_count = 1 if is_last else mmax + 1
+    row = np.empty(n_c)
+    conv = np.empty((2, mmax + 2, 2, 2, 2, n_c))  # [q, t, starting, partial mode, par, c]
+    done = np.zeros((2, mmax + 2, 2), np.bool_)
+    for end_here in range(2):
+        for pe in range(2):
+            if pe and not (end_here and partial_ok):
+                continue
+            for n in range(max_visits + 1 - pe):
+                shift = n * (cols + 1)
+                if shift >= n_c:
+                    continue
+                flip = n % 2
+                value = full_r[n]
+                done[:] = False
+                for m_out in range(m_out_count):
+                    need = 2 * (n + pe) - m_out - is_s - end_here
+                    if is_s and no_start_pass and n + pe > 0:
+                        need += 2
+                    q = (m_out + is_s + end_here) % 2
+                    t = min(max(need, 1), mmax + 1)
+                    starts = m_out >= 1 or (is_s == 1 and end_here == 1)
+                    starting = has_before and q == 0 and need <= 0 and starts
+                    if not alive[q, t] and not starting:
+                        continue
+                    st = 1 if starting else 0
+                    if pe:
+                        if not done[q, t, st]:
+                            done[q, t, st] = True
+                            for mo in range(2):
+                                side = partial_sides[mo]
+                                for par in range(2):
+                                    row[:] = suffix[q, t, 1 + mo, 0, par]
+                                    if starting and par == 0 and before > row[0]:
+                                        row[0] = before
+                                    out = conv[q, t, st, mo, par]
+                                    if free_partial:
+                                        out[:] = row
+                                        continue
+                                    _convolve(row, gain_r[side, n], cols, out)
+                        for mo in range(2):
+                            for par in range(2):
+                                _add_max(new[m_out, 1 + mo, 1, par ^ flip, shift:],
+                                         conv[q, t, st, mo, par, : n_c - shift], value)
+                        continue
+                    for mode in range(1 if end_here else 3):
+                        for e in range(1 if end_here else 2):
+                            for par in range(2):
+                                dst = new[m_out, mode, 1 if end_here else e, par ^ flip]
+                                _add_max(dst[shift:], suffix[q, t, mode, e, par, : n_c - shift], value)
+                                if starting and e == 0 and par == 0 and before + value > dst[shift]:
+                                    dst[shift] = before + value
+    return new

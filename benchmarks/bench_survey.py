@@ -1,0 +1,109 @@
+"""Issue 10 targets: survey-scale plans against commit 4bc3659, run side by side (same venv, same load).
+
+Every case runs in a fresh subprocess per tree (benchmarks/baseline.py): the setup (untimed) loads
+the scenario and makes one warm-up plan on ``paper`` (so numba's cached kernel is loaded, as in a
+running node); the timed snippet is one plan. Peak RSS is the subprocess's. ``python -m benchmarks
+survey``; ``scaling`` prints the time/memory table of docs/scaling.md.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from .baseline import COMMIT, run_python
+from .timing import table
+
+SCENARIOS = Path(__file__).resolve().parents[1] / "search_planner" / "scenarios"
+
+_SETUP = {
+    True: "from search_planner.scenario import load_scenario\nfrom search_planner.planning import Planner\n",
+    False: ("from search_planner.model.scenario import load_scenario\n"
+            "from search_planner.planning.planner import Planner\n"),
+}
+_WARM = "Planner(load_scenario('paper')).plan('search', 'proposed')\n"
+
+# the state of a vehicle mid-mission: 2 passes flown, heading east in row 3 at column 4
+_STATE = """
+import numpy as np
+from search_planner.planning.lanes import LaneState, EAST
+from search_planner.planning.lane_optimizer import optimise_lanes
+lanes = planner.lanes('search')
+values = planner.cell_values('search', 'proposed', planner.scenario.env_prior).reshape(
+    planner.scenario.rows, planner.scenario.cols, lanes.max_visits + 1)
+visits = np.zeros((planner.scenario.rows, planner.scenario.cols), int)
+visits[0] = visits[1] = 1
+visits[3, :5] = 1
+cols = planner.scenario.cols
+moves = 2 * (cols + 1) + 2 + 5
+lanes = lanes.continuation(LaneState(used=moves, row=3, col=4, side=EAST, visits=visits))
+"""
+
+
+def _planner(path: str, baseline: bool) -> str:
+    return _SETUP[baseline] + _WARM + f"planner = Planner(load_scenario({path!r}))\n"
+
+
+def _case(path: str, vehicle: str, baseline: bool, timeout: float | None = None) -> dict:
+    snippet = f"r = planner.plan({vehicle!r}, 'proposed')\nresult['objective'] = r.objective\n"
+    return run_python(snippet, baseline=baseline, setup=_planner(path, baseline), timeout=timeout)
+
+
+def _replan(path: str) -> dict:
+    snippet = "s = optimise_lanes(lanes, values)\nresult['objective'] = s.value\n"
+    return run_python(snippet, baseline=False, setup=_planner(path, False) + _STATE)
+
+
+def _row(label, ours, old, target_s, target_ratio, rss_limit=None) -> list[str]:
+    ratio = old["seconds"] / ours["seconds"] if old else None
+    same = "-" if not old or "objective" not in old else (
+        "yes" if abs(ours["objective"] - old["objective"]) <= 1e-9 * max(1.0, abs(old["objective"])) else "NO")
+    met = ours["seconds"] <= target_s and (ratio is None or target_ratio is None or ratio >= target_ratio)
+    met = met and (rss_limit is None or ours["peak_rss_mib"] <= rss_limit)
+    target = f"<= {target_s:g} s" + (f", >= {target_ratio:g}x" if target_ratio else "") + (
+        f", <= {rss_limit} MiB" if rss_limit else "")
+    return [label, f"{ours['seconds']:.3f} s", f"{old['seconds']:.3f} s" if old else "n/a",
+            f"{ratio:.1f}x" if ratio else "-", target, f"{ours['peak_rss_mib']:.0f} MiB",
+            f"{old['peak_rss_mib']:.0f} MiB" if old else "-", same, "yes" if met else "NO"]
+
+
+def main() -> None:
+    rows = []
+    p100, p200 = str(SCENARIOS / "paper100.yaml"), str(SCENARIOS / "paper200.yaml")
+    for vehicle in ("search", "combined"):
+        rows.append(_row(f"{vehicle} paper100 (budget 2000, max_visits 3)", _case(p100, vehicle, False),
+                         _case(p100, vehicle, True), 0.5, 10))
+        rows.append(_row(f"{vehicle} paper200 (budget 4000)", _case(p200, vehicle, False),
+                         _case(p200, vehicle, True), 2.0, None, 300))
+    old_paper = _case("paper", "search", True)
+    rows.append(_row("re-plan mid-mission, paper search (vs 4bc3659 from start)", _replan("paper"), old_paper,
+                     0.010, None))
+    old_p40 = _case("paper40", "search", True)
+    rows.append(_row("re-plan mid-mission, paper40 search budget 400 (vs 4bc3659 from start)",
+                     _replan("paper40"), old_p40, 0.150, None))
+    rows.append(_row("characterization paper40, sampled Pbar (Nbar = 20)",
+                     _case("paper40", "characterization", False), _case("paper40", "characterization", True),
+                     float("inf"), 10))
+    print(table(f"benchmark: survey scale (issue 10), ours vs {COMMIT} side by side",
+                ["case", "ours", COMMIT, "ratio", "target", "ours RSS", f"{COMMIT} RSS", "same objective",
+                 "met"], rows))
+
+
+def scaling() -> None:
+    """Time and peak RSS of search plans for growing grids and budgets (docs/scaling.md)."""
+    cases = [("paper", 10, 60), ("paper40", 40, 400), (str(SCENARIOS / "paper100.yaml"), 100, 500),
+             (str(SCENARIOS / "paper100.yaml"), 100, 1000), (str(SCENARIOS / "paper100.yaml"), 100, 2000),
+             (str(SCENARIOS / "paper200.yaml"), 200, 2000), (str(SCENARIOS / "paper200.yaml"), 200, 4000)]
+    rows = []
+    for path, n, budget in cases:
+        setup = _planner(path, False) + (
+            "import dataclasses\n"
+            "from search_planner.planning.lane_optimizer import optimise_lanes\n"
+            f"lanes = dataclasses.replace(planner.lanes('search'), budget={budget})\n"
+            "values = planner.cell_values('search', 'proposed', planner.scenario.env_prior).reshape(\n"
+            "    planner.scenario.rows, planner.scenario.cols, lanes.max_visits + 1)\n")
+        r = run_python("result['objective'] = optimise_lanes(lanes, values).value\n", baseline=False, setup=setup)
+        work = n * budget * n  # rows x budget x cols: the partial-pass convolution
+        rows.append([f"{n}x{n}", str(budget), f"{r['seconds']:.3f} s", f"{r['peak_rss_mib']:.0f} MiB",
+                     f"{work / 1e6:.1f}", f"{r['seconds'] / work * 1e9:.1f}"])
+    print(table("benchmark: optimiser scaling (search/proposed, max_visits 3)",
+                ["grid", "budget", "time", "peak RSS", "R*B*C / 1e6", "ns per R*B*C"], rows))
