@@ -129,13 +129,14 @@ class _LaneDP:
             need = need + 2 * (np.asarray(passes) > 0)
         return need
 
-    def _step(self, r: int, state: np.ndarray) -> np.ndarray:
-        """The state after row ``r`` (compiled: :func:`~.maxplus.lane_step`)."""
+    def _step(self, r: int, state: np.ndarray, only_mode: int = -1) -> np.ndarray:
+        """The state after row ``r`` (compiled: :func:`~.maxplus.lane_step`), of every mode or
+        ``only_mode``."""
         has_before = r <= self.s
         return lane_step(state, self.full[r], self.gains[r], self._partial_sides, int(r == self.s),
                          r == self.rows - 1, bool(self.partial_rows[r]), r == self.free_partial_row,
                          r != self.s, float(self.base_before[r]) if has_before else 0.0, has_before,
-                         self.no_start_pass)
+                         self.no_start_pass, only_mode)
 
     def checkpoint_every(self) -> int:
         """Keep every row's state if they fit in ``HISTORY_LIMIT_BYTES``, else every ``K``-th
@@ -170,17 +171,19 @@ class _LaneDP:
         value = float(final[mode, par, c])
         if not np.isfinite(value):
             raise RuntimeError("lane optimiser: no feasible plan")  # the empty plan is always feasible
-        choices = self._backtrack(self._states_backwards(history, every), int(mode), int(par), int(c), value)
+        states = self._states_backwards(history, every, int(mode))
+        choices = self._backtrack(states, int(mode), int(par), int(c), value)
         return Solution(self._build_plan(choices), value, True)
 
     # ------------------------------------------------------------------ reconstruction
 
-    def _states_backwards(self, history: dict[int, np.ndarray], every: int) -> Iterator[np.ndarray]:
-        """The state before each row, last row first, recomputed block by block from the checkpoints."""
+    def _states_backwards(self, history: dict[int, np.ndarray], every: int, mode: int) -> Iterator[np.ndarray]:
+        """The state before each row, last row first, recomputed block by block from the checkpoints
+        (only ``mode``'s slices: back-tracking reads nothing else)."""
         for start in range((self.rows - 1) // every * every, -1, -every):
             block = [history[start]]
             for r in range(start, min(start + every, self.rows) - 1):
-                block.append(self._step(r, block[-1]))
+                block.append(self._step(r, block[-1], mode))
             yield from reversed(block)
 
     def _backtrack(self, states: Iterator[np.ndarray], mode: int, par: int, c: int, value: float) -> list[_Choice]:

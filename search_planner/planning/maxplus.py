@@ -34,12 +34,13 @@ def _convolve(row: np.ndarray, gain: np.ndarray, p_max: int, out: np.ndarray) ->
 @njit(cache=True, nogil=True, fastmath=FAST)
 def lane_step(state: np.ndarray, full_r: np.ndarray, gain_r: np.ndarray, partial_sides: np.ndarray,
               is_s: int, is_last: bool, partial_ok: bool, free_partial: bool, skip_zero: bool,
-              before: float, has_before: bool, no_start_pass: bool) -> np.ndarray:
+              before: float, has_before: bool, no_start_pass: bool, only_mode: int = -1) -> np.ndarray:
     """One row of the lane DP (lane_optimizer._LaneDP, docs/planning.md "Exact optimiser").
 
     ``state[m, mode, e, par, c]`` before the row -> the state after it. ``full_r[n]``: the row's
     value with ``n`` full passes; ``gain_r[side, n, p]``: what a partial pass of ``p`` cells adds;
     ``before``: the value of the rows above when the walk starts on this row (``has_before``).
+    ``only_mode >= 0`` computes that mode's slices only (the others stay ``-inf``).
     """
     n_m, _, _, _, n_c = state.shape
     mmax = n_m - 1
@@ -49,30 +50,33 @@ def lane_step(state: np.ndarray, full_r: np.ndarray, gain_r: np.ndarray, partial
     new = np.full(state.shape, neg)
     if skip_zero:  # the walk's support has ended: the row gets no pass
         for mode in range(3):
+            if only_mode >= 0 and mode != only_mode:
+                continue
             for e in range(2):
                 for par in range(2):
                     _add_max(new[0, mode, e, par], state[0, mode, e, par], full_r[0])
-    # suffix[q, t]: best over incoming m_in >= t of parity q, its m_in moves charged
-    suffix = np.full((2, mmax + 2, 3, 2, 2, n_c), neg)
-    alive = np.zeros((2, mmax + 2), np.bool_)
+    # suffix[u]: best over incoming m_in = u, u + 2, ... (m_in >= u of u's parity), m_in moves charged;
+    # "m_in >= t of parity q" is suffix[t] or suffix[t + 1]
+    suffix = np.full((mmax + 3, 3, 2, 2, n_c), neg)
+    alive = np.zeros(mmax + 3, np.bool_)
     for t in range(mmax, 0, -1):
-        for q in range(2):
-            suffix[q, t] = suffix[q, t + 1]
-            alive[q, t] = alive[q, t + 1]
+        suffix[t] = suffix[t + 2]
+        alive[t] = alive[t + 2]
         if t < n_c:
-            qt = t % 2
             for mode in range(3):
+                if only_mode >= 0 and mode != only_mode:
+                    continue
                 for e in range(2):
                     for par in range(2):
-                        _add_max(suffix[qt, t, mode, e, par, t:], state[t, mode, e, par, : n_c - t], 0.0)
-                        alive[qt, t] = alive[qt, t] or state[t, mode, e, par, : n_c - t].max() > -np.inf
+                        _add_max(suffix[t, mode, e, par, t:], state[t, mode, e, par, : n_c - t], 0.0)
+                        alive[t] = alive[t] or state[t, mode, e, par, : n_c - t].max() > -np.inf
     m_out_count = 1 if is_last else mmax + 1
     row = np.empty(n_c)
-    conv = np.empty((2, mmax + 2, 2, 2, 2, n_c))  # [q, t, starting, partial mode, par, c]
-    done = np.zeros((2, mmax + 2, 2), np.bool_)
+    conv = np.empty((mmax + 3, 2, 2, 2, n_c))  # [suffix u, starting, partial mode, par, c]
+    done = np.zeros((mmax + 3, 2), np.bool_)
     for end_here in range(2):
         for pe in range(2):
-            if pe and not (end_here and partial_ok):
+            if pe and not (end_here and partial_ok) or pe and only_mode == 0:
                 continue
             for n in range(max_visits + 1 - pe):
                 shift = n * (cols + 1)
@@ -87,35 +91,42 @@ def lane_step(state: np.ndarray, full_r: np.ndarray, gain_r: np.ndarray, partial
                         need += 2
                     q = (m_out + is_s + end_here) % 2
                     t = min(max(need, 1), mmax + 1)
+                    u = t if t % 2 == q else t + 1  # the suffix holding m_in >= t of parity q
                     starts = m_out >= 1 or (is_s == 1 and end_here == 1)
                     starting = has_before and q == 0 and need <= 0 and starts
-                    if not alive[q, t] and not starting:
+                    if not alive[u] and not starting:
                         continue
                     st = 1 if starting else 0
                     if pe:
-                        if not done[q, t, st]:
-                            done[q, t, st] = True
+                        if not done[u, st]:
+                            done[u, st] = True
                             for mo in range(2):
+                                if only_mode >= 0 and 1 + mo != only_mode:
+                                    continue
                                 side = partial_sides[mo]
                                 for par in range(2):
-                                    row[:] = suffix[q, t, 1 + mo, 0, par]
+                                    row[:] = suffix[u, 1 + mo, 0, par]
                                     if starting and par == 0 and before > row[0]:
                                         row[0] = before
-                                    out = conv[q, t, st, mo, par]
+                                    out = conv[u, st, mo, par]
                                     if free_partial:
                                         out[:] = row
                                         continue
                                     _convolve(row, gain_r[side, n], cols, out)
                         for mo in range(2):
+                            if only_mode >= 0 and 1 + mo != only_mode:
+                                continue
                             for par in range(2):
                                 _add_max(new[m_out, 1 + mo, 1, par ^ flip, shift:],
-                                         conv[q, t, st, mo, par, : n_c - shift], value)
+                                         conv[u, st, mo, par, : n_c - shift], value)
                         continue
                     for mode in range(1 if end_here else 3):
+                        if only_mode >= 0 and mode != only_mode:
+                            continue
                         for e in range(1 if end_here else 2):
                             for par in range(2):
                                 dst = new[m_out, mode, 1 if end_here else e, par ^ flip]
-                                _add_max(dst[shift:], suffix[q, t, mode, e, par, : n_c - shift], value)
+                                _add_max(dst[shift:], suffix[u, mode, e, par, : n_c - shift], value)
                                 if starting and e == 0 and par == 0 and before + value > dst[shift]:
                                     dst[shift] = before + value
     return new
