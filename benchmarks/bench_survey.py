@@ -43,26 +43,32 @@ def _planner(path: str, baseline: bool) -> str:
     return _SETUP[baseline] + _WARM + f"planner = Planner(load_scenario({path!r}))\n"
 
 
+def _timed(code: str) -> str:
+    """``code`` with its CPU seconds in ``result['cpu']`` (wall time is the runner's)."""
+    return f"import time as _t\n_cpu = _t.process_time()\n{code}result['cpu'] = _t.process_time() - _cpu\n"
+
+
 def _case(path: str, vehicle: str, baseline: bool, timeout: float | None = None) -> dict:
-    snippet = f"r = planner.plan({vehicle!r}, 'proposed')\nresult['objective'] = r.objective\n"
+    snippet = _timed(f"r = planner.plan({vehicle!r}, 'proposed')\nresult['objective'] = r.objective\n")
     return run_python(snippet, baseline=baseline, setup=_planner(path, baseline), timeout=timeout)
 
 
 def _replan(path: str) -> dict:
-    snippet = "s = optimise_lanes(lanes, values)\nresult['objective'] = s.value\n"
+    snippet = _timed("s = optimise_lanes(lanes, values)\nresult['objective'] = s.value\n")
     return run_python(snippet, baseline=False, setup=_planner(path, False) + _STATE)
 
 
-def _row(label, ours, old, target_s, target_ratio, rss_limit=None) -> list[str]:
+def _row(label, ours, old, target_s, target_ratio, rss_limit=None, compare=True) -> list[str]:
     ratio = old["seconds"] / ours["seconds"] if old else None
-    same = "-" if not old or "objective" not in old else (
+    same = "-" if not compare else (
         "yes" if abs(ours["objective"] - old["objective"]) <= 1e-9 * max(1.0, abs(old["objective"])) else "NO")
-    met = ours["seconds"] <= target_s and (ratio is None or target_ratio is None or ratio >= target_ratio)
+    met = ours["seconds"] <= target_s and (target_ratio is None or ratio >= target_ratio)
     met = met and (rss_limit is None or ours["peak_rss_mib"] <= rss_limit)
     target = f"<= {target_s:g} s" + (f", >= {target_ratio:g}x" if target_ratio else "") + (
         f", <= {rss_limit} MiB" if rss_limit else "")
-    return [label, f"{ours['seconds']:.3f} s", f"{old['seconds']:.3f} s" if old else "n/a",
-            f"{ratio:.1f}x" if ratio else "-", target, f"{ours['peak_rss_mib']:.0f} MiB",
+    cpu_ratio = old["cpu"] / ours["cpu"] if old else None
+    return [label, f"{ours['seconds']:.3f} s ({ours['cpu']:.3f})", f"{old['seconds']:.3f} s ({old['cpu']:.3f})",
+            f"{ratio:.1f}x ({cpu_ratio:.1f}x)", target, f"{ours['peak_rss_mib']:.0f} MiB",
             f"{old['peak_rss_mib']:.0f} MiB" if old else "-", same, "yes" if met else "NO"]
 
 
@@ -76,16 +82,42 @@ def main() -> None:
                          _case(p200, vehicle, True), 2.0, None, 300))
     old_paper = _case("paper", "search", True)
     rows.append(_row("re-plan mid-mission, paper search (vs 4bc3659 from start)", _replan("paper"), old_paper,
-                     0.010, None))
+                     0.010, None, compare=False))
     old_p40 = _case("paper40", "search", True)
     rows.append(_row("re-plan mid-mission, paper40 search budget 400 (vs 4bc3659 from start)",
-                     _replan("paper40"), old_p40, 0.150, None))
+                     _replan("paper40"), old_p40, 0.150, None, compare=False))
     rows.append(_row("characterization paper40, sampled Pbar (Nbar = 20)",
                      _case("paper40", "characterization", False), _case("paper40", "characterization", True),
                      float("inf"), 10))
+    equality()
     print(table(f"benchmark: survey scale (issue 10), ours vs {COMMIT} side by side",
-                ["case", "ours", COMMIT, "ratio", "target", "ours RSS", f"{COMMIT} RSS", "same objective",
-                 "met"], rows))
+                ["case", "ours wall (cpu)", f"{COMMIT} wall (cpu)", "ratio wall (cpu)", "target", "ours RSS",
+                 f"{COMMIT} RSS", "same objective", "met"], rows))
+
+
+EQUALITY_CASES = [(name, vehicle, method) for name in ("small", "paper", "paper40")
+                  for vehicle, method in (("search", "proposed"), ("search", "no-env"), ("combined", "proposed"),
+                                          ("combined", "entropy"), ("combined", "lawnmower"))]
+EQUALITY_CASES += [("small", "characterization", "proposed"), ("paper", "characterization", "proposed"),
+                   ("paper", "characterization", "entropy")]
+
+
+def equality() -> None:
+    """Objectives of every packaged scenario's plans, ours vs 4bc3659 (1e-9 relative)."""
+    code = "".join(f"result[{str(case)!r}] = planner_{i}.plan({case[1]!r}, {case[2]!r}).objective\n"
+                   for i, case in enumerate(EQUALITY_CASES))
+    results = {}
+    for baseline in (True, False):
+        setup = _SETUP[baseline] + "".join(f"planner_{i} = Planner(load_scenario({case[0]!r}))\n"
+                                           for i, case in enumerate(EQUALITY_CASES))
+        results[baseline] = run_python(code, baseline=baseline, setup=setup)
+    rows = []
+    for case in EQUALITY_CASES:
+        old, new = results[True][str(case)], results[False][str(case)]
+        same = abs(new - old) <= 1e-9 * max(1.0, abs(old))
+        rows.append([*case, f"{new:.12g}", f"{old:.12g}", "yes" if same else "NO"])
+    print(table(f"benchmark: objectives equal to {COMMIT}'s (1e-9 relative)",
+                ["scenario", "vehicle", "method", "ours", COMMIT, "equal"], rows))
 
 
 def scaling() -> None:
@@ -101,9 +133,10 @@ def scaling() -> None:
             f"lanes = dataclasses.replace(planner.lanes('search'), budget={budget})\n"
             "values = planner.cell_values('search', 'proposed', planner.scenario.env_prior).reshape(\n"
             "    planner.scenario.rows, planner.scenario.cols, lanes.max_visits + 1)\n")
-        r = run_python("result['objective'] = optimise_lanes(lanes, values).value\n", baseline=False, setup=setup)
+        r = run_python(_timed("result['objective'] = optimise_lanes(lanes, values).value\n"), baseline=False,
+                       setup=setup)
         work = n * budget * n  # rows x budget x cols: the partial-pass convolution
-        rows.append([f"{n}x{n}", str(budget), f"{r['seconds']:.3f} s", f"{r['peak_rss_mib']:.0f} MiB",
-                     f"{work / 1e6:.1f}", f"{r['seconds'] / work * 1e9:.1f}"])
+        rows.append([f"{n}x{n}", str(budget), f"{r['seconds']:.3f} s", f"{r['cpu']:.3f} s",
+                     f"{r['peak_rss_mib']:.0f} MiB", f"{work / 1e6:.1f}", f"{r['cpu'] / work * 1e9:.2f}"])
     print(table("benchmark: optimiser scaling (search/proposed, max_visits 3)",
-                ["grid", "budget", "time", "peak RSS", "R*B*C / 1e6", "ns per R*B*C"], rows))
+                ["grid", "budget", "wall", "cpu", "peak RSS", "R*B*C / 1e6", "cpu ns per R*B*C"], rows))
