@@ -113,3 +113,53 @@ def test_gain_formula_with_unsearched_weight():
     assert characterization_gain(p_y, reduction, pbar, 0.0)[0] == pytest.approx(0.0875)
     # c' = 0.4: indicator = Pbar + 0.4 (1 - Pbar) = [1, 0.55]: 0.1 - 0.0275
     assert characterization_gain(p_y, reduction, pbar, 0.4)[0] == pytest.approx(0.0725)
+
+
+def _sequential_sampled_pbar(lanes, values, p_y, post, v_table, trials, rng):
+    """Reference: the pooled estimator with one generator read row after row (as 4bc3659 did)."""
+    from search_planner.planning.characterization_gain import _row_problem
+
+    cols, m = lanes.cols, p_y.shape[1]
+    pbar = np.zeros((lanes.rows * cols, m))
+    for row in range(lanes.rows):
+        dec, given_y = _row_problem(lanes, values, post, v_table, row)
+        cdf = np.cumsum(p_y[row * cols : (row + 1) * cols], axis=1)
+        u = rng.random((cols, m, trials, cols))
+        draws = np.minimum(np.sum(u[..., None] > cdf[None, None, None], axis=-1), m - 1)
+        for i in range(cols):
+            draws[i, :, :, i] = np.arange(m)[:, None]
+        _, measured = dec.best(given_y[np.arange(cols), draws.reshape(-1, cols)])
+        measured = measured.reshape(cols, m, trials, cols)
+        for i in range(cols):
+            for y in range(m):
+                hits = [measured[i, y, t, i] for t in range(trials)]  # own draws, y fixed at i
+                n_y, k_y = 0, 0
+                for j in range(cols):  # pooled: other cells' draws that happened to give y at i
+                    if j == i:
+                        continue
+                    for yy in range(m):
+                        for t in range(trials):
+                            if draws[j, yy, t, i] == y:
+                                n_y += 1
+                                k_y += measured[j, yy, t, i]
+                pbar[row * cols + i, y] = (sum(hits) + k_y) / (trials + n_y)
+    return pbar
+
+
+def test_sampled_pbar_is_the_same_for_any_number_of_processes():
+    scenario = small_scenario([0.329, 0.11, 0.286, 0.297, 0.463, 0.053], 4, sensor=SINGULAR)
+    planner = Planner(scenario)
+    search = planner.lanes("search")
+    p_y, post = measurement_predictive(scenario.env_prior, scenario.env_sensor)
+    values = search_values(planner.model, scenario.env_prior, search.max_visits).reshape(2, 3, -1)
+    args = (search, values, p_y, post, planner.model.v_table, 30)
+    reference = _sequential_sampled_pbar(*args, np.random.default_rng(11))
+    one = measured_probability_sampled(*args, np.random.default_rng(11), jobs=1)
+    two = measured_probability_sampled(*args, np.random.default_rng(11), jobs=2)
+    np.testing.assert_array_equal(one, two)
+    np.testing.assert_allclose(one, reference, rtol=0, atol=1e-15)
+    # the caller's generator ends up where one sequential pass leaves it
+    rng, seq = np.random.default_rng(11), np.random.default_rng(11)
+    measured_probability_sampled(*args, rng, jobs=2)
+    _sequential_sampled_pbar(*args, seq)
+    assert rng.random() == seq.random()

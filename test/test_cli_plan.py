@@ -81,3 +81,13 @@ def test_infeasible_budget_is_a_clear_error(tmp_path):
     run = subprocess.run([sys.executable, "-m", "search_planner", "plan", str(path), "--json"],
                          capture_output=True, text=True)
     assert run.returncode == 2 and "budget 0 is too small" in run.stderr and run.stdout == ""
+
+
+def test_jobs_spread_sampled_pbar_with_the_same_plan(capsys):
+    """``--jobs 2`` samples P̄ on two processes: the same characterization plan as ``--jobs 1``."""
+    one = run_json(capsys, "plan", "paper", "--vehicle", "characterization", "--jobs", "1")
+    two = run_json(capsys, "plan", "paper", "--vehicle", "characterization", "--jobs", "2")
+    assert (one["objective"], one["measured"]) == (two["objective"], two["measured"])
+    run = subprocess.run([sys.executable, "-m", "search_planner", "plan", "small", "--jobs", "0"],
+                         capture_output=True, text=True)
+    assert run.returncode == 2 and "--jobs = 0: must be >= 1" in run.stderr and "Traceback" not in run.stderr

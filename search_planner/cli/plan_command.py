@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import argparse
 
-from search_planner.cli.common import UsageError, add_command, emit
+from search_planner.cli.common import UsageError, add_command, at_least, emit
 from search_planner.model.scenario import load_scenario
 
 
@@ -14,6 +14,7 @@ def run(args: argparse.Namespace) -> None:
     from search_planner.planning.base import PlanError
     from search_planner.planning.planner import MethodError, Planner
 
+    at_least(args.jobs, 1, "--jobs")
     scenario = load_scenario(args.scenario)
     state = evidence = None
     if args.state:
@@ -25,7 +26,8 @@ def run(args: argparse.Namespace) -> None:
             raise UsageError(f"--state {args.state}: {exc}") from None
         state, evidence = resolved.state, resolved.evidence
     try:
-        result = Planner(scenario).plan(args.vehicle, args.method, exact=args.exact, state=state, evidence=evidence)
+        result = Planner(scenario, jobs=args.jobs).plan(args.vehicle, args.method, exact=args.exact, state=state,
+                                                        evidence=evidence)
     except (MethodError, PlanError) as exc:
         where = f" --state {args.state}" if args.state else ""
         raise UsageError(f"--vehicle {args.vehicle} --method {args.method}{where}: {exc}") from None
@@ -44,6 +46,8 @@ def register(sub: argparse._SubParsersAction) -> None:
                       help="planning objective (default: proposed)")
     plan.add_argument("--exact", action="store_true",
                       help="characterization gain with exact Pbar (enumeration) instead of sampling")
+    plan.add_argument("--jobs", type=int, default=1,
+                      help="processes for the characterization gain's sampled Pbar (results do not depend on it)")
     plan.add_argument("--state", metavar="STATE.yaml",
                       help="re-plan a mission in flight: the rest of the mission from this state file "
                            "(position, moves used, detections so far; docs/state-file.md)")

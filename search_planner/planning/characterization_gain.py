@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from search_planner.parallel import map_chunks
 from search_planner.planning.lane_optimizer import RowDecomposition, decompose_row
 from search_planner.planning.lanes import LanesModel, PlanError
 
@@ -71,38 +72,64 @@ def measured_probability_exact(lanes: LanesModel, search_values: np.ndarray, p_y
 
 def measured_probability_sampled(lanes: LanesModel, search_values: np.ndarray, p_y: np.ndarray,
                                  post: np.ndarray, v_table: np.ndarray, trials: int,
-                                 rng: np.random.Generator) -> np.ndarray:
+                                 rng: np.random.Generator, jobs: int = 1) -> np.ndarray:
     """The paper's estimate ``(k + k_y) / (Nbar + Nbar_y)`` of ``Pbar_i(y)`` ``[K, m]``.
 
     For each cell ``i`` and value ``y``, ``trials`` (``Nbar``) draws of the other cells' ``y``
     from their predictive distributions; every draw also counts, for each other cell ``j``,
     towards ``(k_y, Nbar_y)`` of the value it drew at ``j`` (the pooling of §V-C).
+
+    Row ``r`` reads the uniforms a single pass over the rows would give it (``rng`` advanced by
+    the draws of rows ``0..r-1``), so rows run on ``jobs`` processes in any order with the same
+    result; ``rng`` is left advanced past every draw.
     """
     cols, m = lanes.cols, p_y.shape[1]
-    pbar = np.zeros((lanes.rows * cols, m))
-    for row in range(lanes.rows):
-        dec, given_y = _row_problem(lanes, search_values, post, v_table, row)
-        cdf = np.cumsum(p_y[row * cols : (row + 1) * cols], axis=1)  # [cols, m]
-        u = rng.random((cols, m, trials, cols))
-        draws = np.minimum(np.sum(u[..., None] > cdf[None, None, None], axis=-1), m - 1)  # [i, y, t, j]
-        for i in range(cols):
-            draws[i, :, :, i] = np.arange(m)[:, None]
-        combos = draws.reshape(-1, cols)
-        _, measured = dec.best(given_y[np.arange(cols), combos])
-        measured = measured.reshape(cols, m, trials, cols)
-        own = np.zeros((cols, m))
-        pooled_k = np.zeros((cols, m))
-        pooled_n = np.zeros((cols, m))
-        for i in range(cols):
-            own[i] = measured[i, :, :, i].sum(axis=1)
-            others = np.ones((cols, m, trials), bool)
-            others[i] = False
-            for y in range(m):
-                hit = others & (draws[:, :, :, i] == y)
-                pooled_n[i, y] = hit.sum()
-                pooled_k[i, y] = (hit & measured[:, :, :, i]).sum()
-        pbar[row * cols : (row + 1) * cols] = (own + pooled_k) / (trials + pooled_n)
-    return pbar
+    per_row = cols * m * trials * cols
+    bits = rng.bit_generator
+    if not hasattr(bits, "advance"):  # a generator without jump-ahead: one sequential pass
+        rows = [_sampled_row((lanes, search_values, p_y, post, v_table, row, trials, rng))
+                for row in range(lanes.rows)]
+        return np.concatenate(rows)
+    chunks = [(lanes, search_values, p_y, post, v_table, row, trials, _advanced(bits, row * per_row))
+              for row in range(lanes.rows)]
+    rows = map_chunks(_sampled_row, chunks, jobs=jobs)
+    bits.advance(lanes.rows * per_row)
+    return np.concatenate(rows)
+
+
+def _advanced(bits: np.random.BitGenerator, draws: int) -> np.random.Generator:
+    """A generator on a copy of ``bits`` advanced by ``draws`` 64-bit draws."""
+    copy = type(bits)()
+    copy.state = bits.state
+    copy.advance(draws)
+    return np.random.Generator(copy)
+
+
+def _sampled_row(chunk: tuple) -> np.ndarray:
+    """Sampled ``Pbar`` of one row's cells ``[cols, m]`` (module level: it runs in worker processes)."""
+    lanes, search_values, p_y, post, v_table, row, trials, rng = chunk
+    cols, m = lanes.cols, p_y.shape[1]
+    dec, given_y = _row_problem(lanes, search_values, post, v_table, row)
+    cdf = np.cumsum(p_y[row * cols : (row + 1) * cols], axis=1)  # [cols, m]
+    u = rng.random((cols, m, trials, cols))
+    draws = np.minimum(np.sum(u[..., None] > cdf[None, None, None], axis=-1), m - 1)  # [i, y, t, j]
+    for i in range(cols):
+        draws[i, :, :, i] = np.arange(m)[:, None]
+    combos = draws.reshape(-1, cols)
+    _, measured = dec.best(given_y[np.arange(cols), combos])
+    measured = measured.reshape(cols, m, trials, cols)
+    own = np.zeros((cols, m))
+    pooled_k = np.zeros((cols, m))
+    pooled_n = np.zeros((cols, m))
+    for i in range(cols):
+        own[i] = measured[i, :, :, i].sum(axis=1)
+        others = np.ones((cols, m, trials), bool)
+        others[i] = False
+        for y in range(m):
+            hit = others & (draws[:, :, :, i] == y)
+            pooled_n[i, y] = hit.sum()
+            pooled_k[i, y] = (hit & measured[:, :, :, i]).sum()
+    return (own + pooled_k) / (trials + pooled_n)
 
 
 def characterization_gain(p_y: np.ndarray, reduction: np.ndarray, pbar: np.ndarray,
