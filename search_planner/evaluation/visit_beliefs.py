@@ -42,10 +42,13 @@ class VisitBeliefs:
     @classmethod
     def of(cls, scenario: Scenario, tables: MeasurementTables) -> VisitBeliefs:
         s = scenario
-        lik = search_likelihood(tables.z, s.detection, s.false_alarm, s.max_count)  # [m, X, K, V]
+        # the likelihood of each distinct z once (few: z is a small count), then looked up per visit
+        z_values, index = np.unique(tables.z, return_inverse=True)
+        by_z = search_likelihood(z_values, s.detection, s.false_alarm, s.max_count)
         with np.errstate(divide="ignore"):
-            log_z = _cumulative(np.log(lik).transpose(3, 2, 0, 1))
-            log_y = _cumulative(np.log(s.env_sensor[tables.y]).transpose(1, 0, 2))  # [K, V, m] -> [V, K, m]
+            log_lik = np.log(by_z)[:, :, index.reshape(tables.z.shape)]  # [m, X, K, V]
+            log_z = _cumulative(log_lik.transpose(3, 2, 0, 1))  # [V, K, m, X]
+            log_y = _cumulative(np.log(s.env_sensor)[tables.y].transpose(1, 0, 2))  # [K, V, m] -> [V, K, m]
         post, p_z = object_posterior_given_environment(log_z, s.object_prior)
         environment = environment_posterior(log_y, s.env_prior)[0]
         return cls(log_z, log_y, post, p_z, environment)
