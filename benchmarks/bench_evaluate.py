@@ -22,6 +22,7 @@ from .timing import table
 TRIALS = 10_000
 TARGET_S = {"combined": 30.0, "separate": 120.0}
 TARGET_RATIO = {"separate": 3.0}
+REPEAT = {"separate": 2, "combined": 1}
 
 
 def _peak_mib(evaluation: Evaluation, trials: int) -> float:
@@ -54,8 +55,12 @@ def main() -> None:
     scenario = load_scenario("paper")
     side_rows, rows = [], []
     for mode in ("separate", "combined"):
-        old, old_json = _cli(mode, "--jobs", "2", baseline=True)
-        two, new_json = _cli(mode, "--jobs", "2")
+        old = two = float("inf")
+        for _ in range(REPEAT[mode]):  # interleaved, best of: both sides see the same load drift
+            seconds, old_json = _cli(mode, "--jobs", "2", baseline=True)
+            old = min(old, seconds)
+            seconds, new_json = _cli(mode, "--jobs", "2")
+            two = min(two, seconds)
         cluster = _cluster_seconds(mode)
         ratio = old / two
         target = TARGET_RATIO.get(mode)
@@ -76,7 +81,7 @@ def main() -> None:
                      f"{one / two:.2f}x", f"{small:.2f} / {large:.2f} MiB", f"{large / small:.2f}",
                      f"<= {TARGET_S[mode]:g} s", "yes" if two <= TARGET_S[mode] else "NO"])
     print(table(f"benchmark: evaluate paper, {TRIALS:,} trials, 2 jobs, against {COMMIT} run side by side "
-                "(wall time of the CLI; issue 10)",
+                "(wall time of the CLI, best of interleaved runs; issue 10)",
                 ["mode", COMMIT, "now", "speed-up", "target", "met", "same results", "now on 2 Dask workers"],
                 side_rows))
     print(table(f"benchmark: Monte Carlo evaluation, paper scenario, {TRIALS:,} trials (issue 4)",
