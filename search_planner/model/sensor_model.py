@@ -94,31 +94,46 @@ class SensorModel:
         """The distinct evidence states of the cells, ``env_belief`` ``[K, m]`` as the prior ``p(i)``."""
         return EvidenceGroups.build(evidence, env_belief, self.scenario.object_prior)
 
-    @staticmethod
-    def _merge(groups: EvidenceGroups, general: np.ndarray, today: Callable[[], np.ndarray]) -> np.ndarray:
+    @cached_property
+    def _start_tables(self) -> dict[tuple, np.ndarray]:
+        """Mission-start tables by (name, k, belief bytes): pure functions of their inputs, so a
+        cached table is the table; re-plans on the same prior reuse them."""
+        return {}
+
+    def _merge(self, groups: EvidenceGroups, general: np.ndarray, key: tuple, env_belief: np.ndarray,
+               today: Callable[[], np.ndarray]) -> np.ndarray:
+        """Per-cell table: ``general`` per evidence state, today's table where a cell has no evidence."""
         out = groups.expand(general)
         if groups.empty.any():
-            out[groups.empty] = today()[groups.empty]
+            key = (*key, np.asarray(env_belief, dtype=float).tobytes())
+            table = self._start_tables.get(key)
+            if table is None:
+                if len(self._start_tables) > 256:
+                    self._start_tables.clear()
+                table = self._start_tables[key] = today()
+            out[groups.empty] = table[groups.empty]
         return out
 
     def anticipated_accuracy_given(self, groups: EvidenceGroups, env_belief: np.ndarray) -> np.ndarray:
         """``A_i(k | Z, Y)`` ``[K, k_max+1]``."""
         general = conditioned_anticipated_accuracy(groups, self.class_lik, self.k_max)
-        return self._merge(groups, general, lambda: self.anticipated_accuracy(env_belief))
+        return self._merge(groups, general, ("A",), env_belief, lambda: self.anticipated_accuracy(env_belief))
 
     def combined_accuracy_given(self, groups: EvidenceGroups, env_belief: np.ndarray, k_max: int) -> np.ndarray:
         """``C_i(k | Z, Y)`` ``[K, k_max+1]``."""
         s = self.scenario
         general = conditioned_combined_accuracy(groups, self.class_lik, s.env_sensor, k_max, s.over, s.under)
-        return self._merge(groups, general, lambda: self.combined_accuracy(env_belief, k_max))
+        return self._merge(groups, general, ("C", k_max), env_belief,
+                           lambda: self.combined_accuracy(env_belief, k_max))
 
     def object_entropy_gain_given(self, groups: EvidenceGroups, env_belief: np.ndarray, k: int) -> np.ndarray:
         """``J^X(k | Z, Y)`` per cell ``[K]``."""
         s = self.scenario
         general = conditioned_object_entropy_gain(groups, self.class_lik, s.object_prior, s.env_sensor, k)
-        return self._merge(groups, general, lambda: self.object_entropy_gain(env_belief, k))
+        return self._merge(groups, general, ("JX", k), env_belief, lambda: self.object_entropy_gain(env_belief, k))
 
     def environment_entropy_gain_given(self, groups: EvidenceGroups, env_belief: np.ndarray, k: int) -> np.ndarray:
         """``J^E(k | Y)`` per cell ``[K]`` (expectation over ``P(y^k | Z, Y)``)."""
         general = conditioned_environment_entropy_gain(groups, self.scenario.env_sensor, k)
-        return self._merge(groups, general, lambda: self.environment_entropy_gain(env_belief, k))
+        return self._merge(groups, general, ("JE", k), env_belief,
+                           lambda: self.environment_entropy_gain(env_belief, k))
