@@ -230,12 +230,13 @@ class Evaluation:
         )
 
 
-def first_pass_end(result: PlanResult) -> int:
-    """Moves up to the end of the first completed pass of ``result``'s path: the move that steps
-    out of the grid onto a far outside cell; the whole path if it completes no pass before it ends."""
+def first_pass_end(result: PlanResult, positions: list[tuple[int, int]] | None = None) -> int:
+    """Moves up to the end of the first completed pass of ``result``'s path (its ``positions``):
+    the move that steps out of the grid onto a far outside cell; the whole path if it completes no
+    pass before it ends."""
     lanes = result.lanes
     inside = lanes.in_grid
-    positions = result.positions
+    positions = result.positions if positions is None else positions
     for t, (_, c) in enumerate(positions):
         now = 0 <= c < lanes.cols
         if inside and not now:
@@ -262,9 +263,10 @@ def fly_replanning(planner: Planner, result: PlanResult, method: str, evidence: 
     visits = np.zeros(s.n_cells, dtype=np.int64)
     flight = Flight()
     while True:
-        stop = first_pass_end(result)
-        flight.positions += result.positions[:stop]
-        cells = np.array([r * s.cols + c for r, c in result.positions[:stop] if 0 <= c < s.cols], dtype=np.int64)
+        positions = result.positions
+        stop = first_pass_end(result, positions)
+        flight.positions += positions[:stop]
+        cells = np.array([r * s.cols + c for r, c in positions[:stop] if 0 <= c < s.cols], dtype=np.int64)
         if cells.size:
             order = visits[cells] + _occurrence(cells)
             np.add.at(visits, cells, 1)
@@ -272,7 +274,7 @@ def fly_replanning(planner: Planner, result: PlanResult, method: str, evidence: 
                 evidence.add_search(s, cells, tables.z[cells, order])
             if measure_y:
                 evidence.add_environment(s, cells, tables.y[cells, order])
-        if stop == len(result.positions):
+        if stop == len(positions):
             return flight
         state = planner.state_on_path(result, stop, evidence)
         seed = int(np.random.SeedSequence([*key, len(flight.replans)]).generate_state(1)[0])
