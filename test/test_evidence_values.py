@@ -219,3 +219,29 @@ def test_belief_state_counts_visits_like_cell_evidence():
     assert np.array_equal(belief.evidence.search_visits, ev.search_visits)
     assert np.array_equal(belief.evidence.environment_visits, ev.environment_visits)
     assert np.allclose(belief.evidence.log_lik_z, ev.log_lik_z, rtol=0, atol=1e-12)
+
+
+def _posterior_by_hand(s, cell, ys):
+    w = [s.env_prior[cell][j] * math.prod(s.env_sensor[y][j] for y in ys) for j in range(s.n_env)]
+    return [v / sum(w) for v in w]
+
+
+def test_characterization_values_on_the_environment_posterior(setup):
+    s, ev, model, cells = setup
+    planner = Planner(s, model)
+    # J_i(E) on P(.|Y_i), by hand: H(q) - sum_y P(y|Y) H(P(.|Y, y))
+    table = planner.cell_values("characterization", "entropy", s.env_prior, evidence=ev)
+    for cell in (0, 7, 10, 3):
+        q = _posterior_by_hand(s, cell, EVIDENCE.get(cell, ([], []))[1])
+        expected = entropy(q)
+        for y in range(s.n_env):
+            joint = [q[j] * s.env_sensor[y][j] for j in range(s.n_env)]
+            expected -= sum(joint) * entropy([v / sum(joint) for v in joint])
+        assert table[cell, 1] == pytest.approx(expected, abs=1e-12)
+        assert table[cell, 0] == 0.0
+    # G_i: the gain of docs/planning.md with the prior replaced by P(.|Y) (Pbar exact)
+    posterior = np.array([_posterior_by_hand(s, i, EVIDENCE.get(i, ([], []))[1]) for i in range(s.n_cells)])
+    given = planner.cell_values("characterization", "proposed", s.env_prior, exact=True, evidence=ev)
+    on_posterior = planner.cell_values("characterization", "proposed", posterior, exact=True)
+    assert np.allclose(given, on_posterior, rtol=0, atol=1e-12)
+    assert not np.allclose(given, planner.cell_values("characterization", "proposed", s.env_prior, exact=True))
