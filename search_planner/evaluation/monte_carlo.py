@@ -11,17 +11,18 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable
-from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 
+from search_planner.evaluation.intervals import mean_ci, paired_difference_ci, reduction_ci
 from search_planner.evaluation.simulation import MeasurementTables, Truth, draw_truth
 from search_planner.model.accuracy import estimated_accuracy_combined
 from search_planner.model.cell_evidence import CellEvidence
 from search_planner.model.posterior import mixture_object_posterior
 from search_planner.model.scenario import Scenario
+from search_planner.parallel import map_chunks
 from search_planner.planning.planner import Planner, PlanResult
 
 MODES = {"separate": ("proposed", "entropy", "none"), "combined": ("proposed", "entropy", "lawnmower", "no-env")}
@@ -53,8 +54,10 @@ class EvaluationResult:
     records: dict[str, TrialRecord] = field(default_factory=dict)
     replan: str = "never"
 
-    def summary(self) -> dict[str, dict[str, float]]:
-        baseline = float(np.mean(self.error[BASELINE[self.mode]]))
+    def summary(self) -> dict[str, dict[str, Any]]:
+        """Per method: means, medians, error reduction and their 95 % intervals (docs/trade-studies.md)."""
+        base_err = self.error[BASELINE[self.mode]]
+        baseline = float(np.mean(base_err))
         out = {}
         for method in MODES[self.mode]:
             err, perf = self.error[method], self.performance[method]
@@ -64,15 +67,42 @@ class EvaluationResult:
                 "perf_mean": float(np.mean(perf)),
                 "perf_median": float(np.median(perf)),
                 "error_reduction": float(1.0 - np.mean(err) / baseline) if baseline > 0 else 0.0,
+                "error_mean_ci": list(mean_ci(err)),
+                "perf_mean_ci": list(mean_ci(perf)),
+                "error_reduction_ci": list(reduction_ci(err, base_err)),
             }
         return out
+
+    def error_difference(self, a: str, b: str) -> tuple[float, tuple[float, float]]:
+        """Mean paired error difference ``err(a) − err(b)`` and its 95 % interval (< 0: ``a`` errs less)."""
+        diff = self.error[a] - self.error[b]
+        return float(np.mean(diff)), paired_difference_ci(self.error[a], self.error[b])
+
+    def perf_difference(self, a: str, b: str) -> tuple[float, tuple[float, float]]:
+        """Mean paired performance difference ``perf(a) − perf(b)`` and its 95 % interval."""
+        diff = self.performance[a] - self.performance[b]
+        return float(np.mean(diff)), paired_difference_ci(self.performance[a], self.performance[b])
 
     def quantiles(self, q: tuple[float, ...] = (0.1, 0.25, 0.75, 0.9)) -> dict[str, dict[str, list[float]]]:
         return {m: {"error": np.quantile(self.error[m], q).tolist(),
                     "perf": np.quantile(self.performance[m], q).tolist()} for m in MODES[self.mode]}
 
+    def comparisons(self) -> list[dict[str, Any]]:
+        """Every pair of methods (in method order): mean paired differences ``a − b`` of error and of
+        performance with 95 % intervals; "a beats b" only where the error interval lies below 0."""
+        methods = MODES[self.mode]
+        out = []
+        for i, a in enumerate(methods):
+            for b in methods[i + 1:]:
+                err, err_ci = self.error_difference(a, b)
+                perf, perf_ci = self.perf_difference(a, b)
+                out.append({"a": a, "b": b, "error_difference": err, "error_difference_ci": list(err_ci),
+                            "perf_difference": perf, "perf_difference_ci": list(perf_ci)})
+        return out
+
     def to_json(self) -> dict[str, Any]:
-        return {"methods": self.summary(), "trials": self.trials, "seconds": self.seconds, "replan": self.replan}
+        return {"methods": self.summary(), "comparisons": self.comparisons(), "trials": self.trials,
+                "seconds": self.seconds, "replan": self.replan}
 
 
 class Evaluation:
@@ -199,28 +229,16 @@ class Evaluation:
     # ------------------------------------------------------------------ many trials
 
     def run(self, trials: int, seed: int, jobs: int = 1,
-            progress: Callable[[int, int], None] | None = None) -> EvaluationResult:
-        """``trials`` trials on ``jobs`` processes; identical results for any ``jobs``."""
+            progress: Callable[[int, int], None] | None = None, scheduler: str | None = None) -> EvaluationResult:
+        """``trials`` trials on ``jobs`` local processes or the Dask cluster at ``scheduler``
+        (docs/cluster.md); identical results for any backend and worker count."""
         start_time = time.perf_counter()
         methods = MODES[self.mode]
         table = np.empty((len(methods), trials, 2))
-        ranges = [(a, min(a + CHUNK, trials)) for a in range(0, trials, CHUNK)]
-        done = 0
-        if jobs <= 1 or len(ranges) <= 1:
-            for a, b in ranges:
-                table[:, a:b] = self.run_range(a, b, seed)[1]
-                done += b - a
-                if progress:
-                    progress(done, trials)
-        else:
-            with ProcessPoolExecutor(max_workers=jobs) as pool:
-                futures = {pool.submit(self.run_range, a, b, seed): b - a for a, b in ranges}
-                for future in as_completed(futures):
-                    a, block = future.result()
-                    table[:, a : a + block.shape[1]] = block
-                    done += futures[future]
-                    if progress:
-                        progress(done, trials)
+        chunks = [(self, a, min(a + CHUNK, trials), seed) for a in range(0, trials, CHUNK)]
+        report = None if progress is None else lambda done, total: progress(min(done * CHUNK, trials), trials)
+        for a, block in map_chunks(_run_chunk, chunks, jobs=jobs, scheduler=scheduler, progress=report):
+            table[:, a : a + block.shape[1]] = block
         _, records = self.trial(0, seed, keep=True) if trials else ({}, {})
         return EvaluationResult(
             mode=self.mode, trials=trials, seed=seed,
@@ -290,3 +308,9 @@ def _occurrence(cells: np.ndarray) -> np.ndarray:
         out[t] = seen.get(c, 0)
         seen[c] = out[t] + 1
     return out
+
+
+def _run_chunk(chunk: tuple[Evaluation, int, int, int]) -> tuple[int, np.ndarray]:
+    """One chunk of trials (a module-level function, so any backend can ship it)."""
+    evaluation, start, stop, seed = chunk
+    return evaluation.run_range(start, stop, seed)
