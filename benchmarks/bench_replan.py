@@ -3,8 +3,9 @@
 
 Baselines measured in the same run: the mission-start tables (no evidence) and the open-loop
 evaluation of the same trials. Table times are the best of 5 calls: the mission-start tables that
-cells without evidence take are cached after the first call, as in a sequence of re-plans. ``python -m benchmarks replan``; ``BENCH_REPLAN_TRIALS=N`` runs N
-trials of the evaluation instead of 10,000 and scales the time.
+cells without evidence take are cached after the first call, as in a sequence of re-plans.
+``python -m benchmarks replan``; ``BENCH_REPLAN_TRIALS=N`` runs N trials of the evaluation instead
+of 10,000 and scales the time.
 """
 
 from __future__ import annotations
