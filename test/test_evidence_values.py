@@ -245,3 +245,40 @@ def test_characterization_values_on_the_environment_posterior(setup):
     on_posterior = planner.cell_values("characterization", "proposed", posterior, exact=True)
     assert np.allclose(given, on_posterior, rtol=0, atol=1e-12)
     assert not np.allclose(given, planner.cell_values("characterization", "proposed", s.env_prior, exact=True))
+
+
+class ImpossibleCell(Cell):
+    """The reference with the impossible-evidence rule: P(x | Z, w) counts as all zeros where P(Z | w) = 0."""
+
+    def obj_given_env(self, zs, j):
+        w = [self.px[x] * self.lz(self.zs + zs, x, j) for x in self.X]
+        t = sum(w)
+        return [v / t for v in w] if t > 0 else [0.0] * len(w)
+
+
+def test_impossible_evidence_in_one_environment():
+    # w1 has no false alarms: z = 2 with at most one object is impossible there, possible in w2
+    from search_planner.model.scenario import parse_scenario
+
+    s = parse_scenario({
+        "name": "impossible", "grid": {"rows": 1, "cols": 2},
+        "objects": {"max_count": 1, "prior": [0.5, 0.5]},
+        "environments": [{"detection": 0.7, "false_alarm": 0.0}, {"detection": 0.9, "false_alarm": 0.2}],
+        "environment_sensor": {"accuracy": [0.8, 0.8]},
+        "regions": {"R": [0.6, 0.4]}, "layout": ["R R"],
+        "missions": {"search": {"budget": 3, "max_visits": 2}, "characterization": {"budget": 3},
+                     "combined": {"budget": 3, "max_visits": 2}},
+    })
+    model = SensorModel.for_scenario(s)
+    ev = CellEvidence.empty(s)
+    ev.add_search(s, np.array([0]), np.array([2]))
+    ev.add_environment(s, np.array([0]), np.array([0]))
+    ref = ImpossibleCell(s, s.env_prior[0], [2], [0])
+    a = np.exp(search_values(model, s.env_prior, 2, ev))
+    c = np.exp(combined_values(model, s.env_prior, 2, ev))
+    for k in range(3):
+        assert a[0, k] == pytest.approx(ref.accuracy(k), abs=1e-11)
+        assert c[0, k] == pytest.approx(ref.combined(k), abs=1e-11)
+    # V(w1 | Z) = 0, so A(0 | Z, Y) = P(w2 | Y) max_x P(x | Z, w2)
+    p_w2 = 0.4 * 0.2 / (0.6 * 0.8 + 0.4 * 0.2)
+    assert a[0, 0] == pytest.approx(p_w2 * max(ref.obj_given_env([], 1)), abs=1e-12)
