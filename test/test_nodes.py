@@ -297,3 +297,19 @@ def test_planner_replans_from_the_vehicle_pose_on_the_whole_belief(ros):
     wait_for(lambda: len(paths) == 3, what="the last path")
     assert len(paths[-1].poses) == 1 and SMALL.cell_of(paths[-1].poses[0].pose.position.x,
                                                        paths[-1].poses[0].pose.position.y) == second[-1]
+
+
+def test_planner_ignores_and_counts_malformed_evidence_and_poses(ros):
+    node = ros.add(SearchPlanner(context=ros.context, parameter_overrides=SCENARIO))
+    probe = ros.add(Probe(ros.context))
+    paths = probe.listen(Path, "search/path")
+    wrong = to_multiarray(np.zeros((3, 4, 7)), ("rows", "cols", "statistics"))  # 8 statistics per cell expected
+    probe.publish(Float64MultiArray, "belief/evidence", wrong, latched=True)
+    pose = pose_msg(SMALL, 0, 0, 0.0)
+    pose.header.frame_id = "odom"
+    probe.publish(PoseStamped, "search/pose", pose)
+    wait_for(lambda: node.ignored["belief/evidence"] == 1 and node.ignored["pose"] == 1, what="both counted")
+    assert node.evidence is None and node.pose_cell is None
+    assert probe.call(Trigger, "search/plan").success  # still plans, from the mission start on the prior
+    wait_for(lambda: paths, what="the path")
+    assert measured_cells(paths[-1], SMALL) == Planner(SMALL).plan("search", "proposed").measured

@@ -86,6 +86,7 @@ class PlannerNode(ValidatedNode):
         self.passes = 0  # passes the vehicle has completed
         self.pose_cell: tuple[int, int] | None = None
         self.poses_off_path = 0
+        self.ignored = {"belief/environment": 0, "belief/evidence": 0, "pose": 0}  # malformed messages
         self.replans: list[Replan] = []
         self._lock = threading.Lock()  # belief, evidence, flights
         self._planning = threading.Lock()  # one plan at a time
@@ -123,19 +124,20 @@ class PlannerNode(ValidatedNode):
 
     # ------------------------------------------------------------------ callbacks
 
-    def _warn(self, what: str) -> None:
-        self.get_logger().warning(what, throttle_duration_sec=1.0)
+    def _ignore(self, topic: str, why: str) -> None:
+        """Count a malformed message and warn (throttled)."""
+        self.ignored[topic] += 1
+        self.get_logger().warning(f"{topic} ignored ({self.ignored[topic]} so far): {why}", throttle_duration_sec=1.0)
 
     def _on_belief(self, msg: Float64MultiArray) -> None:
         s = self.scenario
         try:
             belief = from_multiarray(msg)
         except ValueError as exc:
-            self._warn(f"belief/environment ignored: {exc}")
+            self._ignore("belief/environment", str(exc))
             return
         if belief.shape != (s.rows, s.cols, s.n_env) or not np.all(np.isfinite(belief)):
-            self._warn(f"belief/environment ignored: shape {belief.shape}, expected {(s.rows, s.cols, s.n_env)}, "
-                       "finite")
+            self._ignore("belief/environment", f"shape {belief.shape}, expected {(s.rows, s.cols, s.n_env)}, finite")
             return
         with self._lock:
             if self.evidence is not None:
@@ -147,7 +149,7 @@ class PlannerNode(ValidatedNode):
         try:
             evidence = evidence_from_multiarray(msg, self.scenario)
         except ValueError as exc:
-            self._warn(f"belief/evidence ignored: {exc}")
+            self._ignore("belief/evidence", str(exc))
             return
         belief = evidence.environment_belief(self.scenario)
         with self._lock:
@@ -158,7 +160,7 @@ class PlannerNode(ValidatedNode):
         try:
             cell = pose_cell(msg, self.scenario)
         except ValueError as exc:
-            self._warn(f"{self.prefix}/pose ignored: {exc}")
+            self._ignore("pose", str(exc))
             return
         replan = False
         with self._lock:
@@ -170,8 +172,9 @@ class PlannerNode(ValidatedNode):
                     self.flight, self.previous, replan = self.previous, None, True
             if self.flight and completed is None:
                 self.poses_off_path += 1
-                self._warn(f"{self.prefix}/pose at cell {cell} is not on the rest of the last path "
-                           f"({self.poses_off_path} so far): kept the last known progress")
+                self.get_logger().warning(f"{self.prefix}/pose at cell {cell} is not on the rest of the last path "
+                                          f"({self.poses_off_path} so far): kept the last known progress",
+                                          throttle_duration_sec=1.0)
             elif completed:
                 self.passes += completed
                 replan = True
