@@ -11,20 +11,22 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable
-from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 
+from search_planner.evaluation.intervals import mean_ci, paired_difference_ci, reduction_ci
 from search_planner.evaluation.simulation import MeasurementTables, Truth, draw_truth
 from search_planner.model.accuracy import estimated_accuracy_combined
 from search_planner.model.cell_evidence import CellEvidence
 from search_planner.model.posterior import mixture_object_posterior
 from search_planner.model.scenario import Scenario
+from search_planner.parallel import map_chunks
 from search_planner.planning.planner import Planner, PlanResult
 
 MODES = {"separate": ("proposed", "entropy", "none"), "combined": ("proposed", "entropy", "lawnmower", "no-env")}
+REPLAN = ("never", "pass")
 BASELINE = {"separate": "none", "combined": "no-env"}
 ACCURACY_FLOOR = 1e-12
 CHUNK = 200
@@ -50,9 +52,12 @@ class EvaluationResult:
     performance: dict[str, np.ndarray]
     seconds: float
     records: dict[str, TrialRecord] = field(default_factory=dict)
+    replan: str = "never"
 
-    def summary(self) -> dict[str, dict[str, float]]:
-        baseline = float(np.mean(self.error[BASELINE[self.mode]]))
+    def summary(self) -> dict[str, dict[str, Any]]:
+        """Per method: means, medians, error reduction and their 95 % intervals (docs/trade-studies.md)."""
+        base_err = self.error[BASELINE[self.mode]]
+        baseline = float(np.mean(base_err))
         out = {}
         for method in MODES[self.mode]:
             err, perf = self.error[method], self.performance[method]
@@ -62,25 +67,59 @@ class EvaluationResult:
                 "perf_mean": float(np.mean(perf)),
                 "perf_median": float(np.median(perf)),
                 "error_reduction": float(1.0 - np.mean(err) / baseline) if baseline > 0 else 0.0,
+                "error_mean_ci": list(mean_ci(err)),
+                "perf_mean_ci": list(mean_ci(perf)),
+                "error_reduction_ci": list(reduction_ci(err, base_err)),
             }
         return out
+
+    def error_difference(self, a: str, b: str) -> tuple[float, tuple[float, float]]:
+        """Mean paired error difference ``err(a) − err(b)`` and its 95 % interval (< 0: ``a`` errs less)."""
+        diff = self.error[a] - self.error[b]
+        return float(np.mean(diff)), paired_difference_ci(self.error[a], self.error[b])
+
+    def perf_difference(self, a: str, b: str) -> tuple[float, tuple[float, float]]:
+        """Mean paired performance difference ``perf(a) − perf(b)`` and its 95 % interval."""
+        diff = self.performance[a] - self.performance[b]
+        return float(np.mean(diff)), paired_difference_ci(self.performance[a], self.performance[b])
 
     def quantiles(self, q: tuple[float, ...] = (0.1, 0.25, 0.75, 0.9)) -> dict[str, dict[str, list[float]]]:
         return {m: {"error": np.quantile(self.error[m], q).tolist(),
                     "perf": np.quantile(self.performance[m], q).tolist()} for m in MODES[self.mode]}
 
+    def comparisons(self) -> list[dict[str, Any]]:
+        """Every pair of methods (in method order): mean paired differences ``a − b`` of error and of
+        performance with 95 % intervals; "a beats b" only where the error interval lies below 0."""
+        methods = MODES[self.mode]
+        out = []
+        for i, a in enumerate(methods):
+            for b in methods[i + 1:]:
+                err, err_ci = self.error_difference(a, b)
+                perf, perf_ci = self.perf_difference(a, b)
+                out.append({"a": a, "b": b, "error_difference": err, "error_difference_ci": list(err_ci),
+                            "perf_difference": perf, "perf_difference_ci": list(perf_ci)})
+        return out
+
     def to_json(self) -> dict[str, Any]:
-        return {"methods": self.summary(), "trials": self.trials, "seconds": self.seconds}
+        return {"methods": self.summary(), "comparisons": self.comparisons(), "trials": self.trials,
+                "seconds": self.seconds, "replan": self.replan}
 
 
 class Evaluation:
-    """The paths of every method of one mode, planned once, and the trials that fly them."""
+    """The paths of every method of one mode, planned once, and the trials that fly them.
 
-    def __init__(self, scenario: Scenario, mode: str, planner: Planner | None = None) -> None:
+    ``replan="pass"``: every optimising vehicle re-plans from its state after each completed pass,
+    on all evidence so far (docs/replanning.md §Monte Carlo); the planned paths are the first plans.
+    """
+
+    def __init__(self, scenario: Scenario, mode: str, planner: Planner | None = None, replan: str = "never") -> None:
         if mode not in MODES:
             raise ValueError(f"mode {mode!r}: choose from {', '.join(MODES)}")
+        if replan not in REPLAN:
+            raise ValueError(f"replan {replan!r}: choose from {', '.join(REPLAN)}")
         self.scenario = scenario
         self.mode = mode
+        self.replan = replan
         self.planner = planner or Planner(scenario)
         self.paths: dict[str, PlanResult] = {}
         if mode == "combined":
@@ -102,32 +141,63 @@ class Evaluation:
         truth = draw_truth(rng, self.scenario)
         return truth, MeasurementTables.draw(rng, self.scenario, truth, self.visits_per_cell)
 
-    def fly(self, tables: MeasurementTables, truth: Truth, method: str
-             ) -> tuple[np.ndarray, np.ndarray, np.ndarray, CellEvidence]:
-        """Fly ``method``: (search visit counts, anticipated accuracy, actual accuracy, evidence)."""
+    def fly(self, tables: MeasurementTables, truth: Truth, method: str, index: int = 0, seed: int = 0
+            ) -> tuple[np.ndarray, np.ndarray, np.ndarray, CellEvidence]:
+        """Fly ``method``: (search visit counts, anticipated accuracy, actual accuracy, evidence).
+
+        ``index`` and ``seed`` (the trial's) seed the sampled characterization gain of re-plans."""
+        s = self.scenario
+        if self.replan == "pass":
+            counts, evidence = self._closed_loop(tables, method, [seed, index])
+        else:
+            counts, evidence = self._open_loop(tables, method)
+        post, p_z = evidence.object_posteriors(s)
+        if self.mode == "combined" and method != "no-env":
+            anticipated = estimated_accuracy_combined(post, evidence.environment_belief(s), s.over, s.under)
+        else:
+            env = s.env_prior if method == "no-env" else evidence.environment_belief(s)
+            anticipated = mixture_object_posterior(post, p_z, env, s.object_prior).max(axis=-1)
+        actual = post[np.arange(s.n_cells), truth.environment].max(axis=-1)
+        return counts, anticipated, actual, evidence
+
+    def _open_loop(self, tables: MeasurementTables, method: str) -> tuple[np.ndarray, CellEvidence]:
+        """Paths planned before the mission (the separate search path once the y's are in)."""
         s = self.scenario
         evidence = CellEvidence.empty(s)
         if self.mode == "combined":
             counts = self.counts[method]
             evidence.add_search(s, *tables.visits(counts, tables.z))
-            post, p_z = evidence.object_posteriors(s)
-            if method == "no-env":
-                anticipated = mixture_object_posterior(post, p_z, s.env_prior, s.object_prior).max(axis=-1)
-            else:
+            if method != "no-env":
                 evidence.add_environment(s, *tables.visits(counts, tables.y))
-                anticipated = estimated_accuracy_combined(post, evidence.environment_belief(s), s.over, s.under)
+            return counts, evidence
+        if method == "none":
+            counts = self.counts["none"]
+        else:
+            evidence.add_environment(s, *tables.visits(self.counts[method], tables.y))
+            replanned = self.planner.plan("search", "proposed", env_belief=evidence.environment_belief(s))
+            counts = replanned.visit_counts().ravel()
+        evidence.add_search(s, *tables.visits(counts, tables.z))
+        return counts, evidence
+
+    def _closed_loop(self, tables: MeasurementTables, method: str, key: list[int]
+                     ) -> tuple[np.ndarray, CellEvidence]:
+        """Every optimising vehicle re-plans after each completed pass; the lawnmower flies open loop."""
+        s = self.scenario
+        evidence = CellEvidence.empty(s)
+        if self.mode == "combined":
+            if method == "lawnmower":
+                return self._open_loop(tables, method)
+            fly_replanning(self.planner, self.paths[method], method, evidence, tables,
+                           measure_y=method != "no-env", key=key)
         else:
             if method == "none":
-                counts = self.counts["none"]
+                search = self.paths["none"]
             else:
-                evidence.add_environment(s, *tables.visits(self.counts[method], tables.y))
-                replanned = self.planner.plan("search", "proposed", env_belief=evidence.environment_belief(s))
-                counts = replanned.visit_counts().ravel()
-            evidence.add_search(s, *tables.visits(counts, tables.z))
-            post, p_z = evidence.object_posteriors(s)
-            anticipated = mixture_object_posterior(post, p_z, evidence.environment_belief(s), s.object_prior).max(-1)
-        actual = post[np.arange(s.n_cells), truth.environment].max(axis=-1)
-        return counts, anticipated, actual, evidence
+                fly_replanning(self.planner, self.paths[method], method, evidence, tables, measure_z=False,
+                               key=key)
+                search = self.planner.plan("search", "proposed", evidence=evidence)
+            fly_replanning(self.planner, search, "proposed", evidence, tables, measure_y=False, key=key)
+        return evidence.search_visits.copy(), evidence
 
     def trial(self, index: int, seed: int, keep: bool = False) -> tuple[dict[str, tuple[float, float]],
                                                                          dict[str, TrialRecord]]:
@@ -135,7 +205,7 @@ class Evaluation:
         truth, tables = self.draws(index, seed)
         out, records = {}, {}
         for method in MODES[self.mode]:
-            counts, anticipated, actual, evidence = self.fly(tables, truth, method)
+            counts, anticipated, actual, evidence = self.fly(tables, truth, method, index, seed)
             searched = counts > 0
             log_a = np.log(np.maximum(actual[searched], ACCURACY_FLOOR))
             log_hat = np.log(np.maximum(anticipated[searched], ACCURACY_FLOOR))
@@ -159,32 +229,86 @@ class Evaluation:
     # ------------------------------------------------------------------ many trials
 
     def run(self, trials: int, seed: int, jobs: int = 1,
-            progress: Callable[[int, int], None] | None = None) -> EvaluationResult:
-        """``trials`` trials on ``jobs`` processes; identical results for any ``jobs``."""
+            progress: Callable[[int, int], None] | None = None, scheduler: str | None = None) -> EvaluationResult:
+        """``trials`` trials on ``jobs`` local processes or the Dask cluster at ``scheduler``
+        (docs/cluster.md); identical results for any backend and worker count."""
         start_time = time.perf_counter()
         methods = MODES[self.mode]
         table = np.empty((len(methods), trials, 2))
-        ranges = [(a, min(a + CHUNK, trials)) for a in range(0, trials, CHUNK)]
-        done = 0
-        if jobs <= 1 or len(ranges) <= 1:
-            for a, b in ranges:
-                table[:, a:b] = self.run_range(a, b, seed)[1]
-                done += b - a
-                if progress:
-                    progress(done, trials)
-        else:
-            with ProcessPoolExecutor(max_workers=jobs) as pool:
-                futures = {pool.submit(self.run_range, a, b, seed): b - a for a, b in ranges}
-                for future in as_completed(futures):
-                    a, block = future.result()
-                    table[:, a : a + block.shape[1]] = block
-                    done += futures[future]
-                    if progress:
-                        progress(done, trials)
+        chunks = [(self, a, min(a + CHUNK, trials), seed) for a in range(0, trials, CHUNK)]
+        report = None if progress is None else lambda done, total: progress(min(done * CHUNK, trials), trials)
+        for a, block in map_chunks(_run_chunk, chunks, jobs=jobs, scheduler=scheduler, progress=report):
+            table[:, a : a + block.shape[1]] = block
         _, records = self.trial(0, seed, keep=True) if trials else ({}, {})
         return EvaluationResult(
             mode=self.mode, trials=trials, seed=seed,
             error={m: table[i, :, 0] for i, m in enumerate(methods)},
             performance={m: table[i, :, 1] for i, m in enumerate(methods)},
-            seconds=time.perf_counter() - start_time, records=records,
+            seconds=time.perf_counter() - start_time, records=records, replan=self.replan,
         )
+
+
+def first_pass_end(result: PlanResult) -> int:
+    """Moves up to the end of the first completed pass of ``result``'s path: the move that steps
+    out of the grid onto a far outside cell; the whole path if it completes no pass before it ends."""
+    lanes = result.lanes
+    inside = lanes.in_grid
+    positions = result.positions
+    for t, (_, c) in enumerate(positions):
+        now = 0 <= c < lanes.cols
+        if inside and not now:
+            return t + 1
+        inside = now
+    return len(positions)
+
+
+@dataclass
+class Flight:
+    """A vehicle's flown path (every position after the start) and its re-plans."""
+
+    positions: list[tuple[int, int]] = field(default_factory=list)
+    replans: list[PlanResult] = field(default_factory=list)
+
+
+def fly_replanning(planner: Planner, result: PlanResult, method: str, evidence: CellEvidence,
+                   tables: MeasurementTables, key: list[int], measure_z: bool = True,
+                   measure_y: bool = True) -> Flight:
+    """Fly ``result`` pass by pass, re-planning the rest with ``method`` after each completed pass
+    on all of ``evidence`` (updated in place). The ``v``-th visit of a cell reads ``tables[i, v]``
+    of this vehicle's visits; ``key`` (trial seed and index) seeds sampled characterization gains."""
+    s = planner.scenario
+    visits = np.zeros(s.n_cells, dtype=np.int64)
+    flight = Flight()
+    while True:
+        stop = first_pass_end(result)
+        flight.positions += result.positions[:stop]
+        cells = np.array([r * s.cols + c for r, c in result.positions[:stop] if 0 <= c < s.cols], dtype=np.int64)
+        if cells.size:
+            order = visits[cells] + _occurrence(cells)
+            np.add.at(visits, cells, 1)
+            if measure_z:
+                evidence.add_search(s, cells, tables.z[cells, order])
+            if measure_y:
+                evidence.add_environment(s, cells, tables.y[cells, order])
+        if stop == len(result.positions):
+            return flight
+        state = planner.state_on_path(result, stop, evidence)
+        seed = int(np.random.SeedSequence([*key, len(flight.replans)]).generate_state(1)[0])
+        result = planner.plan(result.vehicle, method, state=state, evidence=evidence, seed=seed)
+        flight.replans.append(result)
+
+
+def _occurrence(cells: np.ndarray) -> np.ndarray:
+    """How many times each entry's value occurred before it in ``cells``."""
+    out = np.zeros(cells.size, dtype=np.int64)
+    seen: dict[int, int] = {}
+    for t, c in enumerate(cells.tolist()):
+        out[t] = seen.get(c, 0)
+        seen[c] = out[t] + 1
+    return out
+
+
+def _run_chunk(chunk: tuple[Evaluation, int, int, int]) -> tuple[int, np.ndarray]:
+    """One chunk of trials (a module-level function, so any backend can ship it)."""
+    evaluation, start, stop, seed = chunk
+    return evaluation.run_range(start, stop, seed)
