@@ -53,4 +53,7 @@ def pose_cell(msg: PoseStamped, scenario: Scenario) -> tuple[int, int]:
         raise ValueError(f"pose in frame {msg.header.frame_id!r}, not the grid's frame {scenario.frame_id!r}")
     if not (math.isfinite(p.x) and math.isfinite(p.y)):
         raise ValueError(f"pose ({p.x}, {p.y}) is not finite")
-    return scenario.cell_of(p.x, p.y)
+    try:
+        return scenario.cell_of(p.x, p.y)
+    except OverflowError:  # finite, but too far out for a cell index
+        raise ValueError(f"pose ({p.x}, {p.y}) is far off the grid") from None

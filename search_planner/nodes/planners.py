@@ -17,13 +17,15 @@ from collections.abc import Sequence
 from dataclasses import dataclass, replace
 
 import numpy as np
+from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PoseStamped
 from nav_msgs.msg import Path
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
 from std_msgs.msg import Float64, Float64MultiArray
 from std_srvs.srv import Trigger
 
-from msg_adapters.arrays import from_multiarray
+from msg_adapters.beliefs import environment_belief_from_multiarray
+from msg_adapters.diagnostics import counters_status
 from msg_adapters.evidence import evidence_from_multiarray
 from msg_adapters.paths import pose_cell, waypoints_to_path
 from search_planner.model.cell_evidence import CellEvidence
@@ -85,13 +87,17 @@ class PlannerNode(ValidatedNode):
         self.previous: Flight | None = None  # the one before: the vehicle may not have taken the last yet
         self.passes = 0  # passes the vehicle has completed
         self.pose_cell: tuple[int, int] | None = None
-        self.poses_off_path = 0
+        # malformed inputs ignored (docs/reliability.md "Planners"), reported on diagnostics
+        self.ignored = {"beliefs_ignored": 0, "evidence_ignored": 0, "poses_ignored": 0, "poses_off_path": 0}
+        self._report_due = True
         self.replans: list[Replan] = []
         self._lock = threading.Lock()  # belief, evidence, flights
         self._planning = threading.Lock()  # one plan at a time
         self._replan = threading.Event()
         self._closing = False
         self.pub_path = self.create_publisher(Path, f"{self.prefix}/path", LATCHED_QOS)
+        self.pub_diag = self.create_publisher(DiagnosticArray, "diagnostics", 10)
+        self.create_timer(1.0, self._report, callback_group=MutuallyExclusiveCallbackGroup())
         inputs = MutuallyExclusiveCallbackGroup()
         self.create_subscription(Float64MultiArray, "belief/environment", self._on_belief, LATCHED_QOS,
                                  callback_group=inputs)
@@ -123,31 +129,38 @@ class PlannerNode(ValidatedNode):
 
     # ------------------------------------------------------------------ callbacks
 
-    def _warn(self, what: str) -> None:
-        self.get_logger().warning(what, throttle_duration_sec=1.0)
+    def _warn(self, what: str, counter: str) -> None:
+        """A throttled warning and one more on ``counter`` (diagnostics); the last good path stays."""
+        self.ignored[counter] += 1
+        self._report_due = True
+        self.get_logger().warning(f"{what} ({self.ignored[counter]} {counter.replace('_', ' ')} so far)",
+                                  throttle_duration_sec=1.0)
+
+    def _report(self) -> None:
+        if self._report_due:
+            self._report_due = False
+            counts = dict(self.ignored)
+            self.pub_diag.publish(counters_status(self.get_name(), counts, stamp=self.get_clock().now().to_msg(),
+                                                  message=", ".join(f"{v} {k}" for k, v in counts.items()),
+                                                  warn=any(counts.values())))
 
     def _on_belief(self, msg: Float64MultiArray) -> None:
-        s = self.scenario
         try:
-            belief = from_multiarray(msg)
+            belief = environment_belief_from_multiarray(msg, self.scenario)
         except ValueError as exc:
-            self._warn(f"belief/environment ignored: {exc}")
-            return
-        if belief.shape != (s.rows, s.cols, s.n_env) or not np.all(np.isfinite(belief)):
-            self._warn(f"belief/environment ignored: shape {belief.shape}, expected {(s.rows, s.cols, s.n_env)}, "
-                       "finite")
+            self._warn(f"belief/environment ignored: {exc}", "beliefs_ignored")
             return
         with self._lock:
             if self.evidence is not None:
                 return  # belief/evidence holds this and more
-            self.belief = belief.reshape(s.n_cells, s.n_env)
+            self.belief = belief
         self._updated()
 
     def _on_evidence(self, msg: Float64MultiArray) -> None:
         try:
             evidence = evidence_from_multiarray(msg, self.scenario)
         except ValueError as exc:
-            self._warn(f"belief/evidence ignored: {exc}")
+            self._warn(f"belief/evidence ignored: {exc}", "evidence_ignored")
             return
         belief = evidence.environment_belief(self.scenario)
         with self._lock:
@@ -158,7 +171,7 @@ class PlannerNode(ValidatedNode):
         try:
             cell = pose_cell(msg, self.scenario)
         except ValueError as exc:
-            self._warn(f"{self.prefix}/pose ignored: {exc}")
+            self._warn(f"{self.prefix}/pose ignored: {exc}", "poses_ignored")
             return
         replan = False
         with self._lock:
@@ -169,9 +182,8 @@ class PlannerNode(ValidatedNode):
                 if completed is not None:  # the vehicle is still on the path before the last one
                     self.flight, self.previous, replan = self.previous, None, True
             if self.flight and completed is None:
-                self.poses_off_path += 1
-                self._warn(f"{self.prefix}/pose at cell {cell} is not on the rest of the last path "
-                           f"({self.poses_off_path} so far): kept the last known progress")
+                self._warn(f"{self.prefix}/pose at cell {cell} is not on the rest of the last path: kept the last "
+                           "known progress", "poses_off_path")
             elif completed:
                 self.passes += completed
                 replan = True

@@ -1,0 +1,111 @@
+"""Planners ignore malformed beliefs and poses (docs/reliability.md "Planners"): a throttled
+warning, a counter on diagnostics, no re-plan, and the last good path stays published."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import yaml
+
+from test.optional import need
+
+need("rclpy")
+
+from diagnostic_msgs.msg import DiagnosticArray  # noqa: E402
+from geometry_msgs.msg import Point, Pose, PoseStamped  # noqa: E402
+from nav_msgs.msg import Path  # noqa: E402
+from rclpy.parameter import Parameter  # noqa: E402
+from std_msgs.msg import Float64MultiArray, Header  # noqa: E402
+
+from msg_adapters.arrays import to_multiarray  # noqa: E402
+from msg_adapters.beliefs import environment_belief_from_multiarray  # noqa: E402
+from msg_adapters.paths import measured_cells, pose_cell  # noqa: E402
+from search_planner.model.belief import DetectionError, locate_detection  # noqa: E402
+from search_planner.model.scenario import load_scenario, parse_scenario, scenario_text  # noqa: E402
+from search_planner.nodes.common import POSE_QOS, wait_until  # noqa: E402
+from search_planner.nodes.planners import SearchPlanner  # noqa: E402
+from search_planner.planning.planner import Planner  # noqa: E402
+from test.ros_helpers import Probe, wait_for  # noqa: E402
+
+SMALL = load_scenario("small")
+
+
+def belief_msg(values: np.ndarray, labels=("rows", "cols", "environments")) -> Float64MultiArray:
+    return to_multiarray(values, labels)
+
+
+def pose(x: float, y: float, frame: str = "map") -> PoseStamped:
+    return PoseStamped(header=Header(frame_id=frame), pose=Pose(position=Point(x=x, y=y)))
+
+
+def good_belief(seed: int = 5) -> np.ndarray:
+    return np.random.default_rng(seed).dirichlet([1.0, 1.0], SMALL.n_cells).reshape(SMALL.rows, SMALL.cols, 2)
+
+
+def malformed_beliefs() -> list[Float64MultiArray]:
+    b = good_belief(6)
+    nan, negative, unnormalised = b.copy(), b.copy(), b.copy()
+    nan[1, 2, 0] = np.nan
+    negative[0, 0] = [-0.2, 1.2]
+    unnormalised[2, 3] = [0.5, 0.6]
+    bad_layout = belief_msg(b)
+    bad_layout.layout.dim[0].size = 4  # layout does not fit the data
+    return [belief_msg(b[:, :3]), belief_msg(nan), belief_msg(negative), belief_msg(unnormalised), bad_layout,
+            belief_msg(b.reshape(SMALL.rows, -1), ("rows", "flat"))]
+
+
+@pytest.mark.parametrize("index", range(6))
+def test_validation_names_what_is_wrong(index):
+    with pytest.raises(ValueError, match="shape|probabilities|sums to|layout"):
+        environment_belief_from_multiarray(malformed_beliefs()[index], SMALL)
+
+
+def test_a_pose_too_far_for_a_cell_index_is_refused():
+    fine = parse_scenario({**yaml.safe_load(scenario_text("small")),
+                           "grid": {"rows": 3, "cols": 4, "resolution": 0.1}})
+    with pytest.raises(ValueError, match="far off the grid"):
+        pose_cell(pose(1.7e308, 0.0), fine)  # 1.7e308 / 0.1 overflows to inf
+    with pytest.raises(DetectionError, match="outside the grid"):
+        locate_detection(fine, "map", 1.7e308, 0.0, 1.0)
+
+
+def test_malformed_beliefs_and_poses_are_ignored_and_counted(ros):
+    planner = ros.add(SearchPlanner(context=ros.context, parameter_overrides=[
+        Parameter("scenario", value="small"), Parameter("replan_on_update", value=True)]))
+    probe = ros.add(Probe(ros.context))
+    paths = probe.listen(Path, "search/path")
+    diagnostics = probe.listen(DiagnosticArray, "diagnostics", latched=False)
+    good = good_belief()
+    probe.publish(Float64MultiArray, "belief/environment", belief_msg(good), latched=True)
+    wait_for(lambda: paths, what="the path planned on the good belief")
+    expected = Planner(SMALL).plan("search", "proposed", env_belief=good.reshape(SMALL.n_cells, 2))
+    assert measured_cells(paths[-1], SMALL) == expected.measured
+    first = paths[-1]
+
+    for n, msg in enumerate(malformed_beliefs(), start=1):  # latched, depth 1: one at a time
+        probe.publish(Float64MultiArray, "belief/environment", msg, latched=True)
+        wait_for(lambda n=n: planner.ignored["beliefs_ignored"] == n, what=f"malformed belief {n} ignored")
+    poses = probe.create_publisher(PoseStamped, "search/pose", POSE_QOS)
+    wait_for(lambda: poses.get_subscription_count() > 0, what="the planner's pose subscription")
+    off_path = [c for c in np.ndindex(SMALL.rows, SMALL.cols) if c not in expected.measured]
+    for p in [pose(np.nan, 1.0), pose(1.0, np.inf), pose(2.5, 2.5, frame="odom"),  # ignored
+              pose(1e308, 1.0), pose(-1.7e308, 1e308), pose(-500.0, 3.0),            # off the grid
+              *[pose(*SMALL.cell_centre(*c)) for c in off_path]]:                    # in the grid, off the path
+        poses.publish(p)
+
+    def report():
+        return {kv.key: int(kv.value) for kv in diagnostics[-1].status[0].values} if diagnostics else {}
+
+    want = {"beliefs_ignored": 6, "evidence_ignored": 0, "poses_ignored": 3, "poses_off_path": 3 + len(off_path)}
+    wait_until(lambda: report() == want, 15)
+    assert report() == want
+    assert diagnostics[-1].status[0].name == planner.get_name()
+    # nothing re-planned, and a late joiner still gets the last good path
+    assert len(paths) == 1
+    late = ros.add(Probe(ros.context, "late"))
+    late_paths = late.listen(Path, "search/path")
+    wait_for(lambda: late_paths, what="the latched path")
+    assert [(p.pose.position.x, p.pose.position.y) for p in late_paths[-1].poses] == \
+        [(p.pose.position.x, p.pose.position.y) for p in first.poses]
+    # the planner still plans on the last good belief
+    assert planner.plan_and_publish().measured == expected.measured
