@@ -86,9 +86,13 @@ def read_state(path: str | Path, fingerprint: str) -> dict[str, np.ndarray]:
         return StateFileError(f"state file {path}: {reason}")
 
     try:
+        with open(path, "rb") as f:
+            magic = f.read(4)
+        if magic != b"PK\x03\x04":
+            raise fail("unreadable or truncated (" + ("empty file" if not magic else "not a numpy .npz archive") + ")")
         with np.load(path, allow_pickle=False) as data:
             contents = {name: data[name] for name in data.files}
-    except FileNotFoundError:
+    except (FileNotFoundError, StateFileError):
         raise
     except (OSError, ValueError, EOFError, KeyError, zipfile.BadZipFile) as exc:
         raise fail(f"unreadable or truncated ({type(exc).__name__}: {exc})") from exc

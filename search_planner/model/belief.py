@@ -111,15 +111,6 @@ class BeliefState:
             raise DetectionError(f"unknown detection kind {kind!r}")
         return v
 
-    def apply_located(self, kind: str, frame_id: str, x: float, y: float, z: float) -> None:
-        """Locate and apply a detection; a drop is counted and raises :class:`DetectionError`."""
-        try:
-            cell, value = locate_detection(self.scenario, frame_id, x, y, z)
-        except DetectionError:
-            self.counters.dropped += 1
-            raise
-        self.apply(kind, cell, value)
-
     def receive(self, kind: str, stamp_ns: int, frame_id: str, x: float, y: float, z: float) -> str:
         """Apply a detection exactly once (docs/reliability.md "Exactly once"): ``"new"`` if it was
         applied, ``"duplicate"`` or ``"stale"`` if its identity (kind, stamp, frame, position,
