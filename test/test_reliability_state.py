@@ -3,8 +3,8 @@
 from __future__ import annotations
 
 import copy
-import heapq
 import os
+import time
 import zipfile
 
 import numpy as np
@@ -297,4 +297,37 @@ def test_reset_forgets_identities():
     assert len(state.window) == 0 and state.counters.applied == 0
     x, y = SMALL.cell_centre(1, 2)
     assert state.receive("search", 1_000, "map", x, y, 1) == NEW
-    heapq.heapify([])  # heapq imported for the reference's sake
+
+
+def test_background_writer_coalesces_and_ends_with_the_last_snapshot(tmp_path, monkeypatch):
+    real, calls = belief_file.write_state, []
+
+    def slow_write(path, fingerprint, arrays):
+        calls.append(int(arrays["n"]))
+        time.sleep(0.02)
+        real(path, fingerprint, arrays)
+
+    monkeypatch.setattr(belief_file, "write_state", slow_write)
+    writer = belief_file.BackgroundWriter(tmp_path / "s.npz", "f", lambda exc: None)
+    for n in range(50):
+        writer.submit({"n": np.array(n)})
+    writer.close()
+    assert int(read_state(tmp_path / "s.npz", "f")["n"]) == 49  # the newest snapshot is on disk
+    assert calls[-1] == 49 and len(calls) < 50 and calls == sorted(calls)  # coalesced, in order
+
+
+def test_background_writer_reports_a_failed_write_and_goes_on(tmp_path, monkeypatch):
+    real, errors = belief_file.write_state, []
+
+    def failing_first(path, fingerprint, arrays):
+        if int(arrays["n"]) == 0:
+            raise OSError("disk full")
+        real(path, fingerprint, arrays)
+
+    monkeypatch.setattr(belief_file, "write_state", failing_first)
+    writer = belief_file.BackgroundWriter(tmp_path / "s.npz", "f", errors.append)
+    writer.submit({"n": np.array(0)})
+    assert writer.flush() and [str(e) for e in errors] == ["disk full"] and not (tmp_path / "s.npz").exists()
+    writer.submit({"n": np.array(1)})
+    writer.close()
+    assert int(read_state(tmp_path / "s.npz", "f")["n"]) == 1
