@@ -29,6 +29,7 @@ os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
 os.environ.setdefault("FASTDDS_DEFAULT_PROFILES_FILE", str(ROOT / "config" / "fastdds_fast_discovery.xml"))
 
 import rclpy  # noqa: E402
+from builtin_interfaces.msg import Time  # noqa: E402
 from diagnostic_msgs.msg import DiagnosticArray  # noqa: E402
 from geometry_msgs.msg import PointStamped, PoseStamped  # noqa: E402
 from nav_msgs.msg import Path as PathMsg  # noqa: E402
@@ -94,8 +95,9 @@ def throughput(bench: Bench, scenario, rate: float | None, count: int) -> tuple[
     start_applied = bench.applied
     rng = np.random.default_rng(0)
     cells = rng.integers(0, scenario.n_cells, count)
-    msgs = [detection_msg(scenario, int(c) // scenario.cols, int(c) % scenario.cols, int(rng.integers(0, 3)))
-            for c in cells]
+    t0 = time.time_ns()  # a distinct stamp per detection: belief_server applies each identity once
+    msgs = [detection_msg(scenario, int(c) // scenario.cols, int(c) % scenario.cols, int(rng.integers(0, 3)),
+                          Time(sec=(t0 + i) // 10**9, nanosec=(t0 + i) % 10**9)) for i, c in enumerate(cells)]
     start = time.perf_counter()
     for i, msg in enumerate(msgs):
         if rate:
