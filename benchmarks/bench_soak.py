@@ -36,7 +36,7 @@ from rclpy.node import Node  # noqa: E402
 
 from msg_adapters.detections import detection_msg  # noqa: E402
 from search_planner.model.scenario import load_scenario  # noqa: E402
-from search_planner.nodes.common import DETECTION_QOS, wait_until  # noqa: E402
+from search_planner.nodes.common import DETECTION_QOS, RCLError, wait_until  # noqa: E402
 
 from .timing import table  # noqa: E402
 
@@ -96,7 +96,7 @@ def main(argv: list[str] | None = None) -> None:
                               stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     rng = np.random.default_rng(0)
     samples: list[tuple[float, float, int]] = []  # (seconds, RSS MB, backlog = sent - counted)
-    sent = 0
+    sent = refused = 0
     try:
         # readiness: the server counts an (invalid) message on each topic
         for pub in feeder.pubs.values():
@@ -119,8 +119,15 @@ def main(argv: list[str] | None = None) -> None:
                 cell = int(rng.integers(0, scenario.n_cells))
                 value = int(rng.integers(0, scenario.n_env)) if kind == "environment" else int(rng.integers(0, 4))
                 ns = stamp_ns + j
-                feeder.pubs[kind].publish(detection_msg(scenario, *divmod(cell, scenario.cols), value,
-                                                        Time(sec=ns // 10**9, nanosec=ns % 10**9)))
+                msg = detection_msg(scenario, *divmod(cell, scenario.cols), value,
+                                    Time(sec=ns // 10**9, nanosec=ns % 10**9))
+                while True:  # a full writer history (the server is behind): wait and send again
+                    try:
+                        feeder.pubs[kind].publish(msg)
+                        break
+                    except RCLError:
+                        refused += 1
+                        time.sleep(0.005)
             sent += BATCH
             batch_index += 1
             if now >= next_sample:
@@ -150,7 +157,8 @@ def main(argv: list[str] | None = None) -> None:
     peak_rss = max(s[1] for s in samples)
     growth = peak_rss - base_rss
     rows = [
-        ["detections sent", f"{sent:,} in {elapsed:.0f} s", f"{sent / elapsed:,.0f}/s offered",
+        ["detections sent", f"{sent:,} in {elapsed:.0f} s", f"{sent / elapsed:,.0f}/s offered, {refused:,} "
+         "publish calls refused (writer full) and retried",
          f"{RATE:,}/s", f"{sent / elapsed / RATE:.2f}x", "-"],
         ["applied / lost / duplicates", f"{applied:,} / {lost:,} / {c.get('duplicates', 0):,}",
          f"max backlog {max(s[2] for s in samples):,}", "0 lost", "-", "yes" if lost == 0 else "NO"],
