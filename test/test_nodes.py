@@ -287,7 +287,7 @@ def test_planner_replans_from_the_vehicle_pose_on_the_whole_belief(ros):
     assert measured_cells(paths[-1], SMALL) == expected.measured
     # a pose off the rest of the path is counted and changes nothing
     probe.publish(PoseStamped, "search/pose", pose_msg(SMALL, 2, 3, 0.0))
-    wait_for(lambda: node.poses_off_path == 1, what="the off-path pose")
+    wait_for(lambda: node.ignored["poses_off_path"] == 1, what="the off-path pose")
     assert node.flight.tracker.reached == 0
     # at the end of the path with the budget spent, the new path is the vehicle's pose alone
     for r, c in second:
@@ -308,7 +308,7 @@ def test_planner_ignores_and_counts_malformed_evidence_and_poses(ros):
     pose = pose_msg(SMALL, 0, 0, 0.0)
     pose.header.frame_id = "odom"
     probe.publish(PoseStamped, "search/pose", pose)
-    wait_for(lambda: node.ignored["belief/evidence"] == 1 and node.ignored["pose"] == 1, what="both counted")
+    wait_for(lambda: node.ignored["evidence_ignored"] == 1 and node.ignored["poses_ignored"] == 1, what="both counted")
     assert node.evidence is None and node.pose_cell is None
     assert probe.call(Trigger, "search/plan").success  # still plans, from the mission start on the prior
     wait_for(lambda: paths, what="the path")
