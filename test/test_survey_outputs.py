@@ -167,3 +167,37 @@ def test_replay_geotiff_needs_a_crs(tmp_path):
     run = cli("replay", str(bag), "--geotiff", str(tmp_path / "t"))
     assert run.returncode == 2 and "--geotiff" in run.stderr and "grid.crs" in run.stderr
     assert "Traceback" not in run.stderr
+
+
+def test_plan_geojson_in_flight_starts_at_the_state(utm_scenario, tmp_path):
+    """With --state the path starts at the state's position, visits are the new ones, and the
+    accuracies are the evidence-conditioned A_i(k | Z, Y) whose logs (with A_i(0 | Z, Y) of the
+    unmeasured cells) sum to the objective."""
+    from search_planner.io.mission_state import load_mission_state
+    from search_planner.model.sensor_model import SensorModel
+
+    state = tmp_path / "state.yaml"
+    state.write_text(yaml.safe_dump({
+        "used": 23, "position": {"row": 4, "col": 6, "heading": "east"},
+        "detections": [{"row": 4, "col": 5, "sensor": "search", "value": 0},
+                       {"row": 4, "col": 6, "sensor": "search", "value": 1},
+                       {"row": 4, "col": 6, "sensor": "environment", "value": 2}]}))
+    out = tmp_path / "rest.geojson"
+    run = cli("plan", str(utm_scenario), "--state", str(state), "--geojson", str(out), "--json")
+    assert run.returncode == 0, run.stderr
+    plan = json.loads(run.stdout)
+    path, *cells = json.loads(out.read_text())["features"]
+    assert path["properties"]["cells"] == [[4, 6], *plan["positions"]]
+    to_utm = Transformer.from_crs("EPSG:4326", "EPSG:32619", always_xy=True)
+    east, north = to_utm.transform(*path["geometry"]["coordinates"][0])
+    assert abs(east - (ORIGIN[0] + 65.0)) < 0.01 and abs(north - (ORIGIN[1] + 45.0)) < 0.01
+    assert sum(c["properties"]["visits"] for c in cells) == len(plan["measured"])
+
+    s = load_scenario(utm_scenario)
+    model = SensorModel.for_scenario(s)
+    evidence = load_mission_state(state).resolve(s, "search").evidence
+    a0 = model.anticipated_accuracy_given(model.evidence_groups(evidence, s.env_prior), s.env_prior)[:, 0]
+    measured = {c["properties"]["row"] * s.cols + c["properties"]["col"] for c in cells}
+    log_total = sum(np.log(c["properties"]["anticipated_accuracy"]) for c in cells)
+    log_total += sum(np.log(a0[i]) for i in range(s.n_cells) if i not in measured)
+    assert log_total == pytest.approx(plan["objective"], abs=1e-9)
