@@ -251,3 +251,15 @@ def test_exactly_one_form_of_the_prior(tmp_path):
     doc.pop("regions")
     with pytest.raises(ScenarioError, match="regions: required key is missing"):
         load_scenario(write_scenario(tmp_path, doc))
+
+
+def test_grid_origin_must_agree_with_the_raster(tmp_path):
+    write_tif(tmp_path / "p.tif", np.ones((3, 1, 1)) / 3)  # one 10 m pixel, north-west corner (WEST, NORTH)
+    doc = paper_without_regions()
+    doc["missions"] = {v: {"budget": 2} for v in ("search", "characterization", "combined")}
+    doc["environment_prior"] = {"geotiff": "p.tif"}
+    doc["grid"]["origin"] = [WEST, NORTH - 10.0]  # its south-west corner
+    assert load_scenario(write_scenario(tmp_path, doc)).crs_origin == (WEST, NORTH - 10.0)
+    doc["grid"]["origin"] = [WEST, NORTH]  # the north-west corner is not the origin
+    with pytest.raises(ScenarioError, match=r"grid.origin = \[500000.0, 4700100.0\]: disagrees"):
+        load_scenario(write_scenario(tmp_path, doc))

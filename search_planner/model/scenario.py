@@ -271,7 +271,7 @@ def _grid(grid: Grid, raster: PriorRaster | None) -> _GridGeometry:
         for key, value in found.items():
             if value is None:
                 continue
-            if given[key] is not None and not np.allclose(given[key], value, rtol=1e-9, atol=1e-6):
+            if given[key] is not None and not np.allclose(given[key], value, rtol=0.0, atol=1e-6):
                 _fail(f"grid.{key}", grid.origin if key == "origin" else given[key],
                       f"disagrees with {source}, which has {key} {value}")
             given[key] = value

@@ -1,3 +1,4 @@
+# yaml-language-server: $schema=./scenario.schema.json
 # The paper scenario (same sensors, regions, losses) on a survey-sized 200x200 grid: every cell of
 # the reconstructed 10x10 layout becomes a 20x20 block of 25 m cells; search and combined
 # budget 4000, characterization 600 (docs/scenarios.md). Used by the scaling benchmarks.
