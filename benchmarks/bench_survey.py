@@ -64,7 +64,8 @@ def _row(label, ours, old, target_s, target_ratio, rss_limit=None, compare=True)
         "yes" if abs(ours["objective"] - old["objective"]) <= 1e-9 * max(1.0, abs(old["objective"])) else "NO")
     met = ours["seconds"] <= target_s and (target_ratio is None or ratio >= target_ratio)
     met = met and (rss_limit is None or ours["peak_rss_mib"] <= rss_limit)
-    target = f"<= {target_s:g} s" + (f", >= {target_ratio:g}x" if target_ratio else "") + (
+    target = ", ".join(part for part in (f"<= {target_s:g} s" if target_s != float("inf") else "",
+                                         f">= {target_ratio:g}x" if target_ratio else "") if part) + (
         f", <= {rss_limit} MiB" if rss_limit else "")
     cpu_ratio = old["cpu"] / ours["cpu"] if old else None
     return [label, f"{ours['seconds']:.3f} s ({ours['cpu']:.3f})", f"{old['seconds']:.3f} s ({old['cpu']:.3f})",
