@@ -70,6 +70,7 @@ def main() -> None:
                           "yes" if old_json == new_json else "NO",
                           "-" if cluster is None else f"{cluster[0]:.1f} s"
                           + ("" if cluster[1] == new_json else " (DIFFERENT)")])
+        print(f"  measured {mode}: {COMMIT} {old:.1f} s, now {two:.1f} s ({ratio:.2f}x)", flush=True)
 
         evaluation = Evaluation(scenario, mode)
         sample = TRIALS if mode == "combined" else 2_000
