@@ -45,7 +45,9 @@ def _stop(procs: list[subprocess.Popen]) -> None:
 @contextlib.contextmanager
 def local_cluster(workers: int = 2, threads: int = 1, env: dict[str, str] | None = None) -> Iterator[LocalCluster]:
     """Start a scheduler and ``workers`` single-process workers (no nanny: a killed worker stays
-    dead); yield once all have joined; stop every process at the end."""
+    dead); yield once all have joined; stop every process at the end. If the calling process is
+    itself killed (SIGKILL) the cluster outlives it: stop the scheduler by hand, and its workers
+    exit on their own 60 s later."""
     env = {**os.environ, **(env or {})}
     quiet: dict[str, Any] = {"stdout": subprocess.DEVNULL, "stderr": subprocess.DEVNULL, "env": env}
     procs: list[subprocess.Popen] = []
