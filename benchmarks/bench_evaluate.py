@@ -41,6 +41,12 @@ def _cli(mode: str, *extra: str, baseline: bool = False) -> tuple[float, dict]:
     return seconds, result
 
 
+def _same_as_baseline(old: dict, new: dict) -> bool:
+    """Every number the baseline reports is equal (the JSON has gained fields since: intervals...)."""
+    return old["trials"] == new["trials"] and all(
+        new["methods"][m].get(k) == v for m, row in old["methods"].items() for k, v in row.items())
+
+
 def _cluster_seconds(mode: str) -> tuple[float, dict] | None:
     try:
         from search_planner.local_cluster import local_cluster
@@ -67,7 +73,7 @@ def main() -> None:
         met = ratio >= target if target else None
         side_rows.append([mode, f"{old:.1f} s", f"{two:.1f} s", f"{ratio:.2f}x",
                           f">= {target:g}x" if target else "-", {True: "yes", False: "NO", None: "-"}[met],
-                          "yes" if old_json == new_json else "NO",
+                          "yes" if _same_as_baseline(old_json, new_json) else "NO",
                           "-" if cluster is None else f"{cluster[0]:.1f} s"
                           + ("" if cluster[1] == new_json else " (DIFFERENT)")])
         print(f"  measured {mode}: {COMMIT} {old:.1f} s, now {two:.1f} s ({ratio:.2f}x)", flush=True)
