@@ -1,4 +1,5 @@
-"""(max, +) kernels of the lane optimiser, compiled with numba (cached on disk after the first run).
+"""The lane optimiser's row step and its (max, +) kernels, compiled with numba (cached on disk
+after the first compilation, docs/scaling.md "Why numba").
 
 The partial pass that ends a plan adds ``gain(p)`` for ``p`` cells at a cost of ``p`` moves, so the
 optimiser needs ``out[c] = max_p src[c - p] + gain(p)`` over a budget axis: a (max, +) convolution
@@ -13,7 +14,7 @@ from numba import njit
 FAST = {"nnan"}  # no NaN ever reaches the kernels (capped values are -inf, never -inf - -inf)
 
 
-@njit(cache=True, nogil=True, fastmath=FAST, inline="always")
+@njit(cache=True, nogil=True, fastmath=FAST)
 def _add_max(dst: np.ndarray, src: np.ndarray, value: float) -> None:
     """``dst = max(dst, src + value)`` elementwise (equal lengths); a loop LLVM vectorises."""
     for c in range(dst.shape[0]):
