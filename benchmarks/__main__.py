@@ -10,7 +10,7 @@ LONG = {"soak"}  # run only when named: `python -m benchmarks soak [--minutes 10
 
 SUITES = {"inspect": bench_inspect.main, "planners": bench_planners.main,
           "evaluate": bench_evaluate.main, "replan": bench_replan.main,
-          "survey": bench_survey.main, "scaling": bench_survey.scaling,
+          "scaling": bench_survey.scaling,
           "nodes": lambda: __import__("benchmarks.bench_nodes").bench_nodes.main(),
           "soak": lambda args=(): __import__("benchmarks.bench_soak").bench_soak.main(list(args))}
 

@@ -19,6 +19,7 @@ from search_planner.planning.exhaustive import enumerate_plans
 from search_planner.planning.lane_optimizer import optimise_lanes
 from search_planner.planning.planner import Planner
 
+from . import bench_survey
 from .milp_baseline import solve_milp
 from .timing import best_of, table
 
@@ -77,3 +78,4 @@ def main() -> None:
         char_rows.append([f"paper characterization/proposed, {'exact Pbar' if exact else 'Nbar = 20'}",
                           f"{seconds:.2f} s", f"<= {target:g} s", "yes" if seconds <= target else "NO"])
     print(table("benchmark: characterization planning (issue 3)", ["case", "ours", "target", "met"], char_rows))
+    bench_survey.main()  # issue 10: survey scale, side by side with 4bc3659

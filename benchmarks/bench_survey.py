@@ -3,7 +3,8 @@
 Every case runs in a fresh subprocess per tree (benchmarks/baseline.py): the setup (untimed) loads
 the scenario and makes one warm-up plan on ``paper`` (so numba's cached kernel is loaded, as in a
 running node); the timed snippet is one plan. Peak RSS is the subprocess's. ``python -m benchmarks
-survey``; ``scaling`` prints the time/memory table of docs/scaling.md.
+planners`` prints these tables after the issue-3 ones; ``python -m benchmarks scaling`` prints the
+time/memory table of docs/scaling.md.
 """
 
 from __future__ import annotations
