@@ -313,3 +313,26 @@ def test_planner_ignores_and_counts_malformed_evidence_and_poses(ros):
     assert probe.call(Trigger, "search/plan").success  # still plans, from the mission start on the prior
     wait_for(lambda: paths, what="the path")
     assert measured_cells(paths[-1], SMALL) == Planner(SMALL).plan("search", "proposed").measured
+
+
+def test_replan_on_update_replans_when_a_pass_is_completed(ros):
+    node = ros.add(SearchPlanner(context=ros.context,
+                                 parameter_overrides=SCENARIO + [Parameter("replan_on_update", value=True)]))
+    probe = ros.add(Probe(ros.context))
+    paths = probe.listen(Path, "search/path")
+    assert probe.call(Trigger, "search/plan").success
+    wait_for(lambda: paths, what="the open-loop path")
+    for r, c in [(0, -1), (0, 0), (0, 1), (0, 2), (0, 3)]:  # along row 0: no pass completed yet
+        probe.publish(PoseStamped, "search/pose", pose_msg(SMALL, r, c, 0.0))
+    wait_for(lambda: node.flight.tracker.reached == 4, what="the poses")
+    assert len(paths) == 1 and node.passes == 0
+    probe.publish(PoseStamped, "search/pose", pose_msg(SMALL, 0, 4, 0.0))  # steps out east: pass 1 done
+    wait_for(lambda: len(paths) == 2, what="the path re-planned after the pass")
+    # expected by hand: 5 moves used, on the east outside cell of row 0 after a pass over row 0
+    visits = np.zeros((3, 4), int)
+    visits[0] = 1
+    state = LaneState(used=5, row=0, col=None, side=EAST, last_pass_row=0, visits=visits)
+    expected = Planner(SMALL).plan("search", "proposed", state=state)
+    assert SMALL.cell_of(paths[-1].poses[0].pose.position.x, paths[-1].poses[0].pose.position.y) == (0, 4)
+    assert len(paths[-1].poses) == 1 + expected.cost and measured_cells(paths[-1], SMALL) == expected.measured
+    assert node.passes == 1 and node.replans[-1].budget_left == 14 - 5
