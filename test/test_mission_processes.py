@@ -39,8 +39,12 @@ NODES = ("belief_server", "characterization_planner", "search_planner", "simulat
 
 
 def applied(probe: Probe) -> int:
-    msgs = probe.received["diagnostics"]
-    return int({kv.key: kv.value for kv in msgs[-1].status[0].values}["applied"]) if msgs else -1
+    """belief_server's latest ``applied`` count (the planners publish on ``diagnostics`` too)."""
+    for msg in reversed(probe.received["diagnostics"]):
+        values = {kv.key: kv.value for kv in msg.status[0].values}
+        if msg.status[0].name == "belief_server" and "applied" in values:
+            return int(values["applied"])
+    return -1
 
 
 def test_four_processes_fly_a_mission(ros):
@@ -55,6 +59,11 @@ def test_four_processes_fly_a_mission(ros):
         search_paths = probe.listen(PathMsg, "search/path")
         heard = {k: probe.listen(PointStamped, f"detections/{k}", latched=False) for k in ("environment", "search")}
         wait_for(lambda: beliefs, timeout=20, what="the prior from belief_server")
+        # detections sent before the server matches them are lost: wait for the whole graph (the probe
+        # subscribes the detections itself, so the server makes it two)
+        wait_for(lambda: all(probe.count_publishers(t) and probe.count_subscribers(t) > 1
+                             for t in ("detections/environment", "detections/search"))
+                 and probe.count_subscribers("belief/evidence") == 2, timeout=30, what="every process in the graph")
         time.sleep(1.0)  # let every process discover every other
         assert probe.call(Trigger, "characterization/plan", timeout=20).success
         wait_for(lambda: paths, what="the characterization path")
@@ -118,7 +127,9 @@ def test_mission_replanned_in_flight_by_separate_processes(ros):
     processes = [start(BIN / "belief_server", "scenario:=small"),
                  start(BIN / "simulated_sensor", "scenario:=small", "speed:=3.0", "seed:=4")]
     try:
-        wait_for(lambda: beliefs and timeline.count_publishers("search/pose"), timeout=20, what="server and sensor")
+        wait_for(lambda: beliefs and timeline.count_publishers("search/pose") and timeline.count_publishers(
+            "detections/search") and timeline.count_subscribers("detections/search") > 1, timeout=30,
+                 what="server and sensor")
         time.sleep(1.0)  # the sensor matches the timeline's subscriptions too
         processes.append(start(BIN / "search_planner", "scenario:=small", "replan_on_update:=true"))
 
