@@ -36,7 +36,8 @@ from rclpy.node import Node  # noqa: E402
 
 from msg_adapters.detections import detection_msg  # noqa: E402
 from search_planner.model.scenario import load_scenario  # noqa: E402
-from search_planner.nodes.common import DETECTION_QOS, RCLError, wait_until  # noqa: E402
+from search_planner.nodes.belief_server import INBOX_QOS as SENDER_QOS  # noqa: E402
+from search_planner.nodes.common import RCLError, wait_until  # noqa: E402
 
 from .timing import table  # noqa: E402
 
@@ -53,7 +54,9 @@ class Feeder(Node):
     def __init__(self) -> None:
         super().__init__("soak_feeder")
         self.counters: dict[str, int] = {}
-        self.pubs = {k: self.create_publisher(PointStamped, f"detections/{k}", DETECTION_QOS)
+        # a writer history as deep as the server's inbox: a sample the transport dropped while the
+        # server was starved of CPU can still be repaired (docs/reliability.md "Senders")
+        self.pubs = {k: self.create_publisher(PointStamped, f"detections/{k}", SENDER_QOS)
                      for k in ("search", "environment")}
         self.create_subscription(DiagnosticArray, "diagnostics", self._on_diag, 10)
 
