@@ -40,6 +40,7 @@ NODES = ("belief_server", "characterization_planner", "search_planner", "simulat
 
 def applied(probe: Probe) -> int:
     msgs = probe.received["diagnostics"]
+    msgs = [m for m in msgs if m.status[0].name == "belief_server"]  # planners report there too
     return int({kv.key: kv.value for kv in msgs[-1].status[0].values}["applied"]) if msgs else -1
 
 
