@@ -120,3 +120,49 @@ def test_every_vehicle_and_method_is_the_exhaustive_optimum(data):
                 scenario.rows, scenario.cols, lanes.max_visits + 1)
             assert result.optimal
             assert result.objective == pytest.approx(best_plan(lanes, values)[1], abs=1e-9), (vehicle, method)
+
+
+@settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(lane_problems(min_rows=2))
+def test_checkpointed_backtracking_finds_the_same_optimum(problem):
+    """With no room for the per-row history the optimiser recomputes blocks from checkpoints."""
+    import search_planner.planning.lane_optimizer as lane_optimizer
+
+    model, values = problem
+    saved = lane_optimizer.HISTORY_LIMIT_BYTES
+    lane_optimizer.HISTORY_LIMIT_BYTES = 0
+    try:
+        solution = optimise_lanes(model, values)
+    finally:
+        lane_optimizer.HISTORY_LIMIT_BYTES = saved
+    assert solution.value == pytest.approx(best_plan(model, values)[1], abs=1e-9)
+    model.validate(solution.plan)
+
+
+def test_partial_convolution_against_a_direct_loop():
+    from search_planner.planning.maxplus import _convolve
+
+    rng = np.random.default_rng(0)
+    for size, p_max in ((17, 6), (5, 9), (40, 40)):
+        row = rng.normal(size=size)
+        row[: size // 3] = -np.inf
+        gain = np.concatenate([[0.0], rng.normal(size=p_max)])
+        out = np.empty(size)
+        _convolve(row, gain, p_max, out)
+        for c in range(size):
+            best = max((row[c - p] + gain[p] for p in range(1, p_max + 1) if c - p >= 0), default=-np.inf)
+            assert out[c] == best
+
+
+def test_near_ties_of_1e9_are_told_apart():
+    """Two plans 1e-9 apart (found by hypothesis; 4bc3659 returned the worse one or failed to
+    back-track): the optimiser must return the better one exactly."""
+    model = LanesModel(2, 4, 1, 0, 14, 3)
+    first = np.zeros((2, 4, 4))
+    first[0, 0, 1], first[0, 0, 2], first[0, 3, 1], first[1, 3, 2] = 1e-9, 1.0, 1.0, 2.0
+    second = np.zeros((2, 4, 4))
+    second[0, 0, 1], second[0, 0, 2], second[1, 1, 2], second[1, 3, 1] = 1e-9, 1.0, 1.0, 1.0
+    for values in (first, second):
+        best = best_plan(model, values)[1]
+        assert best == 2.0 + 1e-9
+        assert optimise_lanes(model, values).value == best

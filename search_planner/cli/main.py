@@ -12,12 +12,14 @@ from search_planner.cli import (
     inspect_command,
     plan_command,
     robustness_command,
+    schema_command,
     sweep_command,
 )
 from search_planner.cli.common import UsageError
 from search_planner.model.scenario import ScenarioError
 
-COMMANDS = (inspect_command, plan_command, evaluate_command, sweep_command, robustness_command, bag_commands)
+COMMANDS = (inspect_command, plan_command, evaluate_command, sweep_command, robustness_command, bag_commands,
+            schema_command)
 
 
 def build_parser() -> argparse.ArgumentParser:

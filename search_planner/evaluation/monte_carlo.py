@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable
-from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -19,13 +18,16 @@ import numpy as np
 
 from search_planner.evaluation.intervals import mean_ci, paired_difference_ci, reduction_ci
 from search_planner.evaluation.simulation import MeasurementTables, Truth, draw_truth
+from search_planner.evaluation.visit_beliefs import VisitBeliefs
 from search_planner.model.accuracy import estimated_accuracy_combined
 from search_planner.model.cell_evidence import CellEvidence
 from search_planner.model.posterior import mixture_object_posterior
 from search_planner.model.scenario import Scenario
+from search_planner.parallel import map_chunks
 from search_planner.planning.planner import Planner, PlanResult
 
 MODES = {"separate": ("proposed", "entropy", "none"), "combined": ("proposed", "entropy", "lawnmower", "no-env")}
+REPLAN = ("never", "pass")
 BASELINE = {"separate": "none", "combined": "no-env"}
 ACCURACY_FLOOR = 1e-12
 CHUNK = 200
@@ -51,6 +53,7 @@ class EvaluationResult:
     performance: dict[str, np.ndarray]
     seconds: float
     records: dict[str, TrialRecord] = field(default_factory=dict)
+    replan: str = "never"
 
     def summary(self) -> dict[str, dict[str, Any]]:
         """Per method: means, medians, error reduction and their 95 % intervals (docs/trade-studies.md)."""
@@ -100,17 +103,24 @@ class EvaluationResult:
 
     def to_json(self) -> dict[str, Any]:
         return {"methods": self.summary(), "comparisons": self.comparisons(), "trials": self.trials,
-                "seconds": self.seconds}
+                "seconds": self.seconds, "replan": self.replan}
 
 
 class Evaluation:
-    """The paths of every method of one mode, planned once, and the trials that fly them."""
+    """The paths of every method of one mode, planned once, and the trials that fly them.
 
-    def __init__(self, scenario: Scenario, mode: str, planner: Planner | None = None) -> None:
+    ``replan="pass"``: every optimising vehicle re-plans from its state after each completed pass,
+    on all evidence so far (docs/replanning.md §Monte Carlo); the planned paths are the first plans.
+    """
+
+    def __init__(self, scenario: Scenario, mode: str, planner: Planner | None = None, replan: str = "never") -> None:
         if mode not in MODES:
             raise ValueError(f"mode {mode!r}: choose from {', '.join(MODES)}")
+        if replan not in REPLAN:
+            raise ValueError(f"replan {replan!r}: choose from {', '.join(REPLAN)}")
         self.scenario = scenario
         self.mode = mode
+        self.replan = replan
         self.planner = planner or Planner(scenario)
         self.paths: dict[str, PlanResult] = {}
         if mode == "combined":
@@ -132,40 +142,73 @@ class Evaluation:
         truth = draw_truth(rng, self.scenario)
         return truth, MeasurementTables.draw(rng, self.scenario, truth, self.visits_per_cell)
 
-    def fly(self, tables: MeasurementTables, truth: Truth, method: str
-             ) -> tuple[np.ndarray, np.ndarray, np.ndarray, CellEvidence]:
-        """Fly ``method``: (search visit counts, anticipated accuracy, actual accuracy, evidence)."""
+    def fly(self, tables: MeasurementTables, truth: Truth, method: str, index: int = 0, seed: int = 0,
+            beliefs: VisitBeliefs | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray, CellEvidence]:
+        """Fly ``method``: (search visit counts, anticipated accuracy, actual accuracy, evidence).
+
+        ``index`` and ``seed`` (the trial's) seed the sampled characterization gain of re-plans;
+        ``beliefs`` (the trial's :class:`VisitBeliefs`, computed here if not given) serve open loop."""
+        s = self.scenario
+        if self.replan == "pass":
+            counts, evidence = self._closed_loop(tables, method, [seed, index])
+            post, p_z = evidence.object_posteriors(s)
+            env = evidence.environment_belief(s)
+        else:
+            beliefs = beliefs or VisitBeliefs.of(s, tables)
+            counts, env_counts = self._open_loop(method, beliefs)
+            evidence = beliefs.evidence(counts, env_counts)
+            post, p_z = beliefs.search(counts)
+            env = beliefs.environment_belief(env_counts)
+        if self.mode == "combined" and method != "no-env":
+            anticipated = estimated_accuracy_combined(post, env, s.over, s.under)
+        else:
+            env = s.env_prior if method == "no-env" else env
+            anticipated = mixture_object_posterior(post, p_z, env, s.object_prior).max(axis=-1)
+        actual = post[np.arange(s.n_cells), truth.environment].max(axis=-1)
+        return counts, anticipated, actual, evidence
+
+    def _open_loop(self, method: str, beliefs: VisitBeliefs) -> tuple[np.ndarray, np.ndarray]:
+        """(search, environment) visit counts of the paths planned before the mission (the
+        separate search path once the y's are in)."""
+        none = np.zeros(self.scenario.n_cells, dtype=np.int64)
+        if self.mode == "combined":
+            counts = self.counts[method]
+            return counts, none if method == "no-env" else counts
+        if method == "none":
+            return self.counts["none"], none
+        env_counts = self.counts[method]
+        replanned = self.planner.plan("search", "proposed", env_belief=beliefs.environment_belief(env_counts))
+        return replanned.visit_counts().ravel(), env_counts
+
+    def _closed_loop(self, tables: MeasurementTables, method: str, key: list[int]
+                     ) -> tuple[np.ndarray, CellEvidence]:
+        """Every optimising vehicle re-plans after each completed pass; the lawnmower flies open loop."""
         s = self.scenario
         evidence = CellEvidence.empty(s)
         if self.mode == "combined":
-            counts = self.counts[method]
-            evidence.add_search(s, *tables.visits(counts, tables.z))
-            post, p_z = evidence.object_posteriors(s)
-            if method == "no-env":
-                anticipated = mixture_object_posterior(post, p_z, s.env_prior, s.object_prior).max(axis=-1)
-            else:
-                evidence.add_environment(s, *tables.visits(counts, tables.y))
-                anticipated = estimated_accuracy_combined(post, evidence.environment_belief(s), s.over, s.under)
+            if method == "lawnmower":
+                counts = self.counts[method]
+                return counts, VisitBeliefs.of(s, tables).evidence(counts, counts)
+            fly_replanning(self.planner, self.paths[method], method, evidence, tables,
+                           measure_y=method != "no-env", key=key)
         else:
             if method == "none":
-                counts = self.counts["none"]
+                search = self.paths["none"]
             else:
-                evidence.add_environment(s, *tables.visits(self.counts[method], tables.y))
-                replanned = self.planner.plan("search", "proposed", env_belief=evidence.environment_belief(s))
-                counts = replanned.visit_counts().ravel()
-            evidence.add_search(s, *tables.visits(counts, tables.z))
-            post, p_z = evidence.object_posteriors(s)
-            anticipated = mixture_object_posterior(post, p_z, evidence.environment_belief(s), s.object_prior).max(-1)
-        actual = post[np.arange(s.n_cells), truth.environment].max(axis=-1)
-        return counts, anticipated, actual, evidence
+                fly_replanning(self.planner, self.paths[method], method, evidence, tables, measure_z=False,
+                               key=key)
+                search = self.planner.plan("search", "proposed", evidence=evidence)
+            fly_replanning(self.planner, search, "proposed", evidence, tables, measure_y=False, key=key)
+        return evidence.search_visits.copy(), evidence
 
     def trial(self, index: int, seed: int, keep: bool = False) -> tuple[dict[str, tuple[float, float]],
                                                                          dict[str, TrialRecord]]:
         """``{method: (err, perf)}`` of trial ``index`` (and its beliefs when ``keep``)."""
         truth, tables = self.draws(index, seed)
+        beliefs = VisitBeliefs.of(self.scenario, tables) if self.replan == "never" else None
         out, records = {}, {}
         for method in MODES[self.mode]:
-            counts, anticipated, actual, evidence = self.fly(tables, truth, method)
+            counts, anticipated, actual, evidence = self.fly(tables, truth, method, index, seed, beliefs)
             searched = counts > 0
             log_a = np.log(np.maximum(actual[searched], ACCURACY_FLOOR))
             log_hat = np.log(np.maximum(anticipated[searched], ACCURACY_FLOOR))
@@ -189,32 +232,88 @@ class Evaluation:
     # ------------------------------------------------------------------ many trials
 
     def run(self, trials: int, seed: int, jobs: int = 1,
-            progress: Callable[[int, int], None] | None = None) -> EvaluationResult:
-        """``trials`` trials on ``jobs`` processes; identical results for any ``jobs``."""
+            progress: Callable[[int, int], None] | None = None, scheduler: str | None = None) -> EvaluationResult:
+        """``trials`` trials on ``jobs`` local processes or the Dask cluster at ``scheduler``
+        (docs/cluster.md); identical results for any backend and worker count."""
         start_time = time.perf_counter()
         methods = MODES[self.mode]
         table = np.empty((len(methods), trials, 2))
-        ranges = [(a, min(a + CHUNK, trials)) for a in range(0, trials, CHUNK)]
-        done = 0
-        if jobs <= 1 or len(ranges) <= 1:
-            for a, b in ranges:
-                table[:, a:b] = self.run_range(a, b, seed)[1]
-                done += b - a
-                if progress:
-                    progress(done, trials)
-        else:
-            with ProcessPoolExecutor(max_workers=jobs) as pool:
-                futures = {pool.submit(self.run_range, a, b, seed): b - a for a, b in ranges}
-                for future in as_completed(futures):
-                    a, block = future.result()
-                    table[:, a : a + block.shape[1]] = block
-                    done += futures[future]
-                    if progress:
-                        progress(done, trials)
+        chunks = [(self, a, min(a + CHUNK, trials), seed) for a in range(0, trials, CHUNK)]
+        report = None if progress is None else lambda done, total: progress(min(done * CHUNK, trials), trials)
+        for a, block in map_chunks(_run_chunk, chunks, jobs=jobs, scheduler=scheduler, progress=report):
+            table[:, a : a + block.shape[1]] = block
         _, records = self.trial(0, seed, keep=True) if trials else ({}, {})
         return EvaluationResult(
             mode=self.mode, trials=trials, seed=seed,
             error={m: table[i, :, 0] for i, m in enumerate(methods)},
             performance={m: table[i, :, 1] for i, m in enumerate(methods)},
-            seconds=time.perf_counter() - start_time, records=records,
+            seconds=time.perf_counter() - start_time, records=records, replan=self.replan,
         )
+
+
+def first_pass_end(result: PlanResult, positions: list[tuple[int, int]] | None = None) -> int:
+    """Moves up to the end of the first completed pass of ``result``'s path (its ``positions``):
+    the move that steps out of the grid onto a far outside cell; the whole path if it completes no
+    pass before it ends."""
+    lanes = result.lanes
+    inside = lanes.in_grid
+    positions = result.positions if positions is None else positions
+    for t, (_, c) in enumerate(positions):
+        now = 0 <= c < lanes.cols
+        if inside and not now:
+            return t + 1
+        inside = now
+    return len(positions)
+
+
+@dataclass
+class Flight:
+    """A vehicle's flown path (every position after the start) and its re-plans."""
+
+    positions: list[tuple[int, int]] = field(default_factory=list)
+    replans: list[PlanResult] = field(default_factory=list)
+
+
+def fly_replanning(planner: Planner, result: PlanResult, method: str, evidence: CellEvidence,
+                   tables: MeasurementTables, key: list[int], measure_z: bool = True,
+                   measure_y: bool = True) -> Flight:
+    """Fly ``result`` pass by pass, re-planning the rest with ``method`` after each completed pass
+    on all of ``evidence`` (updated in place). The ``v``-th visit of a cell reads ``tables[i, v]``
+    of this vehicle's visits; ``key`` (trial seed and index) seeds sampled characterization gains."""
+    s = planner.scenario
+    visits = np.zeros(s.n_cells, dtype=np.int64)
+    flight = Flight()
+    while True:
+        positions = result.positions
+        stop = first_pass_end(result, positions)
+        flight.positions += positions[:stop]
+        cells = np.array([r * s.cols + c for r, c in positions[:stop] if 0 <= c < s.cols], dtype=np.int64)
+        if cells.size:
+            order = visits[cells] + _occurrence(cells)
+            np.add.at(visits, cells, 1)
+            if measure_z:
+                evidence.add_search(s, cells, tables.z[cells, order])
+            if measure_y:
+                evidence.add_environment(s, cells, tables.y[cells, order])
+        if stop == len(positions):
+            return flight
+        state = planner.state_on_path(result, stop, evidence)
+        seed = int(np.random.SeedSequence([*key, len(flight.replans)]).generate_state(1)[0])
+        result = planner.plan(result.vehicle, method, state=state, evidence=evidence, seed=seed)
+        flight.replans.append(result)
+
+
+def _occurrence(cells: np.ndarray) -> np.ndarray:
+    """How many times each entry's value occurred before it in ``cells``."""
+    out = np.zeros(cells.size, dtype=np.int64)
+    seen: dict[int, int] = {}
+    for t, c in enumerate(cells.tolist()):
+        out[t] = seen.get(c, 0)
+        seen[c] = out[t] + 1
+    return out
+
+
+def _run_chunk(chunk: tuple[Evaluation, int, int, int]) -> tuple[int, np.ndarray]:
+    """One chunk of trials (a module-level function, so any backend can ship it)."""
+    evaluation, start, stop, seed = chunk
+    return evaluation.run_range(start, stop, seed)

@@ -1,14 +1,18 @@
 """belief_server: per-cell beliefs from detections (docs/ros.md).
 
 Subscribes ``detections/search`` and ``detections/environment``; publishes ``belief/environment``,
-``belief/objects`` (Float64MultiArray), ``belief/environment/<name>`` and
+``belief/objects`` and ``belief/evidence`` (the per-cell sufficient statistics the planners
+re-plan on; Float64MultiArray), ``belief/environment/<name>`` and
 ``belief/object_certainty`` (OccupancyGrid) and ``diagnostics`` after each batch of detections;
 serves ``belief/reset`` (std_srvs/Trigger) and ``belief/get_object_certainty`` (nav_msgs/GetMap).
+Each detection is applied at most once, also across restarts, and the state file is never
+overwritten unless it was read (docs/reliability.md).
 """
 
 from __future__ import annotations
 
 import threading
+import time
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -17,15 +21,24 @@ from geometry_msgs.msg import PointStamped
 from nav_msgs.msg import OccupancyGrid
 from nav_msgs.srv import GetMap
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
+from rclpy.qos import QoSProfile
 from std_msgs.msg import Float64MultiArray
 from std_srvs.srv import Trigger
 
 from msg_adapters.arrays import to_multiarray
 from msg_adapters.diagnostics import counters_status
+from msg_adapters.evidence import evidence_to_multiarray
 from msg_adapters.grids import probability_grid
+from search_planner.io.belief_file import BackgroundWriter, StateFileError, StateLock, back_up
 from search_planner.model.belief import ENVIRONMENT, SEARCH, BeliefState, DetectionError
+from search_planner.model.detection_window import DEFAULT_CAPACITY, DUPLICATE, NEW
 
 from .common import DETECTION_QOS, LATCHED_QOS, ValidatedNode, at_least, run, topic_token
+
+# Detections as senders publish them, with a deep queue on this side: a burst (a resend after a fault,
+# `search-planner play`) waits here instead of overwriting detections not yet taken (docs/reliability.md).
+INBOX_QOS = QoSProfile(depth=20_000, history=DETECTION_QOS.history, reliability=DETECTION_QOS.reliability,
+                       durability=DETECTION_QOS.durability)
 
 
 class BeliefServer(ValidatedNode):
@@ -36,47 +49,100 @@ class BeliefServer(ValidatedNode):
                                        "batch) and restored from at start; empty: not persisted", read_only=True)
         period = self.declare("publish_period", 0.02, "seconds between publications of a batch of detections",
                               at_least(0.001), read_only=True, low=0.001, high=10.0)
-        self.state = BeliefState(self.scenario)
+        reset = self.declare("reset_state", False, "start from the prior even if state_file holds a belief; the "
+                             "old file is kept as <state_file>.<UTC time>.bak", read_only=True)
+        window = self.declare("dedup_window", DEFAULT_CAPACITY, "identities of applied detections remembered per "
+                              "topic (the latest by stamp) to recognise resent ones (docs/reliability.md)",
+                              at_least(1), read_only=True, low=1, high=10_000_000)
+        self.state = BeliefState(self.scenario, window=window)
         self.lock = threading.Lock()
         self._dirty = True
-        if self.state_file and Path(self.state_file).exists():
-            try:
-                self.state.load(self.state_file)
-                self.get_logger().info(f"restored {self.state.counters.applied} applied detections from "
-                                       f"{self.state_file}")
-            except (ValueError, OSError, KeyError) as exc:
-                self.get_logger().error(f"state file not used: {exc}")
+        self._last_warning = -1.0
+        self._unsaved = False
+        self._state_lock: StateLock | None = None
+        self._writer: BackgroundWriter | None = None
+        if self.state_file:
+            self._open_state(Path(self.state_file), reset)
         s = self.scenario
         self.pub_env = self.create_publisher(Float64MultiArray, "belief/environment", LATCHED_QOS)
         self.pub_obj = self.create_publisher(Float64MultiArray, "belief/objects", LATCHED_QOS)
+        self.pub_evidence = self.create_publisher(Float64MultiArray, "belief/evidence", LATCHED_QOS)
         self.pub_env_grids = [self.create_publisher(OccupancyGrid, f"belief/environment/{topic_token(n)}",
                                                     LATCHED_QOS) for n in s.env_names]
         self.pub_certainty = self.create_publisher(OccupancyGrid, "belief/object_certainty", LATCHED_QOS)
         self.pub_diag = self.create_publisher(DiagnosticArray, "diagnostics", 10)
         self.create_subscription(PointStamped, "detections/search", lambda m: self._on_detection(SEARCH, m),
-                                 DETECTION_QOS)
+                                 INBOX_QOS)
         self.create_subscription(PointStamped, "detections/environment",
-                                 lambda m: self._on_detection(ENVIRONMENT, m), DETECTION_QOS)
+                                 lambda m: self._on_detection(ENVIRONMENT, m), INBOX_QOS)
         services = MutuallyExclusiveCallbackGroup()
         self.create_service(Trigger, "belief/reset", self._on_reset, callback_group=services)
         self.create_service(GetMap, "belief/get_object_certainty", self._on_get_map, callback_group=services)
         self.create_timer(period, self._publish_if_changed, callback_group=MutuallyExclusiveCallbackGroup())
         self._publish()  # the prior (or the restored belief), at once
 
+    def _open_state(self, path: Path, reset: bool) -> None:
+        """Lock the state file, then restore it, or back it up on ``reset_state``; a file that cannot
+        be used stops the node (StateFileError) and stays untouched."""
+        self._state_lock = StateLock(path)
+        for leftover in path.parent.glob(f".{path.name}.*.tmp"):  # a write cut short by a crash; ours (locked)
+            leftover.unlink(missing_ok=True)
+        try:
+            if reset:
+                backup = back_up(path)
+                if backup:
+                    self.get_logger().warning(f"reset_state: {path} kept as {backup}; starting from the prior")
+            elif path.exists():
+                self.state.load(path)
+                c = self.state.counters
+                self.get_logger().info(f"restored {c.applied} applied detections ({len(self.state.window)} "
+                                       f"identities) from {path}")
+            self.state.save(path)
+        except (StateFileError, OSError) as exc:
+            self._state_lock.release()
+            raise StateFileError(f"{exc}; the file is left untouched: fix or move it, or start over with "
+                                 "-p reset_state:=true (the old file is kept as a backup)") from None
+        self._writer = BackgroundWriter(path, self.state.fingerprint, self._on_save_error)
+
+    def _on_save_error(self, exc: Exception) -> None:
+        self.get_logger().error(f"could not save the belief to {self.state_file}: {exc}",
+                                throttle_duration_sec=5.0)
+
+    def destroy_node(self) -> None:
+        if self._writer:  # the final state reaches the disk before the lock is released
+            self._writer.flush()
+            with self.lock:
+                snapshot = self.state.to_arrays()
+            self._writer.submit(snapshot)
+            self._writer.close()
+        if self._state_lock:
+            self._state_lock.release()
+        super().destroy_node()
+
     # ------------------------------------------------------------------ callbacks
 
     def _on_detection(self, kind: str, msg: PointStamped) -> None:
+        stamp = msg.header.stamp
         with self.lock:
             try:
                 p = msg.point
-                self.state.apply_located(kind, msg.header.frame_id, p.x, p.y, p.z)  # counts a drop itself
+                verdict = self.state.receive(kind, stamp.sec * 1_000_000_000 + stamp.nanosec, msg.header.frame_id,
+                                             p.x, p.y, p.z)  # counts a drop or a duplicate itself
             except DetectionError as exc:
-                self._warn(kind, exc)
+                self._warn(f"dropped a {kind} detection: {exc}")
+            else:
+                if verdict != NEW:
+                    self._warn(f"ignored a {kind} detection: " + ("already applied" if verdict == DUPLICATE else
+                                                                  "older than the identity window, presumed applied"))
             self._dirty = True
 
-    def _warn(self, kind: str, exc: DetectionError) -> None:
-        self.get_logger().warning(f"dropped a {kind} detection: {exc} ({self.state.counters.dropped} dropped so "
-                                  "far)", throttle_duration_sec=1.0)
+    def _warn(self, what: str) -> None:
+        """At most one warning a second (checked here: rclpy's own throttling costs more than a detection)."""
+        now = time.monotonic()
+        if now - self._last_warning >= 1.0:
+            self._last_warning = now
+            c = self.state.counters
+            self.get_logger().warning(f"{what} ({c.dropped} dropped, {c.duplicates} duplicates so far)")
 
     def _on_reset(self, _request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
         with self.lock:
@@ -97,26 +163,35 @@ class BeliefServer(ValidatedNode):
     def _publish_if_changed(self) -> None:
         if self._dirty:
             self._publish()
+        self._save_if_idle()
+
+    def _save_if_idle(self) -> None:
+        """Snapshot the state for the writer unless a write is under way (then the next snapshot,
+        one period later, holds everything since): a save follows every batch, or covers it."""
+        if self._writer and self._unsaved and self._writer.idle:
+            with self.lock:
+                self._unsaved = False
+                snapshot = self.state.to_arrays()
+            self._writer.submit(snapshot)
 
     def _publish(self) -> None:
         s = self.scenario
         with self.lock:
             self._dirty = False
             env, objects = self.state.beliefs()
-            counters = {"applied": self.state.counters.applied, "dropped": self.state.counters.dropped}
-            if self.state_file:
-                try:
-                    self.state.save(self.state_file)
-                except OSError as exc:
-                    self.get_logger().error(f"could not save the belief to {self.state_file}: {exc}")
+            evidence = evidence_to_multiarray(s, self.state.evidence)
+            counters = self.state.counters.as_dict()
+            self._unsaved = True
         stamp = self.get_clock().now().to_msg()
         self.pub_env.publish(to_multiarray(env.reshape(s.rows, s.cols, s.n_env), ("rows", "cols", "environments")))
         self.pub_obj.publish(to_multiarray(objects.reshape(s.rows, s.cols, -1), ("rows", "cols", "objects")))
+        self.pub_evidence.publish(evidence)
         for j, pub in enumerate(self.pub_env_grids):
             pub.publish(probability_grid(s, env[:, j], stamp))
         self.pub_certainty.publish(probability_grid(s, objects.max(axis=-1), stamp))
         self.pub_diag.publish(counters_status(self.get_name(), counters, stamp=stamp,
-                                              message=f"{counters['applied']} applied, {counters['dropped']} dropped",
+                                              message=f"{counters['applied']} applied, {counters['dropped']} dropped, "
+                                                      f"{counters['duplicates']} duplicates",
                                               warn=counters["dropped"] > 0))
 
 
