@@ -78,3 +78,24 @@ def test_overall_verdict_of_a_bullet():
     assert claims._overall([n]) == claims.NOT
     assert claims._overall([r, c]) == claims.CONDITIONAL
     assert claims._overall([r, n]) == "partly reproduced"
+
+
+def test_combined_paper_numbers_are_judged_against_the_intervals():
+    """Errors built so that the reductions are the paper's (85/56/60 %) for two methods and far off
+    for the third: the first two are reproduced, the third is not."""
+    from search_planner.evaluation.monte_carlo import Evaluation
+    from search_planner.model.scenario import load_scenario
+
+    rng = np.random.default_rng(7)
+    base = rng.exponential(1.0, N)
+    noise = lambda: rng.normal(0, 0.001, N)  # noqa: E731
+    errors = {"no-env": base, "proposed": 0.15 * base + noise(), "entropy": 0.44 * base + noise(),
+              "lawnmower": 0.9 * base + noise()}
+    perfs = {m: rng.normal(40, 1, N) for m in errors}
+    result = _result("combined", errors, perfs)
+    robust = {"combined": {"proposed_beats_entropy_and_lawnmower": 1.0, "ci": [0.9, 1.0],
+                           "significant": {"share": 1.0, "count": 10, "ci": [0.9, 1.0]}}}
+    bullets = claims.combined_claims(Evaluation(load_scenario("paper"), "combined"), result, result, 0.99, {}, robust)
+    _, (order, *numbers, perf) = bullets[0]
+    assert [v.status for v in numbers] == [claims.REPRODUCED, claims.REPRODUCED, claims.NOT]
+    assert order.status == claims.REPRODUCED

@@ -100,15 +100,7 @@ def combined_claims(evaluation: Evaluation, result: EvaluationResult, sharp: Eva
                     f"{', '.join(order_where) or 'none'}; over random layouts on "
                     f"{share['proposed_beats_entropy_and_lawnmower']:.1%} [{share['ci'][0]:.1%}, {share['ci'][1]:.1%}] "
                     f"of them by point estimate, significantly on {share['significant']['share']:.1%}.")
-    numbers = []
-    for method, paper in PAPER_REDUCTION["combined"].items():
-        ci = s[method]["error_reduction_ci"]
-        where = _where(sweeps, "combined", lambda r, m=method, p=paper:
-                       r["methods"][m]["error_reduction_ci"][0] <= p <= r["methods"][m]["error_reduction_ci"][1])
-        numbers.append(Verdict(_conditional(ci[0] <= paper <= ci[1], where),
-                               f"{method}: paper {paper:.0%}, here {_ci(s[method]['error_reduction'], ci, True)}; "
-                               "the paper's figure is inside the interval at "
-                               f"{', '.join(where) or 'no sensitivity point'}."))
+    numbers = _paper_numbers("combined", s, sweeps)
     worse = [m for m in MODES["combined"]
              if m != "proposed" and excludes_zero(result.perf_difference("proposed", m)[1]) < 0]
     perf = Verdict(REPRODUCED if not worse else NOT,
@@ -169,15 +161,7 @@ def separate_claims(results: dict[str, EvaluationResult], sweeps: dict, robust: 
                     f"less than entropy on {share['proposed_beats_entropy']:.1%} [{share['ci'][0]:.1%}, "
                     f"{share['ci'][1]:.1%}] of them, significantly on {share['significant']['share']:.1%}, "
                     f"significantly more on {share['significantly_worse']['share']:.1%}.")
-    numbers = []
-    for method, paper in PAPER_REDUCTION["separate"].items():
-        ci = s[method]["error_reduction_ci"]
-        at = _where(sweeps, "separate", lambda r, m=method, p=paper:
-                    r["methods"][m]["error_reduction_ci"][0] <= p <= r["methods"][m]["error_reduction_ci"][1])
-        numbers.append(Verdict(_conditional(ci[0] <= paper <= ci[1], at),
-                               f"{method}: paper {paper:.0%}, here {_ci(s[method]['error_reduction'], ci, True)}; "
-                               "the paper's figure is inside the interval at "
-                               f"{', '.join(at) or 'no sensitivity point'}."))
+    numbers = _paper_numbers("separate", s, sweeps)
     ent = s["entropy"]
     similar = Verdict(REPRODUCED if ent["error_reduction_ci"][1] <= SIMILAR else NOT,
                       f"Entropy's error is close to no characterization's (read as: it removes at most "
@@ -229,3 +213,18 @@ def claims_section(evaluations: dict[str, Evaluation], results: dict[str, Evalua
     baseline = ", ".join(f"{m} for {mode}" for mode, m in BASELINE.items())
     lines += [f"Error reductions are against the no-information baselines ({baseline}).", ""]
     return lines
+
+
+def _paper_numbers(mode: str, s: dict[str, Any], sweeps: dict[str, dict[str, dict]]) -> list[Verdict]:
+    """One verdict per method: is the paper's error reduction inside our interval (and at which
+    sensitivity points)?"""
+    numbers = []
+    for method, paper in PAPER_REDUCTION[mode].items():
+        ci = s[method]["error_reduction_ci"]
+        where = _where(sweeps, mode, lambda r, m=method, p=paper:
+                       r["methods"][m]["error_reduction_ci"][0] <= p <= r["methods"][m]["error_reduction_ci"][1])
+        numbers.append(Verdict(_conditional(ci[0] <= paper <= ci[1], where),
+                               f"{method}: paper {paper:.0%}, here {_ci(s[method]['error_reduction'], ci, True)}; "
+                               "the paper's figure is inside the interval at "
+                               f"{', '.join(where) or 'no sensitivity point'}."))
+    return numbers
