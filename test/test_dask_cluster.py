@@ -57,6 +57,18 @@ def test_evaluate_on_the_cluster_prints_the_jobs_1_json(cluster, mode):
     assert _evaluate_json(*argv, "--scheduler", address) == _evaluate_json(*argv, "--jobs", "1")
 
 
+def test_plan_samples_pbar_on_the_cluster_as_with_jobs_1(cluster, capsys):
+    from search_planner.cli.main import main
+
+    argv = ["plan", "small", "--vehicle", "characterization", "--json"]
+    assert main(argv) == 0
+    local = json.loads(capsys.readouterr().out)
+    assert main([*argv, "--scheduler", cluster.address]) == 0
+    remote = json.loads(capsys.readouterr().out)
+    local.pop("seconds"), remote.pop("seconds")
+    assert remote == local and local["measured"]
+
+
 def test_a_worker_killed_mid_study_loses_and_duplicates_no_trial(monkeypatch):
     monkeypatch.setattr(monte_carlo, "CHUNK", 40)  # 30 chunks: the kill lands mid-study
     evaluation = Evaluation(load_scenario("small"), "separate")

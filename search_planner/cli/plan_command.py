@@ -11,6 +11,7 @@ from search_planner.model.scenario import load_scenario
 
 def run(args: argparse.Namespace) -> None:
     from search_planner.cli.plan_report import format_plan
+    from search_planner.parallel import ClusterError
     from search_planner.planning.base import PlanError
     from search_planner.planning.planner import MethodError, Planner
 
@@ -26,8 +27,10 @@ def run(args: argparse.Namespace) -> None:
             raise UsageError(f"--state {args.state}: {exc}") from None
         state, evidence = resolved.state, resolved.evidence
     try:
-        result = Planner(scenario, jobs=args.jobs).plan(args.vehicle, args.method, exact=args.exact, state=state,
-                                                        evidence=evidence)
+        planner = Planner(scenario, jobs=args.jobs, scheduler=args.scheduler)
+        result = planner.plan(args.vehicle, args.method, exact=args.exact, state=state, evidence=evidence)
+    except ClusterError as exc:
+        raise UsageError(str(exc)) from None
     except (MethodError, PlanError) as exc:
         where = f" --state {args.state}" if args.state else ""
         raise UsageError(f"--vehicle {args.vehicle} --method {args.method}{where}: {exc}") from None
@@ -48,6 +51,9 @@ def register(sub: argparse._SubParsersAction) -> None:
                       help="characterization gain with exact Pbar (enumeration) instead of sampling")
     plan.add_argument("--jobs", type=int, default=1,
                       help="processes for the characterization gain's sampled Pbar (results do not depend on it)")
+    plan.add_argument("--scheduler", metavar="ADDRESS",
+                      help="sample Pbar on the Dask cluster at ADDRESS, e.g. tcp://10.0.0.5:8786 (docs/cluster.md; "
+                           "results as with --jobs 1)")
     plan.add_argument("--state", metavar="STATE.yaml",
                       help="re-plan a mission in flight: the rest of the mission from this state file "
                            "(position, moves used, detections so far; docs/state-file.md)")

@@ -72,7 +72,8 @@ def measured_probability_exact(lanes: LanesModel, search_values: np.ndarray, p_y
 
 def measured_probability_sampled(lanes: LanesModel, search_values: np.ndarray, p_y: np.ndarray,
                                  post: np.ndarray, v_table: np.ndarray, trials: int,
-                                 rng: np.random.Generator, jobs: int = 1) -> np.ndarray:
+                                 rng: np.random.Generator, jobs: int = 1,
+                                 scheduler: str | None = None) -> np.ndarray:
     """The paper's estimate ``(k + k_y) / (Nbar + Nbar_y)`` of ``Pbar_i(y)`` ``[K, m]``.
 
     For each cell ``i`` and value ``y``, ``trials`` (``Nbar``) draws of the other cells' ``y``
@@ -81,7 +82,8 @@ def measured_probability_sampled(lanes: LanesModel, search_values: np.ndarray, p
 
     Row ``r`` reads the uniforms a single pass over the rows would give it (``rng`` advanced by
     the draws of rows ``0..r-1``), so rows run on ``jobs`` processes in any order with the same
-    result; ``rng`` is left advanced past every draw.
+    result, on local processes or the Dask cluster at ``scheduler`` (docs/cluster.md); ``rng`` is left
+    advanced past every draw.
     """
     cols, m = lanes.cols, p_y.shape[1]
     per_row = cols * m * trials * cols
@@ -92,7 +94,7 @@ def measured_probability_sampled(lanes: LanesModel, search_values: np.ndarray, p
         return np.concatenate(rows)
     chunks = [(lanes, search_values, p_y, post, v_table, row, trials, _advanced(bits, row * per_row))
               for row in range(lanes.rows)]
-    rows = map_chunks(_sampled_row, chunks, jobs=jobs)
+    rows = map_chunks(_sampled_row, chunks, jobs=jobs, scheduler=scheduler)
     bits.advance(lanes.rows * per_row)
     return np.concatenate(rows)
 

@@ -77,10 +77,12 @@ class PlanResult:
 class Planner:
     """Plans for one scenario; the sensor tables are computed once and reused."""
 
-    def __init__(self, scenario: Scenario, model: SensorModel | None = None, jobs: int = 1) -> None:
+    def __init__(self, scenario: Scenario, model: SensorModel | None = None, jobs: int = 1,
+                 scheduler: str | None = None) -> None:
         self.scenario = scenario
         self.model = model or SensorModel.for_scenario(scenario)
         self.jobs = jobs  # processes for sampled Pbar (results do not depend on it)
+        self.scheduler = scheduler  # or the Dask cluster at this address (docs/cluster.md)
 
     def lanes(self, vehicle: str) -> LanesModel:
         return LanesModel.for_mission(self.scenario, self.scenario.mission(vehicle))
@@ -100,7 +102,8 @@ class Planner:
         else:
             rng = np.random.default_rng(s.seed if seed is None else seed)
             pbar = measured_probability_sampled(search, values, p_y, post, self.model.v_table,
-                                                s.characterization_trials, rng, jobs=self.jobs)
+                                                s.characterization_trials, rng, jobs=self.jobs,
+                                                scheduler=self.scheduler)
         return characterization_gain(p_y, self.model.uncertainty_reduction(env_belief), pbar, s.unsearched_weight)
 
     def cell_values(self, vehicle: str, method: str, env_belief: np.ndarray, exact: bool = False,
