@@ -32,13 +32,16 @@ ROOT = Path(__file__).resolve().parents[1]
 BENCH_DIR = ROOT / ".bench"
 
 _RUNNER = r"""
-import json, resource, sys, time
+import json, sys, time
 result = {}
 exec(compile(sys.argv[1], "<setup>", "exec"))
 _start = time.perf_counter()
 exec(compile(sys.argv[2], "<snippet>", "exec"))
 result["seconds"] = time.perf_counter() - _start
-result["peak_rss_mib"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+# VmHWM: this process image's own peak. ru_maxrss would also count the parent's resident set
+# inherited through fork + exec (the benchmark process itself, hundreds of MiB).
+result["peak_rss_mib"] = next(int(line.split()[1]) for line in open("/proc/self/status")
+                              if line.startswith("VmHWM:")) / 1024
 import search_planner
 result["package"] = search_planner.__file__
 sys.stdout.write("\n@@RESULT@@" + json.dumps(result))
