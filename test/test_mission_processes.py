@@ -222,6 +222,8 @@ def test_bringup_flies_a_closed_loop_mission(tmp_path):
         assert replans, f"no {vehicle} re-plan in the log"
         for index, (passes, used, _row, col, left) in enumerate(replans, start=1):
             assert passes == index and left == budget - used  # one re-plan per completed pass
-            assert col in (-1, scenario.cols)  # after a pass the vehicle is on an outside cell
+            # on the lanes: the outside cell that ends the pass, or, when the vehicle flew on while the
+            # re-plan was computed, a cell of the next pass (re-plans start from the latest pose reached)
+            assert -1 <= col <= scenario.cols
         assert [u for _, u, *_ in replans] == sorted({u for _, u, *_ in replans})  # later and later
     assert "mission summary" in log and "re-plans in flight" in log and figure.is_file()
