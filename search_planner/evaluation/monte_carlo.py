@@ -24,6 +24,7 @@ from search_planner.model.cell_evidence import CellEvidence
 from search_planner.model.posterior import mixture_object_posterior
 from search_planner.model.scenario import Scenario
 from search_planner.parallel import map_chunks
+from search_planner.planning.path_tracking import completes_pass
 from search_planner.planning.planner import Planner, PlanResult
 
 MODES = {"separate": ("proposed", "entropy", "none"), "combined": ("proposed", "entropy", "lawnmower", "no-env")}
@@ -256,14 +257,10 @@ def first_pass_end(result: PlanResult, positions: list[tuple[int, int]] | None =
     the move that steps out of the grid onto a far outside cell; the whole path if it completes no
     pass before it ends."""
     lanes = result.lanes
-    inside = lanes.in_grid
     positions = result.positions if positions is None else positions
-    for t, (_, c) in enumerate(positions):
-        now = 0 <= c < lanes.cols
-        if inside and not now:
-            return t + 1
-        inside = now
-    return len(positions)
+    cells = [(0, 0) if lanes.in_grid else (0, -1), *positions]  # only the start's column matters
+    return next((t for t in range(1, len(cells)) if completes_pass(cells[t - 1], cells[t], lanes.cols)),
+                len(positions))
 
 
 @dataclass

@@ -12,6 +12,12 @@ from collections.abc import Sequence
 Cell = tuple[int, int]
 
 
+def completes_pass(before: Cell, after: Cell, cols: int) -> bool:
+    """Whether the move ``before -> after`` completes a pass: it steps from an in-grid cell onto an
+    outside lane cell (docs/planning.md §Motion)."""
+    return 0 <= before[1] < cols and not 0 <= after[1] < cols
+
+
 class PathTracker:
     """Progress of one vehicle along ``cells`` (the start first) of a grid ``cols`` wide."""
 
@@ -21,9 +27,6 @@ class PathTracker:
         self.cells = [tuple(c) for c in cells]
         self.cols = cols
         self.reached = 0  # index of the latest waypoint reached = moves flown on this path
-
-    def inside(self, index: int) -> bool:
-        return 0 <= self.cells[index][1] < self.cols
 
     def locate(self, cell: Cell) -> int | None:
         """The first waypoint at or after the current one at ``cell``, or None (not on the rest of the path)."""
@@ -39,7 +42,8 @@ class PathTracker:
         index = self.locate(cell)
         if index is None:
             return None
-        completed = sum(1 for i in range(self.reached + 1, index + 1) if self.inside(i - 1) and not self.inside(i))
+        completed = sum(1 for i in range(self.reached + 1, index + 1)
+                        if completes_pass(self.cells[i - 1], self.cells[i], self.cols))
         self.reached = index
         return completed
 
