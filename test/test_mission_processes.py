@@ -145,13 +145,16 @@ def test_mission_replanned_in_flight_by_separate_processes(ros):
         # re-published mid-mission, each new path starting at the vehicle's last pose before it
         with timeline._lock:
             events = list(timeline.events)
-        last_pose, mid_mission = None, 0
+        # (DDS orders messages per publisher only: the planner may hear a pose, plan from it and publish
+        # before the same pose reaches this timeline, so a path may also start at the next pose heard)
+        seen, mid_mission = [], 0
         for index, (topic, msg) in enumerate(events):
             if topic == "search/pose":
-                last_pose = pose_cell(msg, scenario)
-            elif topic == "search/path" and last_pose is not None:
-                assert pose_cell(msg.poses[0], scenario) == last_pose, f"path {index} starts off the vehicle"
-                mid_mission += any(t == "search/pose" for t, _ in events[index + 1:])
+                seen.append(pose_cell(msg, scenario))
+            elif topic == "search/path" and seen:
+                start_cell, later = pose_cell(msg.poses[0], scenario), poses[len(seen):len(seen) + 1]
+                assert start_cell in (seen[-1], *later), f"path {index} starts at {start_cell}, off the vehicle"
+                mid_mission += len(seen) < len(poses)
         assert mid_mission >= 2
         # the final belief is the core's posterior of exactly the detections on the wire
         heard = timeline.of("detections/search")
