@@ -9,6 +9,7 @@ time/memory table of docs/scaling.md.
 
 from __future__ import annotations
 
+import subprocess
 from pathlib import Path
 
 from .baseline import COMMIT, run_python
@@ -91,10 +92,37 @@ def main() -> None:
     rows.append(_row("characterization paper40, sampled Pbar (Nbar = 20)",
                      _case("paper40", "characterization", False), _case("paper40", "characterization", True),
                      float("inf"), 10))
-    equality()
     print(table(f"benchmark: survey scale (issue 10), ours vs {COMMIT} side by side",
                 ["case", "ours wall (cpu)", f"{COMMIT} wall (cpu)", "ratio wall (cpu)", "target", "ours RSS",
                  f"{COMMIT} RSS", "same objective", "met"], rows))
+    print(table(f"benchmark: characterization plan, paper100 (budget 300, sampled Pbar, Nbar = 20) vs {COMMIT}",
+                ["case", "ours wall (cpu)", f"{COMMIT} wall", "ratio", "target", "ours RSS", "met"],
+                characterization_100()))
+    equality()
+
+
+BASELINE_STOP_S = 120.0  # 4bc3659 needs well over 300 s for paper100's characterization plan
+
+
+def characterization_100() -> list[list[str]]:
+    """The characterization plan on paper100 with 1 and 2 processes for the Pbar sampling; 4bc3659
+    stopped after ``BASELINE_STOP_S`` (its time is then only a lower bound)."""
+    path = str(SCENARIOS / "paper100.yaml")
+    snippet = _timed("r = planner.plan('characterization', 'proposed')\nresult['objective'] = r.objective\n")
+    try:
+        old = run_python(snippet, baseline=True, setup=_planner(path, True), timeout=BASELINE_STOP_S)
+        old_s, old_text = old["seconds"], f"{old['seconds']:.1f} s"
+    except subprocess.TimeoutExpired:
+        old_s, old_text = None, f"> {BASELINE_STOP_S:g} s (stopped)"
+    rows = []
+    for jobs in (1, 2):
+        setup = _planner(path, False).replace("planner = Planner(load_scenario(",
+                                              f"planner = Planner(jobs={jobs}, scenario=load_scenario(")
+        ours = run_python(snippet, baseline=False, setup=setup)
+        ratio = f"{old_s / ours['seconds']:.1f}x" if old_s else f"> {BASELINE_STOP_S / ours['seconds']:.0f}x"
+        rows.append([f"--jobs {jobs}", f"{ours['seconds']:.2f} s ({ours['cpu']:.2f})", old_text, ratio, "<= 30 s",
+                     f"{ours['peak_rss_mib']:.0f} MiB", "yes" if ours["seconds"] <= 30 else "NO"])
+    return rows
 
 
 EQUALITY_CASES = [(name, vehicle, method) for name in ("small", "paper", "paper40")

@@ -115,21 +115,28 @@ def test_gain_formula_with_unsearched_weight():
     assert characterization_gain(p_y, reduction, pbar, 0.4)[0] == pytest.approx(0.0725)
 
 
-def _sequential_sampled_pbar(lanes, values, p_y, post, v_table, trials, rng):
-    """Reference: the pooled estimator with one generator read row after row (as 4bc3659 did)."""
-    from search_planner.planning.characterization_gain import _row_problem
-
-    cols, m = lanes.cols, p_y.shape[1]
-    pbar = np.zeros((lanes.rows * cols, m))
-    for row in range(lanes.rows):
-        dec, given_y = _row_problem(lanes, values, post, v_table, row)
+def _sequential_sampled_pbar(scenario, trials, rng):
+    """Reference: the pooled estimator with one generator read row after row (as 4bc3659 did), each
+    draw's search optimum found by the full optimiser on the beliefs with the row's draws applied."""
+    planner = Planner(scenario)
+    search = planner.lanes("search")
+    p_y, post = measurement_predictive(scenario.env_prior, scenario.env_sensor)
+    rows, cols, m = scenario.rows, scenario.cols, scenario.n_env
+    pbar = np.zeros((rows * cols, m))
+    for row in range(rows):
+        cells = range(row * cols, (row + 1) * cols)
         cdf = np.cumsum(p_y[row * cols : (row + 1) * cols], axis=1)
         u = rng.random((cols, m, trials, cols))
         draws = np.minimum(np.sum(u[..., None] > cdf[None, None, None], axis=-1), m - 1)
         for i in range(cols):
             draws[i, :, :, i] = np.arange(m)[:, None]
-        _, measured = dec.best(given_y[np.arange(cols), draws.reshape(-1, cols)])
-        measured = measured.reshape(cols, m, trials, cols)
+        measured = np.zeros((cols, m, trials, cols), bool)
+        for i, y, t in itertools.product(range(cols), range(m), range(trials)):
+            belief = scenario.env_prior.copy()
+            for j, cell in enumerate(cells):
+                belief[cell] = post[cell, draws[i, y, t, j]]
+            values = search_values(planner.model, belief, search.max_visits).reshape(rows, cols, -1)
+            measured[i, y, t] = search.visit_counts(optimise_lanes(search, values).plan)[row] > 0
         for i in range(cols):
             for y in range(m):
                 hits = [measured[i, y, t, i] for t in range(trials)]  # own draws, y fixed at i
@@ -153,13 +160,14 @@ def test_sampled_pbar_is_the_same_for_any_number_of_processes():
     p_y, post = measurement_predictive(scenario.env_prior, scenario.env_sensor)
     values = search_values(planner.model, scenario.env_prior, search.max_visits).reshape(2, 3, -1)
     args = (search, values, p_y, post, planner.model.v_table, 30)
-    reference = _sequential_sampled_pbar(*args, np.random.default_rng(11))
+    reference = _sequential_sampled_pbar(scenario, 30, np.random.default_rng(11))
     one = measured_probability_sampled(*args, np.random.default_rng(11), jobs=1)
     two = measured_probability_sampled(*args, np.random.default_rng(11), jobs=2)
     np.testing.assert_array_equal(one, two)
     np.testing.assert_allclose(one, reference, rtol=0, atol=1e-15)
+    assert 0 < np.count_nonzero((reference > 0) & (reference < 1))  # draws that change the plan
     # the caller's generator ends up where one sequential pass leaves it
     rng, seq = np.random.default_rng(11), np.random.default_rng(11)
     measured_probability_sampled(*args, rng, jobs=2)
-    _sequential_sampled_pbar(*args, seq)
+    _sequential_sampled_pbar(scenario, 30, seq)
     assert rng.random() == seq.random()

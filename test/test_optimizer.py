@@ -7,7 +7,7 @@ from hypothesis import strategies as st
 
 from search_planner.model.scenario import load_scenario, parse_scenario
 from search_planner.planning.exhaustive import best_plan, enumerate_plans
-from search_planner.planning.lane_optimizer import decompose_row, optimise_lanes
+from search_planner.planning.lane_optimizer import decompose_rows, optimise_lanes
 from search_planner.planning.lanes import LanePlan, LanesModel, Pass, PlanError
 from search_planner.planning.lawnmower import lawnmower_plan
 from search_planner.planning.planner import METHODS_OF, Planner
@@ -40,12 +40,13 @@ def test_optimum_equals_exhaustive_enumeration(problem):
     assert np.take_along_axis(values, counts[..., None], axis=-1).sum() == pytest.approx(solution.value)
 
 
-@settings(max_examples=80, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=300, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(lane_problems(min_rows=2), st.data())
 def test_row_decomposition_equals_full_optimum(problem, data):
     model, values = problem
     row = data.draw(st.integers(0, model.rows - 1))
-    decomposition = decompose_row(model, values, row)
+    decomposition = decompose_rows(model, values)[row]
+    assert decomposition.row == row
     replacement = np.array(data.draw(st.lists(st.floats(-3, 3), min_size=values[row].size,
                                               max_size=values[row].size))).reshape(1, *values[row].shape)
     best, _ = decomposition.best(replacement)
@@ -123,20 +124,25 @@ def test_every_vehicle_and_method_is_the_exhaustive_optimum(data):
 
 
 @settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
-@given(lane_problems(min_rows=2))
-def test_checkpointed_backtracking_finds_the_same_optimum(problem):
-    """With no room for the per-row history the optimiser recomputes blocks from checkpoints."""
+@given(lane_problems(min_rows=2), st.booleans(), st.booleans())
+def test_checkpointed_and_threaded_dp_find_the_same_optimum(problem, checkpoints, threads):
+    """With no room for the per-row history the optimiser recomputes blocks from checkpoints; with
+    threads the partial modes run on two threads and the blocks two at a time (large grids do both)."""
     import search_planner.planning.lane_optimizer as lane_optimizer
 
     model, values = problem
-    saved = lane_optimizer.HISTORY_LIMIT_BYTES
-    lane_optimizer.HISTORY_LIMIT_BYTES = 0
+    saved = lane_optimizer.HISTORY_LIMIT_BYTES, lane_optimizer.THREADED_ROW_WORK
+    lane_optimizer.HISTORY_LIMIT_BYTES = 0 if checkpoints else saved[0]
+    lane_optimizer.THREADED_ROW_WORK = 0 if threads else saved[1]
     try:
         solution = optimise_lanes(model, values)
+        decomposition = decompose_rows(model, values)
     finally:
-        lane_optimizer.HISTORY_LIMIT_BYTES = saved
+        lane_optimizer.HISTORY_LIMIT_BYTES, lane_optimizer.THREADED_ROW_WORK = saved
     assert solution.value == pytest.approx(best_plan(model, values)[1], abs=1e-9)
     model.validate(solution.plan)
+    for row, part in enumerate(decomposition):  # the row's own values back in: the optimum again
+        assert part.best(values[row][None])[0][0] == pytest.approx(solution.value, abs=1e-9)
 
 
 def test_partial_convolution_against_a_direct_loop():

@@ -5,7 +5,8 @@ probability, over the environment measurements of the other cells of cell ``i``'
 optimal search path (``search/proposed`` on the beliefs with that row updated, every other row
 at its prior) measures cell ``i``. Every search optimum needed here differs from the prior
 problem in one row only, so it comes from a :class:`~.lane_optimizer.RowDecomposition` of that
-row: a handful of DP runs per row, then a cheap maximum per measurement combination.
+row (all rows' from two DP passes, :func:`~.lane_optimizer.decompose_rows`), then a cheap maximum
+per measurement combination (compiled for the sampled draws: :mod:`~.measured_cells`).
 """
 
 from __future__ import annotations
@@ -13,8 +14,9 @@ from __future__ import annotations
 import numpy as np
 
 from search_planner.parallel import map_chunks
-from search_planner.planning.lane_optimizer import RowDecomposition, decompose_row
+from search_planner.planning.lane_optimizer import RowDecomposition, decompose_rows
 from search_planner.planning.lanes import LanesModel, PlanError
+from search_planner.planning.measured_cells import pooled_counts
 
 EXACT_COMBINATION_LIMIT = 2_000_000
 BATCH = 50_000
@@ -28,14 +30,11 @@ def measurement_predictive(env_belief: np.ndarray, env_sensor: np.ndarray) -> tu
     return p_y, post
 
 
-def _row_problem(lanes: LanesModel, search_values: np.ndarray, post: np.ndarray, v_table: np.ndarray,
-                 row: int) -> tuple[RowDecomposition, np.ndarray]:
-    """The row's decomposition and its cells' search values given each ``y``: ``[cols, m(y), M+1]``."""
-    m_visits = lanes.max_visits
+def _given_y(lanes: LanesModel, post: np.ndarray, v_table: np.ndarray, row: int) -> np.ndarray:
+    """The row's cells' search values given each ``y``: ``[cols, m(y), M+1]``."""
     cells = slice(row * lanes.cols, (row + 1) * lanes.cols)
     with np.errstate(divide="ignore"):
-        given_y = np.log(np.maximum(post[cells] @ v_table[:, : m_visits + 1], 1e-300))
-    return decompose_row(lanes, search_values, row), given_y
+        return np.log(np.maximum(post[cells] @ v_table[:, : lanes.max_visits + 1], 1e-300))
 
 
 def _exclusive_products(prob: np.ndarray) -> np.ndarray:
@@ -55,8 +54,8 @@ def measured_probability_exact(lanes: LanesModel, search_values: np.ndarray, p_y
                         f"(limit {EXACT_COMBINATION_LIMIT}); use sampling (characterization_trials > 0)")
     pbar = np.zeros((lanes.rows * cols, m))
     combos_all = np.stack(np.unravel_index(np.arange(m**cols), (m,) * cols), axis=1)  # [N, cols]
-    for row in range(lanes.rows):
-        dec, given_y = _row_problem(lanes, search_values, post, v_table, row)
+    for row, dec in enumerate(decompose_rows(lanes, search_values)):
+        given_y = _given_y(lanes, post, v_table, row)
         py_row = p_y[row * cols : (row + 1) * cols]
         acc = np.zeros((cols, m))
         for start in range(0, combos_all.shape[0], BATCH):
@@ -88,12 +87,12 @@ def measured_probability_sampled(lanes: LanesModel, search_values: np.ndarray, p
     cols, m = lanes.cols, p_y.shape[1]
     per_row = cols * m * trials * cols
     bits = rng.bit_generator
+    decompositions = decompose_rows(lanes, search_values)
+    chunks = [(dec, _given_y(lanes, post, v_table, dec.row), p_y[dec.row * cols : (dec.row + 1) * cols], trials)
+              for dec in decompositions]
     if not hasattr(bits, "advance"):  # a generator without jump-ahead: one sequential pass
-        rows = [_sampled_row((lanes, search_values, p_y, post, v_table, row, trials, rng))
-                for row in range(lanes.rows)]
-        return np.concatenate(rows)
-    chunks = [(lanes, search_values, p_y, post, v_table, row, trials, _advanced(bits, row * per_row))
-              for row in range(lanes.rows)]
+        return np.concatenate([_sampled_row((*chunk, rng)) for chunk in chunks])
+    chunks = [(*chunk, _advanced(bits, row * per_row)) for row, chunk in enumerate(chunks)]
     rows = map_chunks(_sampled_row, chunks, jobs=jobs, scheduler=scheduler)
     bits.advance(lanes.rows * per_row)
     return np.concatenate(rows)
@@ -107,30 +106,16 @@ def _advanced(bits: np.random.BitGenerator, draws: int) -> np.random.Generator:
     return np.random.Generator(copy)
 
 
-def _sampled_row(chunk: tuple) -> np.ndarray:
+def _sampled_row(chunk: tuple[RowDecomposition, np.ndarray, np.ndarray, int, np.random.Generator]) -> np.ndarray:
     """Sampled ``Pbar`` of one row's cells ``[cols, m]`` (module level: it runs in worker processes)."""
-    lanes, search_values, p_y, post, v_table, row, trials, rng = chunk
-    cols, m = lanes.cols, p_y.shape[1]
-    dec, given_y = _row_problem(lanes, search_values, post, v_table, row)
-    cdf = np.cumsum(p_y[row * cols : (row + 1) * cols], axis=1)  # [cols, m]
+    dec, given_y, py_row, trials, rng = chunk
+    cols, m = py_row.shape
+    cdf = np.cumsum(py_row, axis=1)  # [cols, m]
     u = rng.random((cols, m, trials, cols))
     draws = np.minimum(np.sum(u[..., None] > cdf[None, None, None], axis=-1), m - 1)  # [i, y, t, j]
     for i in range(cols):
         draws[i, :, :, i] = np.arange(m)[:, None]
-    combos = draws.reshape(-1, cols)
-    _, measured = dec.best(given_y[np.arange(cols), combos])
-    measured = measured.reshape(cols, m, trials, cols)
-    own = np.zeros((cols, m))
-    pooled_k = np.zeros((cols, m))
-    pooled_n = np.zeros((cols, m))
-    for i in range(cols):
-        own[i] = measured[i, :, :, i].sum(axis=1)
-        others = np.ones((cols, m, trials), bool)
-        others[i] = False
-        for y in range(m):
-            hit = others & (draws[:, :, :, i] == y)
-            pooled_n[i, y] = hit.sum()
-            pooled_k[i, y] = (hit & measured[:, :, :, i]).sum()
+    own, pooled_k, pooled_n = pooled_counts(draws, given_y, dec.rest_full, dec.rest_partial)
     return (own + pooled_k) / (trials + pooled_n)
 
 

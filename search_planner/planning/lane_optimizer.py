@@ -25,8 +25,11 @@ outside cell.
 
 from __future__ import annotations
 
+import functools
 import math
+import os
 from collections.abc import Iterator
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
@@ -34,7 +37,7 @@ import numpy as np
 
 from search_planner.planning.base import LanePlan, Pass, PlanError, plan_value
 from search_planner.planning.exhaustive import best_plan
-from search_planner.planning.maxplus import lane_step
+from search_planner.planning.maxplus import best_within, best_within_each, lane_step
 
 if TYPE_CHECKING:
     from search_planner.planning.lanes import LanesModel
@@ -43,6 +46,8 @@ NEG = -np.inf
 NONE, PARTIAL_EVEN, PARTIAL_ODD = 0, 1, 2  # modes: no partial pass / partial with T even / T odd
 BEFORE = -1  # backtracking marker: the walk has not reached this row yet
 HISTORY_LIMIT_BYTES = 192 * 2**20  # per-row DP states kept for back-tracking; beyond, checkpoints
+ALL_MODES = 0b111
+THREADED_ROW_WORK = 100_000  # cols x budget from which a row's modes run on two threads
 
 
 @dataclass(frozen=True)
@@ -103,6 +108,7 @@ class _LaneDP:
         self.partial_side = {PARTIAL_EVEN: model.start_side, PARTIAL_ODD: 1 - model.start_side}
         sides = [self.partial_side[PARTIAL_EVEN], self.partial_side[PARTIAL_ODD]]
         self._partial_sides = np.array(sides)
+        self.threaded = self.cols * self.cap >= THREADED_ROW_WORK and (os.cpu_count() or 1) >= 2
 
     # ------------------------------------------------------------------ forward pass
     #
@@ -129,14 +135,28 @@ class _LaneDP:
             need = need + 2 * (np.asarray(passes) > 0)
         return need
 
-    def _step(self, r: int, state: np.ndarray, only_mode: int = -1) -> np.ndarray:
-        """The state after row ``r`` (compiled: :func:`~.maxplus.lane_step`), of every mode or
-        ``only_mode``."""
+    def _step(self, r: int, state: np.ndarray, modes: int = ALL_MODES) -> np.ndarray:
+        """The state after row ``r`` (compiled: :func:`~.maxplus.lane_step`), of the modes in the bit
+        mask ``modes``."""
+        return self.step_with(r, state, self.full[r], self.gains[r], bool(self.partial_rows[r]),
+                              r == self.free_partial_row, modes)
+
+    def step_with(self, r: int, state: np.ndarray, full_r: np.ndarray, gain_r: np.ndarray, partial_ok: bool,
+                  free_partial: bool, modes: int = ALL_MODES) -> np.ndarray:
+        """:meth:`_step` with row ``r``'s tables and partial-pass rules given. Every mode of a large
+        row: the two partial modes (the costly ones) on two threads at once."""
         has_before = r <= self.s
-        return lane_step(state, self.full[r], self.gains[r], self._partial_sides, int(r == self.s),
-                         r == self.rows - 1, bool(self.partial_rows[r]), r == self.free_partial_row,
-                         r != self.s, float(self.base_before[r]) if has_before else 0.0, has_before,
-                         self.no_start_pass, only_mode)
+        new = np.full(state.shape, NEG)
+        args = (new, state, full_r, gain_r, self._partial_sides, int(r == self.s), r == self.rows - 1, partial_ok,
+                free_partial, r != self.s, float(self.base_before[r]) if has_before else 0.0, has_before,
+                self.no_start_pass)
+        if modes == ALL_MODES and self.threaded:
+            other = _helper_thread().submit(lane_step, *args, 1 << PARTIAL_ODD)
+            lane_step(*args, (1 << NONE) | (1 << PARTIAL_EVEN))
+            other.result()
+        else:
+            lane_step(*args, modes)
+        return new
 
     def checkpoint_every(self) -> int:
         """Keep every row's state if they fit in ``HISTORY_LIMIT_BYTES``, else every ``K``-th
@@ -171,20 +191,36 @@ class _LaneDP:
         value = float(final[mode, par, c])
         if not np.isfinite(value):
             raise RuntimeError("lane optimiser: no feasible plan")  # the empty plan is always feasible
-        states = self._states_backwards(history, every, int(mode))
+        states = self._states_backwards(history, every, int(mode))  # mode slices [m, e, par, c]
         choices = self._backtrack(states, int(mode), int(par), int(c), value)
         return Solution(self._build_plan(choices), value, True)
 
     # ------------------------------------------------------------------ reconstruction
 
-    def _states_backwards(self, history: dict[int, np.ndarray], every: int, mode: int) -> Iterator[np.ndarray]:
-        """The state before each row, last row first, recomputed block by block from the checkpoints
-        (only ``mode``'s slices: back-tracking reads nothing else)."""
-        for start in range((self.rows - 1) // every * every, -1, -every):
-            block = [history[start]]
+    def _states_backwards(self, history: dict[int, np.ndarray], every: int, mode: int | None = None
+                          ) -> Iterator[np.ndarray]:
+        """The state before each row, last row first, recomputed block by block from the checkpoints.
+        With ``mode``, only that mode's slices ``[m, e, par, c]`` (all back-tracking reads), and a
+        large problem's blocks computed two at a time, one on the helper thread."""
+        starts = range((self.rows - 1) // every * every, -1, -every)
+        modes = ALL_MODES if mode is None else 1 << mode
+
+        def block(start: int) -> list[np.ndarray]:
+            state, kept = history[start], [history[start]]
             for r in range(start, min(start + every, self.rows) - 1):
-                block.append(self._step(r, block[-1], mode))
-            yield from reversed(block)
+                state = self._step(r, state, modes)
+                kept.append(state)
+            return kept if mode is None else [np.ascontiguousarray(s[:, mode]) for s in kept]
+
+        if mode is None or not self.threaded or every == 1:
+            for start in starts:
+                yield from reversed(block(start))
+            return
+        for i in range(0, len(starts), 2):  # blocks in pairs: this thread and the helper one each
+            second = _helper_thread().submit(block, starts[i + 1]) if i + 1 < len(starts) else None
+            yield from reversed(block(starts[i]))
+            if second is not None:
+                yield from reversed(second.result())
 
     def _backtrack(self, states: Iterator[np.ndarray], mode: int, par: int, c: int, value: float) -> list[_Choice]:
         kind, e = 0, 1  # kind: the m_out of the row just processed (0: support ended)
@@ -204,8 +240,8 @@ class _LaneDP:
         operations are repeated exactly, so the match is exact (no tolerance to mistake a near-tie)."""
         is_s = int(r == self.s)
         full = self.full[r]
-        if kind == 0 and r != self.s and state[0, mode, e, par, c] + full[0] == value:
-            return _Choice(), (0, e, par, c, state[0, mode, e, par, c])
+        if kind == 0 and r != self.s and state[0, e, par, c] + full[0] == value:
+            return _Choice(), (0, e, par, c, state[0, e, par, c])
         for end_here, n, pe in self._row_options(r):
             if end_here and (e != 1 or pe != int(mode != NONE)):
                 continue
@@ -220,7 +256,7 @@ class _LaneDP:
                     c_prev = c - row_cost - m_in
                     if m_in % 2 != q or c_prev < 0:
                         continue
-                    source = state[m_in, mode, prev_e, prev_par, c_prev]
+                    source = state[m_in, prev_e, prev_par, c_prev]
                     if _reaches(source, gain, full[n], value):
                         return _Choice(n, kind, bool(end_here), p), (m_in, prev_e, prev_par, c_prev, source)
                 starts = kind >= 1 or (is_s and end_here)
@@ -256,6 +292,12 @@ class _LaneDP:
                 raise RuntimeError("lane optimiser: walk cannot host the passes")  # a bug
         events.sort(key=lambda ev: ev[0])
         return LanePlan(tuple(p for _, p in events))
+
+
+@functools.cache
+def _helper_thread() -> ThreadPoolExecutor:
+    """The one extra thread large DPs share (the kernels release the GIL)."""
+    return ThreadPoolExecutor(max_workers=1, thread_name_prefix="lane-dp")
 
 
 def _reaches(source: float, gain: float | None, row_value: float, value: float) -> bool:
@@ -422,32 +464,89 @@ class RowDecomposition:
         return best, measured
 
 
-def decompose_row(model: LanesModel, values: np.ndarray, row: int) -> RowDecomposition:
-    """:class:`RowDecomposition` of ``row`` given every other row's values (``values[row]`` is ignored)."""
+def decompose_rows(model: LanesModel, values: np.ndarray) -> list[RowDecomposition]:
+    """:class:`RowDecomposition` of every row, each given the other rows' values (docs/planning.md
+    "Row decomposition").
+
+    A plan splits at the boundary below any row into the part on the rows above and the part on the
+    rows below, which meet in the number of moves across the boundary. The DP is symmetric under
+    reversing the row order (start row ``rows - 1 - start_row``), so one pass down and one pass up
+    give the states above and below every row; each row's forced options are stepped from the state
+    above it and met with the state below it: ``O(rows)`` DP steps, not one DP per row and option.
+    """
     values = _check(model, values)
     if model.rows == 1:
         raise PlanError("row decomposition needs at least two rows")
     full, gains = row_tables(values)
-    m, cols = model.max_visits, model.cols
+    down = _LaneDP(model, full, gains)
+    mirrored = type(model)(model.rows, model.cols, model.rows - 1 - model.start_row, model.start_side,
+                           model.budget, model.max_visits)
+    up = _LaneDP(mirrored, full[::-1].copy(), gains[::-1].copy())
+    every = up.checkpoint_every()
+    _, history = up.run(every)
+    with np.errstate(invalid="ignore"):
+        tail = np.concatenate([np.cumsum(full[::-1, 0])[::-1][1:], [0.0]])  # rows below r, no visits
+    above = np.full((down.mmax + 1, 3, 2, 2, down.cap + 1), NEG)
+    out = []
+    for r, below in zip(range(model.rows), up._states_backwards(history, every), strict=True):
+        out.append(_decompose_at(down, r, above, below, float(tail[r])))
+        above = down._step(r, above)
+    return out
+
+
+def _decompose_at(dp: _LaneDP, r: int, above: np.ndarray, below: np.ndarray, tail: float) -> RowDecomposition:
+    """Row ``r``'s decomposition from the states above it (before the row) and below it (the mirrored
+    DP's state before the row: the rows under it, with the moves across the boundary not charged)."""
+    m, cols, budget = dp.max_visits, dp.cols, dp.cap - 1
+    below_best = np.maximum.accumulate(below, axis=-1)  # by cost: "within a budget of"
     rest_full = np.full(m + 1, NEG)
     rest_partial = np.full((m, 2, cols + 1), NEG)
-    no_partial_here = np.ones(model.rows, bool)
-    no_partial_here[row] = False
-    only_here = ~no_partial_here
+    zero_gain = np.zeros_like(dp.gains[r])
+    ends_here = above.copy()
+    ends_here[:, PARTIAL_EVEN:, 1] = NEG  # a partial pass on this row ends the plan: no end above
+    low = budget - cols  # the limits budget - p, p = cols..1
     for n in range(m + 1):
-        forced = full.copy()
-        forced[row] = NEG
-        forced[row, n] = 0.0
-        forced_gains = gains.copy()
-        forced_gains[row] = 0.0
-        final, _ = _LaneDP(model, forced, forced_gains, partial_rows=no_partial_here).run()
-        rest_full[n] = final.max()
-        if n < m:
-            final, _ = _LaneDP(model, forced, forced_gains, partial_rows=only_here, free_partial_row=row).run()
-            for mode in (PARTIAL_EVEN, PARTIAL_ODD):
-                side = model.start_side if mode == PARTIAL_EVEN else 1 - model.start_side
-                best_by_budget = np.maximum.accumulate(final[mode].max(axis=0)[: model.budget + 1])
-                for p in range(1, cols + 1):
-                    if model.budget - p >= 0:
-                        rest_partial[n, side, p] = best_by_budget[model.budget - p]
-    return RowDecomposition(row, rest_full, rest_partial)
+        forced = np.full(m + 1, NEG)
+        forced[n] = 0.0
+        top = dp.step_with(r, above, forced, zero_gain, partial_ok=False, free_partial=False)
+        rest_full[n] = _meet(dp, r, top, below, below_best, tail, n == 0)
+        if n == m:
+            continue
+        top = dp.step_with(r, ends_here, forced, zero_gain, partial_ok=True, free_partial=True)
+        for mode in (PARTIAL_EVEN, PARTIAL_ODD):
+            by_limit = np.full(cols, NEG)  # by_limit[j]: within budget low + j
+            for par_top in (0, 1):
+                par_below = par_top ^ (mode - PARTIAL_EVEN)
+                for moves in range(1, dp.mmax + 1):
+                    best_within_each(top[moves, mode, 1, par_top], below_best[moves, mode, 0, par_below],
+                                     low - moves, by_limit)
+                if dp.s <= r and (par_top == mode - PARTIAL_EVEN):
+                    alone = np.maximum.accumulate(top[0, mode, 1, par_top]) + tail
+                    for j in range(max(0, -low), cols):
+                        by_limit[j] = max(by_limit[j], alone[low + j])
+            for p in range(1, min(cols, budget) + 1):
+                rest_partial[n, dp.partial_side[mode], p] = by_limit[cols - p]
+    return RowDecomposition(r, rest_full, rest_partial)
+
+
+def _meet(dp: _LaneDP, r: int, top: np.ndarray, below: np.ndarray, below_best: np.ndarray, tail: float,
+          may_lie_below: bool) -> float:
+    """The best plan from the state after row ``r`` (``top``) and the state below it: plans crossing
+    the boundary, plans above it only (the start row above) and, if ``may_lie_below``, below it only."""
+    best = NEG
+    for mode in (NONE, PARTIAL_EVEN, PARTIAL_ODD):
+        limit = dp.cap if mode == NONE else dp.cap - 1  # mode NONE refunds the last exit move
+        for par_top in (0, 1):
+            for par_below in (0, 1):
+                if mode != NONE and par_top ^ par_below != mode - PARTIAL_EVEN:
+                    continue
+                for end_top in (0, 1):
+                    for moves in range(1, min(dp.mmax, limit) + 1):
+                        best = max(best, best_within(top[moves, mode, end_top, par_top],
+                                                     below_best[moves, mode, 1 - end_top, par_below], limit - moves))
+        for par in (0, 1) if mode == NONE else (mode - PARTIAL_EVEN,):
+            if dp.s <= r:
+                best = max(best, float(top[0, mode, 1, par, : limit + 1].max()) + tail)
+            elif may_lie_below:
+                best = max(best, float(below[0, mode, 1, par, : limit + 1].max()) + float(dp.base_before[r]))
+    return best

@@ -33,25 +33,25 @@ def _convolve(row: np.ndarray, gain: np.ndarray, p_max: int, out: np.ndarray) ->
 
 
 @njit(cache=True, nogil=True, fastmath=FAST)
-def lane_step(state: np.ndarray, full_r: np.ndarray, gain_r: np.ndarray, partial_sides: np.ndarray,
-              is_s: int, is_last: bool, partial_ok: bool, free_partial: bool, skip_zero: bool,
-              before: float, has_before: bool, no_start_pass: bool, only_mode: int = -1) -> np.ndarray:
+def lane_step(new: np.ndarray, state: np.ndarray, full_r: np.ndarray, gain_r: np.ndarray,
+              partial_sides: np.ndarray, is_s: int, is_last: bool, partial_ok: bool, free_partial: bool,
+              skip_zero: bool, before: float, has_before: bool, no_start_pass: bool, modes: int) -> None:
     """One row of the lane DP (lane_optimizer._LaneDP, docs/planning.md "Exact optimiser").
 
-    ``state[m, mode, e, par, c]`` before the row -> the state after it. ``full_r[n]``: the row's
-    value with ``n`` full passes; ``gain_r[side, n, p]``: what a partial pass of ``p`` cells adds;
-    ``before``: the value of the rows above when the walk starts on this row (``has_before``).
-    ``only_mode >= 0`` computes that mode's slices only (the others stay ``-inf``).
+    ``state[m, mode, e, par, c]`` before the row -> ``new``, the state after it (``-inf`` on entry).
+    ``full_r[n]``: the row's value with ``n`` full passes; ``gain_r[side, n, p]``: what a partial
+    pass of ``p`` cells adds; ``before``: the value of the rows above when the walk starts on this
+    row (``has_before``). Only the modes in the bit mask ``modes`` (``1 << mode``) are computed and
+    written: modes never mix, so calls for disjoint masks may run at once on one ``new``.
     """
     n_m, _, _, _, n_c = state.shape
     mmax = n_m - 1
     max_visits = full_r.shape[0] - 1
     cols = gain_r.shape[2] - 1
     neg = -np.inf
-    new = np.full(state.shape, neg)
     if skip_zero:  # the walk's support has ended: the row gets no pass
         for mode in range(3):
-            if only_mode >= 0 and mode != only_mode:
+            if not (modes >> mode) & 1:
                 continue
             for e in range(2):
                 for par in range(2):
@@ -65,7 +65,7 @@ def lane_step(state: np.ndarray, full_r: np.ndarray, gain_r: np.ndarray, partial
         alive[t] = alive[t + 2]
         if t < n_c:
             for mode in range(3):
-                if only_mode >= 0 and mode != only_mode:
+                if not (modes >> mode) & 1:
                     continue
                 for e in range(2):
                     for par in range(2):
@@ -77,7 +77,7 @@ def lane_step(state: np.ndarray, full_r: np.ndarray, gain_r: np.ndarray, partial
     done = np.zeros((mmax + 3, 2), np.bool_)
     for end_here in range(2):
         for pe in range(2):
-            if pe and not (end_here and partial_ok) or pe and only_mode == 0:
+            if pe and not (end_here and partial_ok) or pe and not modes & 6:
                 continue
             for n in range(max_visits + 1 - pe):
                 shift = n * (cols + 1)
@@ -102,7 +102,7 @@ def lane_step(state: np.ndarray, full_r: np.ndarray, gain_r: np.ndarray, partial
                         if not done[u, st]:
                             done[u, st] = True
                             for mo in range(2):
-                                if only_mode >= 0 and 1 + mo != only_mode:
+                                if not (modes >> (1 + mo)) & 1:
                                     continue
                                 side = partial_sides[mo]
                                 for par in range(2):
@@ -115,14 +115,14 @@ def lane_step(state: np.ndarray, full_r: np.ndarray, gain_r: np.ndarray, partial
                                         continue
                                     _convolve(row, gain_r[side, n], cols, out)
                         for mo in range(2):
-                            if only_mode >= 0 and 1 + mo != only_mode:
+                            if not (modes >> (1 + mo)) & 1:
                                 continue
                             for par in range(2):
                                 _add_max(new[m_out, 1 + mo, 1, par ^ flip, shift:],
                                          conv[u, st, mo, par, : n_c - shift], value)
                         continue
                     for mode in range(1 if end_here else 3):
-                        if only_mode >= 0 and mode != only_mode:
+                        if not (modes >> mode) & 1:
                             continue
                         for e in range(1 if end_here else 2):
                             for par in range(2):
@@ -130,4 +130,35 @@ def lane_step(state: np.ndarray, full_r: np.ndarray, gain_r: np.ndarray, partial
                                 _add_max(dst[shift:], suffix[u, mode, e, par, : n_c - shift], value)
                                 if starting and e == 0 and par == 0 and before + value > dst[shift]:
                                     dst[shift] = before + value
-    return new
+
+
+@njit(cache=True, nogil=True, fastmath=FAST)
+def best_within(top: np.ndarray, bottom_prefix: np.ndarray, limit: int) -> float:
+    """``max_{a + b <= limit} top[a] + bottom[b]``, ``bottom_prefix`` being ``bottom``'s running
+    maximum (the two halves of a plan meeting at a row boundary, lane_optimizer.decompose_rows)."""
+    best = -np.inf
+    n_b = bottom_prefix.shape[0]
+    for a in range(min(limit, top.shape[0] - 1) + 1):
+        if top[a] == -np.inf:
+            continue
+        v = top[a] + bottom_prefix[min(limit - a, n_b - 1)]
+        if v > best:
+            best = v
+    return best
+
+
+@njit(cache=True, nogil=True, fastmath=FAST)
+def best_within_each(top: np.ndarray, bottom_prefix: np.ndarray, low: int, out: np.ndarray) -> None:
+    """``out[j] = max(out[j], best_within(top, bottom_prefix, low + j))`` for every ``j`` (limits
+    ``low >= 0`` upward): one limit per length of the partial pass that ends the plan."""
+    n_b = bottom_prefix.shape[0]
+    n_out = out.shape[0]
+    for a in range(min(low + n_out - 1, top.shape[0] - 1) + 1):
+        ta = top[a]
+        if ta == -np.inf:
+            continue
+        first = max(0, a - low)  # limits low + j >= a
+        for j in range(first, n_out):
+            v = ta + bottom_prefix[min(low + j - a, n_b - 1)]
+            if v > out[j]:
+                out[j] = v
