@@ -206,11 +206,12 @@ class _LaneDP:
         modes = ALL_MODES if mode is None else 1 << mode
 
         def block(start: int) -> list[np.ndarray]:
-            state, kept = history[start], [history[start]]
+            state = history[start]
+            kept = [state if mode is None else state[:, mode].copy()]
             for r in range(start, min(start + every, self.rows) - 1):
                 state = self._step(r, state, modes)
-                kept.append(state)
-            return kept if mode is None else [np.ascontiguousarray(s[:, mode]) for s in kept]
+                kept.append(state if mode is None else state[:, mode].copy())
+            return kept
 
         if mode is None or not self.threaded or every == 1:
             for start in starts:
