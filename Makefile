@@ -37,7 +37,7 @@ bench: $(STAMP)
 	$(BIN)/python -m benchmarks
 
 results: $(STAMP)
-	$(BIN)/python -m search_planner.evaluation.results_page --trials 10000 --replan-separate-trials 500 --replan-long-trials 1000 --jobs 2 --out docs
+	$(BIN)/python -m search_planner.evaluation.results_page --trials 10000 --jobs 2 --out docs
 
 clean:
 	rm -rf $(VENV) build install log *.egg-info

@@ -108,7 +108,7 @@ class _LaneDP:
         self.partial_side = {PARTIAL_EVEN: model.start_side, PARTIAL_ODD: 1 - model.start_side}
         sides = [self.partial_side[PARTIAL_EVEN], self.partial_side[PARTIAL_ODD]]
         self._partial_sides = np.array(sides)
-        self.threaded = self.cols * self.cap >= THREADED_ROW_WORK and (os.cpu_count() or 1) >= 2
+        self.threaded = self.cols * self.cap >= THREADED_ROW_WORK and _cpus() >= 2
 
     # ------------------------------------------------------------------ forward pass
     #
@@ -293,6 +293,11 @@ class _LaneDP:
                 raise RuntimeError("lane optimiser: walk cannot host the passes")  # a bug
         events.sort(key=lambda ev: ev[0])
         return LanePlan(tuple(p for _, p in events))
+
+
+def _cpus() -> int:
+    """CPUs this process may run on."""
+    return len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1
 
 
 @functools.cache
