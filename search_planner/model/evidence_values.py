@@ -12,6 +12,7 @@ without evidence take today's tables, so an empty :class:`CellEvidence` reproduc
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
@@ -32,20 +33,24 @@ def _log_evidence(log_likelihood: np.ndarray, prior: np.ndarray) -> np.ndarray:
         return (np.log(np.exp(log_joint - safe).sum(axis=-1, keepdims=True)) + safe)[..., 0]
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class EvidenceGroups:
     """The distinct (evidence, prior) states of the cells and each state's posteriors.
 
+    ``log_z[u]``, ``log_y[u]``, ``prior[u]`` define state ``u`` (``keys[u]``: their bytes, what a
+    cache of per-state tables is keyed by); ``inverse[i]`` is cell ``i``'s state and ``empty``
+    marks the cells without any evidence. Posteriors (computed on first use, per state):
     ``object_given_env[u, j, x] = P(x | Z, w_j)`` (0 for impossible ``Z``), ``env_given_y[u, j] =
-    P(w_j | Y)``, ``env_given_zy[u, j] = P(w_j | Z, Y)``; ``inverse[i]`` is cell ``i``'s state and
-    ``empty`` marks the cells without any evidence.
+    P(w_j | Y)``, ``env_given_zy[u, j] = P(w_j | Z, Y)``.
     """
 
-    object_given_env: np.ndarray  # [U, m, X]
-    env_given_y: np.ndarray  # [U, m]
-    env_given_zy: np.ndarray  # [U, m]
+    log_z: np.ndarray  # [U, m, X]
+    log_y: np.ndarray  # [U, m]
+    prior: np.ndarray  # [U, m]
+    keys: tuple[bytes, ...]  # [U]
     inverse: np.ndarray  # [K]
     empty: np.ndarray  # [K] bool
+    object_prior: np.ndarray  # [X] P(x)
 
     @classmethod
     def build(cls, evidence: CellEvidence, env_prior: np.ndarray, object_prior: np.ndarray) -> EvidenceGroups:
@@ -53,13 +58,35 @@ class EvidenceGroups:
         env_prior = np.broadcast_to(np.asarray(env_prior, dtype=float), evidence.log_lik_y.shape)
         key = np.concatenate([evidence.log_lik_z.reshape(k, -1), evidence.log_lik_y, env_prior], axis=1)
         key = np.ascontiguousarray(key).view(np.dtype((np.void, key.dtype.itemsize * key.shape[1])))[:, 0]
-        _, first, inverse = np.unique(key, return_index=True, return_inverse=True)
-        log_z, log_y, prior = evidence.log_lik_z[first], evidence.log_lik_y[first], env_prior[first]
-        object_given_env, _ = bayes_update(log_z, object_prior)
-        env_given_y, _ = bayes_update(log_y, prior)
-        env_given_zy, _ = bayes_update(log_y + _log_evidence(log_z, object_prior), prior)
+        unique, first, inverse = np.unique(key, return_index=True, return_inverse=True)
         empty = ~np.any(evidence.log_lik_z.reshape(k, -1) != 0.0, axis=1) & ~np.any(evidence.log_lik_y != 0.0, axis=1)
-        return cls(object_given_env, env_given_y, env_given_zy, inverse.reshape(-1), empty)
+        return cls(evidence.log_lik_z[first], evidence.log_lik_y[first], env_prior[first],
+                   tuple(u.tobytes() for u in unique), inverse.reshape(-1), empty, object_prior)
+
+    def subset(self, states: np.ndarray) -> EvidenceGroups:
+        """The states ``states`` alone, one cell each (their rows of every posterior and table
+        are the rows of the full groups' exactly: every computation here is row by row)."""
+        states = np.asarray(states, dtype=np.int64)
+        return EvidenceGroups(self.log_z[states], self.log_y[states], self.prior[states],
+                              tuple(self.keys[u] for u in states), np.arange(states.size),
+                              np.zeros(states.size, dtype=bool), self.object_prior)
+
+    @cached_property
+    def informed_states(self) -> np.ndarray:
+        """The states of the cells with evidence, ascending."""
+        return np.unique(self.inverse[~self.empty])
+
+    @cached_property
+    def object_given_env(self) -> np.ndarray:  # [U, m, X]
+        return bayes_update(self.log_z, self.object_prior)[0]
+
+    @cached_property
+    def env_given_y(self) -> np.ndarray:  # [U, m]
+        return bayes_update(self.log_y, self.prior)[0]
+
+    @cached_property
+    def env_given_zy(self) -> np.ndarray:  # [U, m]
+        return bayes_update(self.log_y + _log_evidence(self.log_z, self.object_prior), self.prior)[0]
 
     def expand(self, table: np.ndarray) -> np.ndarray:
         """Per-state rows ``[U, ...]`` -> per-cell rows ``[K, ...]``."""
@@ -140,6 +167,20 @@ def conditioned_environment_entropy_gain(groups: EvidenceGroups, env_sensor: np.
     """``J^E(k | Y) = H(P(.|Y)) - E[H(P(. | Y∪y^k))]`` ``[U]``, the ``y^k`` drawn from ``P(y^k | Z, Y)``."""
     if k == 0:
         return np.zeros(groups.env_given_y.shape[0])
-    p_t, env_post = _environment_predictive(groups.env_given_y, env_sensor, k)
-    p_y = groups.env_given_zy @ p_t  # [U, N_t]
-    return entropy(groups.env_given_y) - np.sum(p_y * entropy(env_post), axis=-1)
+    return environment_entropy_gain_of_parts(environment_entropy_parts(groups, env_sensor, k), env_sensor, k)
+
+
+def environment_entropy_parts(groups: EvidenceGroups, env_sensor: np.ndarray, k: int) -> np.ndarray:
+    """The per-state parts of ``J^E(k | Y)`` (``k >= 1``), row by row: ``[U, 1 + N_t + m]`` =
+    ``H(P(.|Y))``, ``H(P(. | Y∪y^k))`` per ``y^k`` multiset, ``P(w_j | Z, Y)``."""
+    _, env_post = _environment_predictive(groups.env_given_y, env_sensor, k)
+    return np.concatenate([entropy(groups.env_given_y)[:, None], entropy(env_post), groups.env_given_zy], axis=1)
+
+
+def environment_entropy_gain_of_parts(parts: np.ndarray, env_sensor: np.ndarray, k: int) -> np.ndarray:
+    """``J^E(k | Y)`` ``[U]`` from :func:`environment_entropy_parts`. The prediction ``P(y^k | Z, Y)``
+    is one matrix product over all the states, whose rounding may depend on the other rows."""
+    p_t = environment_evidence(env_sensor, k)
+    n_t = p_t.shape[1]
+    p_y = np.ascontiguousarray(parts[:, 1 + n_t:]) @ p_t  # [U, N_t]
+    return parts[:, 0] - np.sum(p_y * parts[:, 1 : 1 + n_t], axis=-1)

@@ -18,9 +18,14 @@ from search_planner.model.evidence_values import (
     conditioned_combined_accuracy,
     conditioned_environment_entropy_gain,
     conditioned_object_entropy_gain,
+    environment_entropy_gain_of_parts,
+    environment_entropy_parts,
 )
 from search_planner.model.likelihood import class_likelihood, search_likelihood, truncation_point
 from search_planner.model.scenario import Scenario
+from search_planner.model.state_tables import StateTables
+
+STATE_CACHE_SIZE = 100_000  # evidence states whose conditioned rows are kept
 
 
 @dataclass(frozen=True, eq=False)
@@ -100,40 +105,80 @@ class SensorModel:
         cached table is the table; re-plans on the same prior reuse them."""
         return {}
 
+    @cached_property
+    def _state_tables(self) -> StateTables:
+        """Conditioned table rows by evidence state (:mod:`state_tables`): re-plans and trials
+        that meet a state again reuse its rows."""
+        return StateTables(STATE_CACHE_SIZE)
+
+    def _state_rows(self, groups: EvidenceGroups, key: tuple, states: np.ndarray,
+                    compute: Callable[[EvidenceGroups], np.ndarray]) -> np.ndarray:
+        """Rows ``[len(states), ...]`` of a table computed state by state (``compute(groups)`` gives
+        one row per state of ``groups``), computed only for the states no earlier call has met."""
+        return self._state_tables.rows(key, [groups.keys[u] for u in states],
+                                       lambda missing: compute(groups.subset(states[missing])))
+
     def _merge(self, groups: EvidenceGroups, general: np.ndarray, key: tuple, env_belief: np.ndarray,
-               today: Callable[[], np.ndarray]) -> np.ndarray:
-        """Per-cell table: ``general`` per evidence state, today's table where a cell has no evidence."""
-        out = groups.expand(general)
+               today: Callable[[], np.ndarray], states: np.ndarray | None = None) -> np.ndarray:
+        """Per-cell table: ``general`` (rows of ``states``, default all) for the cells with
+        evidence, today's table where a cell has none."""
         if groups.empty.any():
-            key = (*key, np.asarray(env_belief, dtype=float).tobytes())
-            table = self._start_tables.get(key)
+            start_key = (*key, np.asarray(env_belief, dtype=float).tobytes())
+            table = self._start_tables.get(start_key)
             if table is None:
                 if len(self._start_tables) > 256:
                     self._start_tables.clear()
-                table = self._start_tables[key] = today()
-            out[groups.empty] = table[groups.empty]
+                table = self._start_tables[start_key] = today()
+            out = table.copy()
+        else:
+            out = np.empty((groups.inverse.size, *general.shape[1:]))
+        position = np.arange(len(groups.keys))
+        if states is not None:
+            position[states] = np.arange(len(states))
+        informed = ~groups.empty
+        if informed.any():
+            out[informed] = general[position[groups.inverse[informed]]]
         return out
+
+    def _conditioned(self, groups: EvidenceGroups, key: tuple, env_belief: np.ndarray,
+                     general: Callable[[EvidenceGroups], np.ndarray], today: Callable[[], np.ndarray]) -> np.ndarray:
+        """Per-cell table of a row-by-row ``general`` computation, run only on the states with
+        evidence that no earlier call has met."""
+        states = groups.informed_states
+        rows = self._state_rows(groups, key, states, general) if states.size else np.empty((0,))
+        return self._merge(groups, rows, key, env_belief, today, states)
 
     def anticipated_accuracy_given(self, groups: EvidenceGroups, env_belief: np.ndarray) -> np.ndarray:
         """``A_i(k | Z, Y)`` ``[K, k_max+1]``."""
-        general = conditioned_anticipated_accuracy(groups, self.class_lik, self.k_max)
-        return self._merge(groups, general, ("A",), env_belief, lambda: self.anticipated_accuracy(env_belief))
+        return self._conditioned(groups, ("A",), env_belief,
+                                 lambda g: conditioned_anticipated_accuracy(g, self.class_lik, self.k_max),
+                                 lambda: self.anticipated_accuracy(env_belief))
 
     def combined_accuracy_given(self, groups: EvidenceGroups, env_belief: np.ndarray, k_max: int) -> np.ndarray:
         """``C_i(k | Z, Y)`` ``[K, k_max+1]``."""
         s = self.scenario
-        general = conditioned_combined_accuracy(groups, self.class_lik, s.env_sensor, k_max, s.over, s.under)
-        return self._merge(groups, general, ("C", k_max), env_belief,
-                           lambda: self.combined_accuracy(env_belief, k_max))
+        return self._conditioned(
+            groups, ("C", k_max), env_belief,
+            lambda g: conditioned_combined_accuracy(g, self.class_lik, s.env_sensor, k_max, s.over, s.under),
+            lambda: self.combined_accuracy(env_belief, k_max))
 
     def object_entropy_gain_given(self, groups: EvidenceGroups, env_belief: np.ndarray, k: int) -> np.ndarray:
         """``J^X(k | Z, Y)`` per cell ``[K]``."""
         s = self.scenario
-        general = conditioned_object_entropy_gain(groups, self.class_lik, s.object_prior, s.env_sensor, k)
-        return self._merge(groups, general, ("JX", k), env_belief, lambda: self.object_entropy_gain(env_belief, k))
+        return self._conditioned(
+            groups, ("JX", k), env_belief,
+            lambda g: conditioned_object_entropy_gain(g, self.class_lik, s.object_prior, s.env_sensor, k),
+            lambda: self.object_entropy_gain(env_belief, k))
 
     def environment_entropy_gain_given(self, groups: EvidenceGroups, env_belief: np.ndarray, k: int) -> np.ndarray:
-        """``J^E(k | Y)`` per cell ``[K]`` (expectation over ``P(y^k | Z, Y)``)."""
-        general = conditioned_environment_entropy_gain(groups, self.scenario.env_sensor, k)
-        return self._merge(groups, general, ("JE", k), env_belief,
+        """``J^E(k | Y)`` per cell ``[K]`` (expectation over ``P(y^k | Z, Y)``): its parts are cached
+        per state, the prediction is one product over all states (as uncached)."""
+        env_sensor = self.scenario.env_sensor
+        if k == 0:
+            return self._conditioned(groups, ("JE", 0), env_belief,
+                                     lambda g: conditioned_environment_entropy_gain(g, env_sensor, 0),
+                                     lambda: self.environment_entropy_gain(env_belief, 0))
+        parts = self._state_rows(groups, ("JE parts", k), np.arange(len(groups.keys)),
+                                 lambda g: environment_entropy_parts(g, env_sensor, k))
+        return self._merge(groups, environment_entropy_gain_of_parts(parts, env_sensor, k), ("JE", k), env_belief,
                            lambda: self.environment_entropy_gain(env_belief, k))
