@@ -18,12 +18,13 @@ import numpy as np
 
 from search_planner.evaluation.intervals import mean_ci, paired_difference_ci, reduction_ci
 from search_planner.evaluation.simulation import MeasurementTables, Truth, draw_truth
-from search_planner.evaluation.visit_beliefs import VisitBeliefs
+from search_planner.evaluation.visit_beliefs import VisitBeliefs, visit_evidence
 from search_planner.model.accuracy import estimated_accuracy_combined
 from search_planner.model.cell_evidence import CellEvidence
 from search_planner.model.posterior import mixture_object_posterior
 from search_planner.model.scenario import Scenario
 from search_planner.parallel import map_chunks
+from search_planner.planning.flight_state import past_visits, state_on_path
 from search_planner.planning.path_tracking import completes_pass
 from search_planner.planning.planner import Planner, PlanResult
 
@@ -189,7 +190,7 @@ class Evaluation:
         if self.mode == "combined":
             if method == "lawnmower":
                 counts = self.counts[method]
-                return counts, VisitBeliefs.of(s, tables).evidence(counts, counts)
+                return counts, visit_evidence(s, tables, counts, counts)
             fly_replanning(self.planner, self.paths[method], method, evidence, tables,
                            measure_y=method != "no-env", key=key)
         else:
@@ -294,10 +295,19 @@ def fly_replanning(planner: Planner, result: PlanResult, method: str, evidence: 
                 evidence.add_environment(s, cells, tables.y[cells, order])
         if stop == len(positions):
             return flight
-        state = planner.state_on_path(result, stop, evidence)
-        seed = int(np.random.SeedSequence([*key, len(flight.replans)]).generate_state(1)[0])
-        result = planner.plan(result.vehicle, method, state=state, evidence=evidence, seed=seed)
+        state = state_on_path(result.lanes, result.plan, stop, past_visits(evidence, result.vehicle, result.lanes),
+                              positions)
+        result = planner.plan(result.vehicle, method, state=state, evidence=evidence,
+                              seed=_replan_seed(key, len(flight.replans), result.vehicle))
         flight.replans.append(result)
+
+
+def _replan_seed(key: list[int], replan: int, vehicle: str) -> int | None:
+    """The seed of re-plan ``replan``'s sampled characterization gain (only the characterization
+    vehicle's values are sampled; the other vehicles' plans do not depend on it)."""
+    if vehicle != "characterization":
+        return None
+    return int(np.random.SeedSequence([*key, replan]).generate_state(1)[0])
 
 
 def _occurrence(cells: np.ndarray) -> np.ndarray:

@@ -42,13 +42,7 @@ class VisitBeliefs:
     @classmethod
     def of(cls, scenario: Scenario, tables: MeasurementTables) -> VisitBeliefs:
         s = scenario
-        # the likelihood of each distinct z once (few: z is a small count), then looked up per visit
-        z_values, index = np.unique(tables.z, return_inverse=True)
-        by_z = search_likelihood(z_values, s.detection, s.false_alarm, s.max_count)
-        with np.errstate(divide="ignore"):
-            log_lik = np.log(by_z)[:, :, index.reshape(tables.z.shape)]  # [m, X, K, V]
-            log_z = _cumulative(log_lik.transpose(3, 2, 0, 1))  # [V, K, m, X]
-            log_y = _cumulative(np.log(s.env_sensor)[tables.y].transpose(1, 0, 2))  # [K, V, m] -> [V, K, m]
+        log_z, log_y = _visit_log_likelihoods(s, tables)
         post, p_z = object_posterior_given_environment(log_z, s.object_prior)
         environment = environment_posterior(log_y, s.env_prior)[0]
         return cls(log_z, log_y, post, p_z, environment)
@@ -64,6 +58,31 @@ class VisitBeliefs:
 
     def evidence(self, search_counts: np.ndarray, environment_counts: np.ndarray) -> CellEvidence:
         """The :class:`CellEvidence` of those visits (equal to adding them one by one)."""
-        cells = np.arange(search_counts.size)
-        return CellEvidence(self.log_lik_z[search_counts, cells], self.log_lik_y[environment_counts, cells],
-                            np.asarray(search_counts, dtype=np.int64), np.asarray(environment_counts, dtype=np.int64))
+        return _evidence(self.log_lik_z, self.log_lik_y, search_counts, environment_counts)
+
+
+def visit_evidence(scenario: Scenario, tables: MeasurementTables, search_counts: np.ndarray,
+                   environment_counts: np.ndarray) -> CellEvidence:
+    """``VisitBeliefs.of(scenario, tables).evidence(search_counts, environment_counts)``, without
+    the posteriors."""
+    return _evidence(*_visit_log_likelihoods(scenario, tables), search_counts, environment_counts)
+
+
+def _visit_log_likelihoods(s: Scenario, tables: MeasurementTables) -> tuple[np.ndarray, np.ndarray]:
+    """``log P(z^k | x, w_j)`` ``[V+1, K, m, X]`` and ``log P(y^k | w_j)`` ``[V+1, K, m]`` after the first
+    ``k`` visits of each cell."""
+    # the likelihood of each distinct z once (few: z is a small count), then looked up per visit
+    z_values, index = np.unique(tables.z, return_inverse=True)
+    by_z = search_likelihood(z_values, s.detection, s.false_alarm, s.max_count)
+    with np.errstate(divide="ignore"):
+        log_lik = np.log(by_z)[:, :, index.reshape(tables.z.shape)]  # [m, X, K, V]
+        log_z = _cumulative(log_lik.transpose(3, 2, 0, 1))  # [V, K, m, X]
+        log_y = _cumulative(np.log(s.env_sensor)[tables.y].transpose(1, 0, 2))  # [K, V, m] -> [V, K, m]
+    return log_z, log_y
+
+
+def _evidence(log_z: np.ndarray, log_y: np.ndarray, search_counts: np.ndarray,
+              environment_counts: np.ndarray) -> CellEvidence:
+    cells = np.arange(search_counts.size)
+    return CellEvidence(log_z[search_counts, cells], log_y[environment_counts, cells],
+                        np.asarray(search_counts, dtype=np.int64), np.asarray(environment_counts, dtype=np.int64))

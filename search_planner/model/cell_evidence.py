@@ -18,6 +18,27 @@ from search_planner.model.posterior import (
 )
 from search_planner.model.scenario import Scenario
 
+LIKELIHOOD_CACHE_SIZE = 50_000  # batches of z whose log-likelihoods are kept
+_log_likelihoods: dict[tuple, np.ndarray] = {}
+
+
+def _log_search_likelihood(scenario: Scenario, z: np.ndarray) -> np.ndarray:
+    """``log P(z_t | x, w)`` ``[n, m, X]`` of one batch of ``n`` measurements, computed together
+    (:func:`search_likelihood`'s rounding may depend on the batch: a batch met again, e.g. a pass
+    of the next Monte Carlo trial, takes the cached result of that same computation)."""
+    key = (scenario.detection.tobytes(), scenario.false_alarm.tobytes(), scenario.max_count,
+           np.asarray(z, dtype=np.int64).tobytes())
+    table = _log_likelihoods.get(key)
+    if table is None:
+        lik = search_likelihood(z, scenario.detection, scenario.false_alarm, scenario.max_count)
+        with np.errstate(divide="ignore"):
+            table = np.log(lik).transpose(2, 0, 1)
+        table.setflags(write=False)
+        if len(_log_likelihoods) >= LIKELIHOOD_CACHE_SIZE:
+            _log_likelihoods.clear()
+        _log_likelihoods[key] = table
+    return table
+
 
 @dataclass
 class CellEvidence:
@@ -44,9 +65,7 @@ class CellEvidence:
         return cls(np.zeros((k, m, scenario.max_count + 1)), np.zeros((k, m)))
 
     def add_search(self, scenario: Scenario, cells: np.ndarray, z: np.ndarray) -> None:
-        lik = search_likelihood(np.asarray(z), scenario.detection, scenario.false_alarm, scenario.max_count)
-        with np.errstate(divide="ignore"):
-            np.add.at(self.log_lik_z, np.asarray(cells), np.log(lik).transpose(2, 0, 1))
+        np.add.at(self.log_lik_z, np.asarray(cells), _log_search_likelihood(scenario, np.asarray(z)))
         np.add.at(self.search_visits, np.asarray(cells), 1)
 
     def add_environment(self, scenario: Scenario, cells: np.ndarray, y: np.ndarray) -> None:

@@ -11,6 +11,7 @@ without evidence take today's tables, so an empty :class:`CellEvidence` reproduc
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 from functools import cached_property
 
@@ -57,11 +58,16 @@ class EvidenceGroups:
         k = evidence.log_lik_z.shape[0]
         env_prior = np.broadcast_to(np.asarray(env_prior, dtype=float), evidence.log_lik_y.shape)
         key = np.concatenate([evidence.log_lik_z.reshape(k, -1), evidence.log_lik_y, env_prior], axis=1)
-        key = np.ascontiguousarray(key).view(np.dtype((np.void, key.dtype.itemsize * key.shape[1])))[:, 0]
-        unique, first, inverse = np.unique(key, return_index=True, return_inverse=True)
-        empty = ~np.any(evidence.log_lik_z.reshape(k, -1) != 0.0, axis=1) & ~np.any(evidence.log_lik_y != 0.0, axis=1)
-        return cls(evidence.log_lik_z[first], evidence.log_lik_y[first], env_prior[first],
-                   tuple(u.tobytes() for u in unique), inverse.reshape(-1), empty, object_prior)
+        width = key.dtype.itemsize * key.shape[1]
+        unique, first, inverse = np.unique(key.view(np.dtype((np.void, width)))[:, 0], return_index=True,
+                                           return_inverse=True)
+        inverse = inverse.reshape(-1)
+        measured = key.shape[1] - env_prior.shape[1]  # the log-likelihood columns
+        empty = ~np.any(key[first, :measured] != 0.0, axis=1)[inverse]
+        raw = unique.tobytes()
+        keys = tuple(raw[u * width : (u + 1) * width] for u in range(unique.size))
+        return cls(evidence.log_lik_z[first], evidence.log_lik_y[first], env_prior[first], keys, inverse, empty,
+                   object_prior)
 
     def subset(self, states: np.ndarray) -> EvidenceGroups:
         """The states ``states`` alone, one cell each (their rows of every posterior and table
@@ -167,20 +173,26 @@ def conditioned_environment_entropy_gain(groups: EvidenceGroups, env_sensor: np.
     """``J^E(k | Y) = H(P(.|Y)) - E[H(P(. | Y∪y^k))]`` ``[U]``, the ``y^k`` drawn from ``P(y^k | Z, Y)``."""
     if k == 0:
         return np.zeros(groups.env_given_y.shape[0])
-    return environment_entropy_gain_of_parts(environment_entropy_parts(groups, env_sensor, k), env_sensor, k)
+    return environment_entropy_gains_of_parts(environment_entropy_parts(groups, env_sensor, [k]), env_sensor, [k])[:, 0]
 
 
-def environment_entropy_parts(groups: EvidenceGroups, env_sensor: np.ndarray, k: int) -> np.ndarray:
-    """The per-state parts of ``J^E(k | Y)`` (``k >= 1``), row by row: ``[U, 1 + N_t + m]`` =
-    ``H(P(.|Y))``, ``H(P(. | Y∪y^k))`` per ``y^k`` multiset, ``P(w_j | Z, Y)``."""
-    _, env_post = _environment_predictive(groups.env_given_y, env_sensor, k)
-    return np.concatenate([entropy(groups.env_given_y)[:, None], entropy(env_post), groups.env_given_zy], axis=1)
+def environment_entropy_parts(groups: EvidenceGroups, env_sensor: np.ndarray, ks: Sequence[int]) -> np.ndarray:
+    """The per-state parts of ``J^E(k | Y)`` for each ``k >= 1`` of ``ks``, row by row: ``[U, m + 1 +
+    sum_k N_t(k)]`` = ``P(w_j | Z, Y)``, ``H(P(.|Y))``, then ``H(P(. | Y∪y^k))`` per ``y^k`` multiset."""
+    after = [entropy(_environment_predictive(groups.env_given_y, env_sensor, k)[1]) for k in ks]
+    return np.concatenate([groups.env_given_zy, entropy(groups.env_given_y)[:, None], *after], axis=1)
 
 
-def environment_entropy_gain_of_parts(parts: np.ndarray, env_sensor: np.ndarray, k: int) -> np.ndarray:
-    """``J^E(k | Y)`` ``[U]`` from :func:`environment_entropy_parts`. The prediction ``P(y^k | Z, Y)``
-    is one matrix product over all the states, whose rounding may depend on the other rows."""
-    p_t = environment_evidence(env_sensor, k)
-    n_t = p_t.shape[1]
-    p_y = np.ascontiguousarray(parts[:, 1 + n_t:]) @ p_t  # [U, N_t]
-    return parts[:, 0] - np.sum(p_y * parts[:, 1 : 1 + n_t], axis=-1)
+def environment_entropy_gains_of_parts(parts: np.ndarray, env_sensor: np.ndarray, ks: Sequence[int]) -> np.ndarray:
+    """``J^E(k | Y)`` ``[U, len(ks)]`` from :func:`environment_entropy_parts`. The prediction
+    ``P(y^k | Z, Y)`` is one matrix product over all the states, whose rounding may depend on the
+    other rows."""
+    m = np.shape(env_sensor)[1]
+    given_zy, now = np.ascontiguousarray(parts[:, :m]), parts[:, m]
+    gains, start = [], m + 1
+    for k in ks:
+        p_t = environment_evidence(env_sensor, k)
+        p_y = given_zy @ p_t  # [U, N_t]
+        gains.append(now - np.sum(p_y * parts[:, start : start + p_t.shape[1]], axis=-1))
+        start += p_t.shape[1]
+    return np.stack(gains, axis=1)

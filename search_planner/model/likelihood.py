@@ -25,12 +25,12 @@ def search_likelihood(z: np.ndarray | int, detection: np.ndarray, false_alarm: n
     f = np.asarray(false_alarm, dtype=float)[:, None, None]
     zz = z.reshape(1, 1, -1)
     out = np.zeros((d.shape[0], max_count + 1, zz.shape[-1]))
+    # (1-F) F^(z-k) where z >= k, else 0; 0**0 = 1 keeps F = 0 exact.
+    false_alarms = [np.where(zz >= k, (1.0 - f) * f ** np.maximum(zz - k, 0), 0.0) for k in range(max_count + 1)]
     for x in range(max_count + 1):
         for k in range(x + 1):
             hit = comb(x, k) * d**k * (1.0 - d) ** (x - k)
-            # (1-F) F^(z-k) where z >= k, else 0; 0**0 = 1 keeps F = 0 exact.
-            fa = np.where(zz >= k, (1.0 - f) * f ** np.maximum(zz - k, 0), 0.0)
-            out[:, x : x + 1, :] += hit * fa
+            out[:, x : x + 1, :] += hit * false_alarms[k]
     return out.reshape(out.shape[:2] + z.shape)
 
 

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from functools import cached_property
 
@@ -16,9 +16,8 @@ from search_planner.model.evidence_values import (
     EvidenceGroups,
     conditioned_anticipated_accuracy,
     conditioned_combined_accuracy,
-    conditioned_environment_entropy_gain,
     conditioned_object_entropy_gain,
-    environment_entropy_gain_of_parts,
+    environment_entropy_gains_of_parts,
     environment_entropy_parts,
 )
 from search_planner.model.likelihood import class_likelihood, search_likelihood, truncation_point
@@ -164,21 +163,33 @@ class SensorModel:
 
     def object_entropy_gain_given(self, groups: EvidenceGroups, env_belief: np.ndarray, k: int) -> np.ndarray:
         """``J^X(k | Z, Y)`` per cell ``[K]``."""
-        s = self.scenario
+        return self.object_entropy_table_given(groups, env_belief, [k])[:, 0]
+
+    def object_entropy_table_given(self, groups: EvidenceGroups, env_belief: np.ndarray,
+                                   ks: Sequence[int]) -> np.ndarray:
+        """``J^X(k | Z, Y)`` ``[K, len(ks)]`` for each ``k`` of ``ks``."""
+        s, ks = self.scenario, tuple(ks)
         return self._conditioned(
-            groups, ("JX", k), env_belief,
-            lambda g: conditioned_object_entropy_gain(g, self.class_lik, s.object_prior, s.env_sensor, k),
-            lambda: self.object_entropy_gain(env_belief, k))
+            groups, ("JX", ks), env_belief,
+            lambda g: np.stack([conditioned_object_entropy_gain(g, self.class_lik, s.object_prior, s.env_sensor, k)
+                                for k in ks], axis=1),
+            lambda: np.stack([self.object_entropy_gain(env_belief, k) for k in ks], axis=1))
 
     def environment_entropy_gain_given(self, groups: EvidenceGroups, env_belief: np.ndarray, k: int) -> np.ndarray:
-        """``J^E(k | Y)`` per cell ``[K]`` (expectation over ``P(y^k | Z, Y)``): its parts are cached
-        per state, the prediction is one product over all states (as uncached)."""
-        env_sensor = self.scenario.env_sensor
-        if k == 0:
-            return self._conditioned(groups, ("JE", 0), env_belief,
-                                     lambda g: conditioned_environment_entropy_gain(g, env_sensor, 0),
-                                     lambda: self.environment_entropy_gain(env_belief, 0))
-        parts = self._state_rows(groups, ("JE parts", k), np.arange(len(groups.keys)),
-                                 lambda g: environment_entropy_parts(g, env_sensor, k))
-        return self._merge(groups, environment_entropy_gain_of_parts(parts, env_sensor, k), ("JE", k), env_belief,
-                           lambda: self.environment_entropy_gain(env_belief, k))
+        """``J^E(k | Y)`` per cell ``[K]`` (expectation over ``P(y^k | Z, Y)``)."""
+        return self.environment_entropy_table_given(groups, env_belief, [k])[:, 0]
+
+    def environment_entropy_table_given(self, groups: EvidenceGroups, env_belief: np.ndarray,
+                                        ks: Sequence[int]) -> np.ndarray:
+        """``J^E(k | Y)`` ``[K, len(ks)]`` for each ``k`` of ``ks``: the parts are cached per state,
+        the prediction is one product over all states (as uncached)."""
+        env_sensor, ks = self.scenario.env_sensor, tuple(ks)
+        positive = tuple(k for k in ks if k > 0)
+        general = np.zeros((len(groups.keys), len(ks)))
+        if positive:
+            parts = self._state_rows(groups, ("JE parts", positive), np.arange(len(groups.keys)),
+                                     lambda g: environment_entropy_parts(g, env_sensor, positive))
+            general[:, [i for i, k in enumerate(ks) if k > 0]] = environment_entropy_gains_of_parts(
+                parts, env_sensor, positive)
+        return self._merge(groups, general, ("JE", ks), env_belief,
+                           lambda: np.stack([self.environment_entropy_gain(env_belief, k) for k in ks], axis=1))

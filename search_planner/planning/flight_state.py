@@ -25,13 +25,14 @@ def initial_state(lanes: LanesModel) -> LaneState:
     return LaneState(0, lanes.start_row, None, lanes.start_side, None, None)
 
 
-def state_on_path(lanes: LanesModel, plan: LanePlan, moves: int, visits: np.ndarray | None = None) -> LaneState:
+def state_on_path(lanes: LanesModel, plan: LanePlan, moves: int, visits: np.ndarray | None = None,
+                  positions: list[tuple[int, int]] | None = None) -> LaneState:
     """The state after the first ``moves`` moves of ``plan`` (``lanes`` may itself be a continuation).
 
     ``visits`` overrides the past visits; by default they are the start state's plus the cells
-    measured on the flown part.
+    measured on the flown part. ``positions``: ``lanes.positions(plan)`` if the caller has them.
     """
-    positions = lanes.positions(plan)
+    positions = lanes.positions(plan) if positions is None else positions
     if not 0 <= moves <= len(positions):
         raise PlanError(f"moves flown = {moves}: the path has {len(positions)} moves")
     base = initial_state(lanes)

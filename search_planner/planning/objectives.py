@@ -40,14 +40,13 @@ def combined_entropy_values(model: SensorModel, env_belief: np.ndarray, max_visi
                             evidence: CellEvidence | None = None) -> np.ndarray:
     """``J^X_i(k) + beta J^E_i(k)`` (paper §VII, the entropy baseline of the combined vehicle), or
     ``J^X(k | Z, Y) + beta J^E(k | Y)``."""
-    if evidence is None:
-        columns = [model.object_entropy_gain(env_belief, k) + beta * model.environment_entropy_gain(env_belief, k)
-                   for k in range(max_visits + 1)]
-    else:
+    if evidence is not None:
         groups = model.evidence_groups(evidence, env_belief)
-        columns = [model.object_entropy_gain_given(groups, env_belief, k)
-                   + beta * model.environment_entropy_gain_given(groups, env_belief, k)
-                   for k in range(max_visits + 1)]
+        visits = range(max_visits + 1)
+        return (model.object_entropy_table_given(groups, env_belief, visits)
+                + beta * model.environment_entropy_table_given(groups, env_belief, visits))
+    columns = [model.object_entropy_gain(env_belief, k) + beta * model.environment_entropy_gain(env_belief, k)
+               for k in range(max_visits + 1)]
     return np.stack(columns, axis=1)
 
 
