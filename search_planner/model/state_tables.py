@@ -13,8 +13,9 @@ import numpy as np
 
 
 class StateTables:
-    """Rows of named per-state tables, by evidence state; at most ``capacity`` states are kept
-    (then everything is dropped and filled again)."""
+    """Rows of named per-state tables, by evidence state. When a call would take it past
+    ``capacity`` states everything is dropped first (so it holds at most ``capacity`` states, or
+    one call's)."""
 
     def __init__(self, capacity: int = 100_000) -> None:
         self.capacity = capacity
