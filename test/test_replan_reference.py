@@ -198,7 +198,8 @@ def test_closed_loop_equals_the_plain_reference(name, mode, seed):
     scenario = _paper_long() if name == "paper-long" else load_scenario(name)
     evaluation = Evaluation(scenario, mode, replan="pass")
     trials = [0, 1] if mode == "separate" else [0, 1, 2]
-    cold = {t: evaluation.trial(t, seed)[0] for t in trials[:1]}  # caches empty before trial 0
+    evaluation.planner.model._state_tables.clear()  # the process's rows for these sensors
+    cold = {t: evaluation.trial(t, seed)[0] for t in trials[:1]}  # no row cached before trial 0
     evaluation.run_range(5, 25 if mode == "combined" else 10, seed)  # warm the caches on other trials
     for t in trials:
         result = cold[t] if t in cold else evaluation.trial(t, seed)[0]
@@ -244,11 +245,12 @@ def _random_evidence(s, seed, search_only=False):
 @pytest.mark.parametrize("capacity", [100_000, 30])
 def test_cached_tables_equal_the_plain_tables(name, capacity):
     # cold, then warm with rows of other evidence; capacity 30 forces the cache to drop and refill
+    from search_planner.model.state_tables import StateTables
     from search_planner.planning.planner import Planner
 
     s = load_scenario(name)
     planner = Planner(s)
-    planner.model._state_tables.capacity = capacity
+    planner.model.__dict__["_state_tables"] = StateTables(capacity)  # its own cache, not the process's
     cases = [(vehicle, method) for vehicle, method in (("combined", "proposed"), ("combined", "entropy"),
                                                        ("combined", "no-env"), ("search", "proposed"))]
     for seed in range(6):
@@ -259,6 +261,20 @@ def test_cached_tables_equal_the_plain_tables(name, capacity):
                     want = reference_values(planner, vehicle, method, evidence, None)
                     assert np.array_equal(got, want), (seed, vehicle, method)
     assert len(planner.model._state_tables) <= max(capacity, s.n_cells)  # one call holds at most K states
+
+
+def test_models_of_the_same_sensors_share_rows_also_when_unpickled():
+    import pickle
+
+    from search_planner.model.sensor_model import SensorModel
+
+    s = load_scenario("paper")
+    model = SensorModel.for_scenario(s)
+    tables = model._state_tables
+    copy = pickle.loads(pickle.dumps(model))
+    assert copy._state_tables is tables
+    other = SensorModel.for_scenario(load_scenario("small"))
+    assert other._state_tables is not tables
 
 
 def test_state_tables_compute_only_what_is_missing():

@@ -25,6 +25,8 @@ from search_planner.model.scenario import Scenario
 from search_planner.model.state_tables import StateTables
 
 STATE_CACHE_SIZE = 100_000  # evidence states whose conditioned rows are kept
+SHARED_MODELS = 8  # sensor models whose row caches a process keeps
+_shared_state_tables: dict[bytes, StateTables] = {}
 
 
 @dataclass(frozen=True, eq=False)
@@ -107,8 +109,23 @@ class SensorModel:
     @cached_property
     def _state_tables(self) -> StateTables:
         """Conditioned table rows by evidence state (:mod:`state_tables`): re-plans and trials
-        that meet a state again reuse its rows."""
-        return StateTables(STATE_CACHE_SIZE)
+        that meet a state again reuse its rows. Shared by the models of the same sensors in this
+        process (a Monte Carlo worker unpickles a model with every chunk of trials)."""
+        s = self.scenario
+        sensors = (self.class_lik, s.object_prior, s.env_sensor, np.array([s.over, s.under, self.k_max], dtype=float))
+        key = b"|".join(repr(np.shape(a)).encode() + np.asarray(a, dtype=float).tobytes() for a in sensors)
+        tables = _shared_state_tables.get(key)
+        if tables is None:
+            if len(_shared_state_tables) >= SHARED_MODELS:
+                _shared_state_tables.clear()
+            tables = _shared_state_tables[key] = StateTables(STATE_CACHE_SIZE)
+        return tables
+
+    def __getstate__(self) -> dict:
+        """Pickled without the shared row cache (the unpickled model finds its process's own)."""
+        state = dict(self.__dict__)
+        state.pop("_state_tables", None)
+        return state
 
     def _state_rows(self, groups: EvidenceGroups, key: tuple, states: np.ndarray,
                     compute: Callable[[EvidenceGroups], np.ndarray]) -> np.ndarray:
