@@ -18,7 +18,7 @@ from search_planner.model.posterior import (
 )
 from search_planner.model.scenario import Scenario
 
-LIKELIHOOD_CACHE_SIZE = 50_000  # batches of z whose log-likelihoods are kept
+LIKELIHOOD_CACHE_SIZE = 20_000  # batches of z whose log-likelihoods are kept (about 1 kB each)
 _log_likelihoods: dict[tuple, np.ndarray] = {}
 
 
