@@ -303,3 +303,38 @@ def test_state_tables_compute_only_what_is_missing():
     out = tables.rows(("t",), beyond, compute(beyond))
     assert asked[-1] == beyond and len(tables) == 150
     assert np.array_equal(out, [[2, k[0]] for k in beyond])
+
+
+def test_state_tables_shared_between_threads():
+    # two planner threads of one process share the rows; growing and dropping must never hand out
+    # a row that was not computed for its state
+    import threading
+
+    from search_planner.model.state_tables import StateTables
+
+    tables = StateTables(capacity=300)
+    errors = []
+
+    def worker(offset):
+        rng = np.random.default_rng(offset)
+        for _ in range(300):
+            keys = [int(v).to_bytes(4, "little") for v in np.unique(rng.integers(0, 2000, 40))]
+            out = tables.rows(("t",), keys, lambda pos, keys=keys: np.array(
+                [[int.from_bytes(keys[p], "little")] * 2 for p in pos], dtype=float))
+            want = np.array([[int.from_bytes(k, "little")] * 2 for k in keys], dtype=float)
+            if not np.array_equal(out, want):
+                errors.append(offset)
+
+    import sys
+
+    interval = sys.getswitchinterval()
+    sys.setswitchinterval(1e-6)  # switch threads as often as possible
+    try:
+        threads = [threading.Thread(target=worker, args=(i,)) for i in range(2)]
+        for thread in threads:
+            thread.start()
+        for thread in threads:
+            thread.join()
+    finally:
+        sys.setswitchinterval(interval)
+    assert not errors

@@ -7,6 +7,7 @@ by state, so a row met again (the next re-plan, the next Monte Carlo trial) is t
 
 from __future__ import annotations
 
+import threading
 from collections.abc import Callable, Sequence
 
 import numpy as np
@@ -15,18 +16,23 @@ import numpy as np
 class StateTables:
     """Rows of named per-state tables, by evidence state. When a call would take it past
     ``capacity`` states everything is dropped first (so it holds at most ``capacity`` states, or
-    one call's)."""
+    one call's). Safe to share between threads (planner nodes of one process share it)."""
 
     def __init__(self, capacity: int = 100_000) -> None:
         self.capacity = capacity
         self._ids: dict[bytes, int] = {}
         self._values: dict[tuple, np.ndarray] = {}  # name -> [states, ...]
         self._known: dict[tuple, np.ndarray] = {}  # name -> [states] bool
+        self._lock = threading.Lock()
 
     def __len__(self) -> int:
         return len(self._ids)
 
     def clear(self) -> None:
+        with self._lock:
+            self._clear()
+
+    def _clear(self) -> None:
         self._ids.clear()
         self._values.clear()
         self._known.clear()
@@ -35,8 +41,12 @@ class StateTables:
         """Table ``name``'s rows ``[len(keys), ...]`` of the states ``keys`` (distinct);
         ``compute(positions)`` gives the rows of ``keys[positions]``, called only for states whose
         row of ``name`` is not known yet."""
+        with self._lock:
+            return self._rows(name, keys, compute)
+
+    def _rows(self, name: tuple, keys: Sequence[bytes], compute: Callable[[np.ndarray], np.ndarray]) -> np.ndarray:
         if len(self._ids) + len(keys) > self.capacity:
-            self.clear()
+            self._clear()
         ids = np.fromiter((self._ids.setdefault(k, len(self._ids)) for k in keys), dtype=np.int64, count=len(keys))
         known = self._known.get(name)
         missing = np.arange(len(keys)) if known is None else np.flatnonzero(~self._grown(name, known)[ids])
