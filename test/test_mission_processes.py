@@ -30,6 +30,7 @@ from msg_adapters.paths import measured_cells, pose_cell  # noqa: E402
 from search_planner.model.belief import BeliefState  # noqa: E402
 from search_planner.model.scenario import load_scenario  # noqa: E402
 from search_planner.nodes.common import DETECTION_QOS, LATCHED_QOS, POSE_QOS  # noqa: E402
+from search_planner.planning.path_tracking import resume_index  # noqa: E402
 from search_planner.planning.planner import Planner  # noqa: E402
 from test.processes import BIN, start, stop  # noqa: E402
 from test.ros_helpers import Probe, wait_for  # noqa: E402
@@ -142,18 +143,20 @@ def test_mission_replanned_in_flight_by_separate_processes(ros):
         assert 1 <= len(poses) - 1 <= budget
         measured = [p for p in poses[1:] if scenario.contains(*p)]
         assert max(measured.count(c) for c in set(measured)) <= cap
-        # re-published mid-mission, each new path starting at the vehicle's last pose before it
+        # re-published mid-mission, each new path starting at the vehicle's latest pose the planner had
+        # heard and agreeing with every move the vehicle made since (what the vehicle needs to take it up).
+        # DDS orders messages per publisher only, so that pose may be the one before the last this timeline
+        # heard before the path (still in flight to the planner) or the next one (not here yet).
         with timeline._lock:
             events = list(timeline.events)
-        # (DDS orders messages per publisher only: the planner may hear a pose, plan from it and publish
-        # before the same pose reaches this timeline, so a path may also start at the next pose heard)
         seen, mid_mission = [], 0
         for index, (topic, msg) in enumerate(events):
             if topic == "search/pose":
                 seen.append(pose_cell(msg, scenario))
             elif topic == "search/path" and seen:
-                start_cell, later = pose_cell(msg.poses[0], scenario), poses[len(seen):len(seen) + 1]
-                assert start_cell in (seen[-1], *later), f"path {index} starts at {start_cell}, off the vehicle"
+                cells, later = [pose_cell(p, scenario) for p in msg.poses], poses[len(seen):len(seen) + 1]
+                assert cells[0] in (*seen[-2:], *later), f"path {index} starts at {cells[0]}, off the vehicle"
+                assert resume_index([*seen, *later], cells) is not None, f"path {index} disagrees with the flight"
                 mid_mission += len(seen) < len(poses)
         assert mid_mission >= 2
         # the final belief is the core's posterior of exactly the detections on the wire

@@ -256,11 +256,13 @@ class PlannerNode(ValidatedNode):
             with self._lock:
                 tracker = PathTracker(cells, self.scenario.cols)
                 if self.pose_cell is not None and tracker.locate(self.pose_cell) is not None:
-                    tracker.advance(self.pose_cell)  # the vehicle moved on while this was planned
+                    tracker.advance(self.pose_cell)  # the vehicle moved on along it while this was planned
                 self.previous, self.flight, self.last = self.flight, Flight(result, tracker), result
                 self.replans.append(record)
+                ahead = tracker.reached
             stamp = self.get_clock().now().to_msg()
-            self.pub_path.publish(waypoints_to_path(waypoints, self.scenario.frame_id, stamp))
+            # published from the vehicle's latest pose: the moves it has already flown are left out
+            self.pub_path.publish(waypoints_to_path(waypoints[ahead:], self.scenario.frame_id, stamp))
             self._publish_extra(result)
         self.get_logger().info(record.line(self.prefix))
         return result
