@@ -29,8 +29,8 @@ _STATE = """
 import numpy as np
 from search_planner.planning.lanes import LaneState, EAST
 from search_planner.planning.lane_optimizer import optimise_lanes
-lanes = planner.lanes('search')
-values = planner.cell_values('search', 'proposed', planner.scenario.env_prior).reshape(
+lanes = planner.lanes(VEHICLE)
+values = planner.cell_values(VEHICLE, 'proposed', planner.scenario.env_prior).reshape(
     planner.scenario.rows, planner.scenario.cols, lanes.max_visits + 1)
 visits = np.zeros((planner.scenario.rows, planner.scenario.cols), int)
 visits[0] = visits[1] = 1
@@ -55,9 +55,9 @@ def _case(path: str, vehicle: str, baseline: bool, timeout: float | None = None)
     return run_python(snippet, baseline=baseline, setup=_planner(path, baseline), timeout=timeout)
 
 
-def _replan(path: str) -> dict:
+def _replan(path: str, vehicle: str = "search") -> dict:
     snippet = _timed("s = optimise_lanes(lanes, values)\nresult['objective'] = s.value\n")
-    return run_python(snippet, baseline=False, setup=_planner(path, False) + _STATE)
+    return run_python(snippet, baseline=False, setup=_planner(path, False) + _STATE.replace("VEHICLE", repr(vehicle)))
 
 
 def _row(label, ours, old, target_s, target_ratio, rss_limit=None, compare=True) -> list[str]:
@@ -83,12 +83,11 @@ def main() -> None:
                          _case(p100, vehicle, True), 0.5, 10))
         rows.append(_row(f"{vehicle} paper200 (budget 4000)", _case(p200, vehicle, False),
                          _case(p200, vehicle, True), 2.0, None, 300))
-    old_paper = _case("paper", "search", True)
-    rows.append(_row("re-plan mid-mission, paper search (vs 4bc3659 from start)", _replan("paper"), old_paper,
-                     0.010, None, compare=False))
-    old_p40 = _case("paper40", "search", True)
-    rows.append(_row("re-plan mid-mission, paper40 search budget 400 (vs 4bc3659 from start)",
-                     _replan("paper40"), old_p40, 0.150, None, compare=False))
+    for vehicle in ("search", "combined"):
+        rows.append(_row(f"re-plan mid-mission, paper {vehicle} (vs 4bc3659 from start)", _replan("paper", vehicle),
+                         _case("paper", vehicle, True), 0.010, None, compare=False))
+        rows.append(_row(f"re-plan mid-mission, paper40 {vehicle} budget 400 (vs 4bc3659 from start)",
+                         _replan("paper40", vehicle), _case("paper40", vehicle, True), 0.150, None, compare=False))
     rows.append(_row("characterization paper40, sampled Pbar (Nbar = 20)",
                      _case("paper40", "characterization", False), _case("paper40", "characterization", True),
                      float("inf"), 10))
