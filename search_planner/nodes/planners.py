@@ -31,7 +31,7 @@ from msg_adapters.paths import pose_cell, waypoints_to_path
 from search_planner.model.cell_evidence import CellEvidence
 from search_planner.planning.lanes import LaneState, PlanError
 from search_planner.planning.path_tracking import PathTracker
-from search_planner.planning.planner import METHODS_OF, MethodError, Planner, PlanResult
+from search_planner.planning.planner import METHODS_OF, MethodError, Planner, PlanResult, load_kernels
 
 from .common import LATCHED_QOS, POSE_QOS, ValidatedNode, at_least, one_of, run
 
@@ -75,6 +75,7 @@ class PlannerNode(ValidatedNode):
         super().__init__(name, **kwargs)
         self.scenario = self.declare_scenario()
         self.planner = Planner(self.scenario)
+        load_kernels()  # before any input arrives: the first plan answers as fast as the next ones
         self._declare_own()
         self.declare("method", "proposed", "planning method: proposed, entropy, lawnmower or no-env",
                      self._check_method)

@@ -556,3 +556,5 @@ def _meet(dp: _LaneDP, r: int, top: np.ndarray, below: np.ndarray, below_best: n
             elif may_lie_below:
                 best = max(best, float(below[0, mode, 1, par, : limit + 1].max()) + float(dp.base_before[r]))
     return best
+
+

@@ -19,8 +19,10 @@ from search_planner.planning.characterization_gain import (
     measurement_predictive,
 )
 from search_planner.planning.flight_state import past_visits, state_on_path
+from search_planner.planning.lane_optimizer import decompose_rows, optimise_lanes
 from search_planner.planning.lanes import LanePlan, LanesModel, LaneState
 from search_planner.planning.lawnmower import lawnmower_plan, lawnmower_rest
+from search_planner.planning.measured_cells import pooled_counts
 from search_planner.planning.objectives import combined_entropy_values, combined_values, once_values, search_values
 
 VEHICLES = ("search", "characterization", "combined")
@@ -168,3 +170,13 @@ class Planner:
         state visits plus the cells measured on the flown part."""
         return state_on_path(result.lanes, result.plan, moves_flown,
                              None if evidence is None else past_visits(evidence, result.vehicle, result.lanes))
+
+
+def load_kernels() -> None:
+    """Run the compiled kernels once on a tiny problem, so that a node's first real plan does not
+    pay for loading them from numba's cache (a few hundred ms in a fresh process)."""
+    model = LanesModel(2, 2, 0, 0, 3, 1)
+    values = np.arange(8.0).reshape(2, 2, 2)
+    optimise_lanes(model, values)
+    row = decompose_rows(model, values)[0]
+    pooled_counts(np.zeros((2, 2, 1, 2), np.int64), np.zeros((2, 2, 2)), row.rest_full, row.rest_partial)
