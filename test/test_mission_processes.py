@@ -143,20 +143,25 @@ def test_mission_replanned_in_flight_by_separate_processes(ros):
         assert 1 <= len(poses) - 1 <= budget
         measured = [p for p in poses[1:] if scenario.contains(*p)]
         assert max(measured.count(c) for c in set(measured)) <= cap
-        # re-published mid-mission, each new path starting at the vehicle's latest pose the planner had
-        # heard and agreeing with every move the vehicle made since (what the vehicle needs to take it up).
-        # DDS orders messages per publisher only, so that pose may be the one before the last this timeline
-        # heard before the path (still in flight to the planner) or the next one (not here yet).
+        # re-published mid-mission: each new path starts at a pose the vehicle reported (the latest its planner
+        # had heard), agrees with every move the vehicle made since (so the vehicle can take it up) and starts no
+        # earlier in the flight than the path before it. Which pose that is depends on delivery: DDS orders
+        # messages per publisher only, and a delivery is sometimes late by up to a second or two here, so the
+        # planner's latest pose may be a few moves behind this timeline's, or the one it has not heard yet.
         with timeline._lock:
             events = list(timeline.events)
-        seen, mid_mission = [], 0
+        seen, mid_mission, last_start = [], 0, 0
         for index, (topic, msg) in enumerate(events):
             if topic == "search/pose":
                 seen.append(pose_cell(msg, scenario))
             elif topic == "search/path" and seen:
-                cells, later = [pose_cell(p, scenario) for p in msg.poses], poses[len(seen):len(seen) + 1]
-                assert cells[0] in (*seen[-2:], *later), f"path {index} starts at {cells[0]}, off the vehicle"
-                assert resume_index([*seen, *later], cells) is not None, f"path {index} disagrees with the flight"
+                cells = [pose_cell(p, scenario) for p in msg.poses]
+                # the flight up to the path's arrival, or one move further (the planner heard that pose first)
+                flown = next((f for f in (poses[: len(seen) + 1], seen) if resume_index(f, cells) is not None), None)
+                assert flown is not None, f"path {index} (from {cells[0]}) is not the way the vehicle flew from there"
+                begin = len(flown) - 1 - resume_index(flown, cells)  # where in the flight the path starts
+                assert flown[begin] == cells[0] and begin >= last_start, f"path {index} starts behind the last one"
+                last_start = begin
                 mid_mission += len(seen) < len(poses)
         assert mid_mission >= 2
         # the final belief is the core's posterior of exactly the detections on the wire
