@@ -1,4 +1,5 @@
-"""The compiled per-draw optimum choice equals RowDecomposition.best, draw by draw, on random rows."""
+"""The compiled per-draw optimum choice (RowDecomposition.best and the sampled estimator's counts)
+equals a vectorised numpy reference, draw by draw, on random rows."""
 
 import numpy as np
 import pytest
@@ -6,6 +7,35 @@ import pytest
 from search_planner.planning.lane_optimizer import decompose_rows
 from search_planner.planning.lanes import LanesModel
 from search_planner.planning.measured_cells import pooled_counts
+
+
+def vectorised_best(dec, row_values):
+    """Reference: the optimum and measured cells of each row table ``[N, cols, M+1]``, by numpy over
+    the whole batch (the flat option order: full passes, then partial ``(n, side, p)``)."""
+    n_batch, cols, k = row_values.shape
+    m = k - 1
+    full = row_values.sum(axis=1)  # [N, M+1]
+    inc = row_values[:, :, 1:] - row_values[:, :, :-1]  # [N, cols, M]
+    west = np.cumsum(inc, axis=1).transpose(0, 2, 1)  # [N, M, p-1]
+    east = np.cumsum(inc[:, ::-1], axis=1).transpose(0, 2, 1)
+    gain = np.stack([west, east], axis=2)  # [N, M, side, p-1]
+    score_full = dec.rest_full[None] + full  # [N, M+1]
+    score_part = dec.rest_partial[None, :, :, 1:] + full[:, :m, None, None] + gain  # [N, M, 2, cols]
+    flat = np.concatenate([score_full, score_part.reshape(n_batch, -1)], axis=1)
+    pick = np.argmax(flat, axis=1)
+    best = flat[np.arange(n_batch), pick]
+    measured = np.zeros((n_batch, cols), dtype=bool)
+    is_full = pick < k
+    measured[is_full] = (pick[is_full] >= 1)[:, None]
+    part = np.flatnonzero(~is_full)
+    if part.size:
+        n, side, p_minus = np.unravel_index(pick[part] - k, (m, 2, cols))
+        col = np.arange(cols)[None]
+        west_cover = col < (p_minus[:, None] + 1)
+        east_cover = col >= cols - (p_minus[:, None] + 1)
+        cover = np.where(side[:, None] == 0, west_cover, east_cover)
+        measured[part] = cover | (n[:, None] >= 1)
+    return best, measured
 
 
 @pytest.mark.parametrize("seed", range(6))
@@ -25,7 +55,11 @@ def test_compiled_choice_equals_vectorised_best(seed):
     for i in range(cols):
         draws[i, :, :, i] = np.arange(m)[:, None]
     own, pooled_k, pooled_n = pooled_counts(draws, given_y, dec.rest_full, dec.rest_partial)
-    _, measured = dec.best(given_y[np.arange(cols), draws.reshape(-1, cols)])
+    tables = given_y[np.arange(cols), draws.reshape(-1, cols)]
+    best, measured = vectorised_best(dec, tables)
+    compiled_best, compiled_measured = dec.best(tables)
+    np.testing.assert_array_equal(compiled_best, best)
+    np.testing.assert_array_equal(compiled_measured, measured)
     measured = measured.reshape(cols, m, trials, cols)
     # the counts, from the vectorised choice by definition
     for i in range(cols):

@@ -38,6 +38,7 @@ import numpy as np
 from search_planner.planning.base import LanePlan, Pass, PlanError, plan_value
 from search_planner.planning.exhaustive import best_plan
 from search_planner.planning.maxplus import best_within, best_within_each, lane_step
+from search_planner.planning.measured_cells import choose_batch
 
 if TYPE_CHECKING:
     from search_planner.planning.lanes import LanesModel
@@ -443,31 +444,9 @@ class RowDecomposition:
     rest_partial: np.ndarray  # [M, 2, cols+1]; p = 0 unused (-inf)
 
     def best(self, row_values: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Optimal objective and measured-cell mask for a batch of row value tables ``[N, cols, M+1]``."""
-        n_batch, cols, k = row_values.shape
-        m = k - 1
-        full = row_values.sum(axis=1)  # [N, M+1]
-        inc = row_values[:, :, 1:] - row_values[:, :, :-1]  # [N, cols, M]
-        west = np.cumsum(inc, axis=1).transpose(0, 2, 1)  # [N, M, p-1]
-        east = np.cumsum(inc[:, ::-1], axis=1).transpose(0, 2, 1)
-        gain = np.stack([west, east], axis=2)  # [N, M, side, p-1]
-        score_full = self.rest_full[None] + full  # [N, M+1]
-        score_part = self.rest_partial[None, :, :, 1:] + full[:, :m, None, None] + gain  # [N, M, 2, cols]
-        flat = np.concatenate([score_full, score_part.reshape(n_batch, -1)], axis=1)
-        pick = np.argmax(flat, axis=1)
-        best = flat[np.arange(n_batch), pick]
-        measured = np.zeros((n_batch, cols), dtype=bool)
-        is_full = pick < k
-        measured[is_full] = (pick[is_full] >= 1)[:, None]
-        part = np.flatnonzero(~is_full)
-        if part.size:
-            n, side, p_minus = np.unravel_index(pick[part] - k, (m, 2, cols))
-            col = np.arange(cols)[None]
-            west_cover = col < (p_minus[:, None] + 1)
-            east_cover = col >= cols - (p_minus[:, None] + 1)
-            cover = np.where(side[:, None] == 0, west_cover, east_cover)
-            measured[part] = cover | (n[:, None] >= 1)
-        return best, measured
+        """Optimal objective and measured-cell mask for a batch of row value tables ``[N, cols, M+1]``
+        (compiled: :func:`~.measured_cells.choose_batch`)."""
+        return choose_batch(np.ascontiguousarray(row_values, dtype=float), self.rest_full, self.rest_partial)
 
 
 def decompose_rows(model: LanesModel, values: np.ndarray) -> list[RowDecomposition]:

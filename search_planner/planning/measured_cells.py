@@ -1,10 +1,10 @@
 """Which cells of a row the search optimum measures, for a batch of sampled environment measurements
 (the sampled ``Pbar`` of paper §V-C, eq. Pbar_line), compiled with numba.
 
-Each draw fixes the row's values; :meth:`~.lane_optimizer.RowDecomposition.best` then picks the
-optimum among ``n`` full passes and the partial passes ending the plan on the row. The kernel repeats
-that choice draw by draw in the same float operations and order (the same plan on exact ties) and
-counts, without materialising the draws' value tables, what the estimator needs.
+Each draw fixes the row's values; the optimum is then the best among ``n`` full passes and the
+partial passes ending the plan on the row (:class:`~.lane_optimizer.RowDecomposition`). The same
+choice serves :meth:`~.lane_optimizer.RowDecomposition.best` (a batch of row tables) and the sampled
+estimator, which counts what it needs draw by draw without materialising the draws' value tables.
 """
 
 from __future__ import annotations
@@ -14,8 +14,11 @@ from numba import njit
 
 
 @njit(cache=True, nogil=True)
-def _measured(row: np.ndarray, rest_full: np.ndarray, rest_partial: np.ndarray, out: np.ndarray) -> None:
-    """``out[c]``: whether the optimum measures cell ``c`` of the row with values ``row[c, k]``."""
+def _choose(row: np.ndarray, rest_full: np.ndarray, rest_partial: np.ndarray, out: np.ndarray) -> float:
+    """The optimum for a row with values ``row[c, k]``; ``out[c]``: whether it measures cell ``c``.
+
+    Options in the order full passes ``n = 0..M``, then partial passes ``(n, side, p)``; the first
+    best one wins (``(rest + full) + cumulative gain``, the same float operations for every draw)."""
     cols, k = row.shape
     m = k - 1
     full = np.zeros(k)
@@ -42,6 +45,20 @@ def _measured(row: np.ndarray, rest_full: np.ndarray, rest_partial: np.ndarray, 
         else:
             inside = c < pick_p if pick_side == 0 else c >= cols - pick_p
             out[c] = inside or pick_n >= 1
+    return best
+
+
+@njit(cache=True, nogil=True)
+def choose_batch(rows: np.ndarray, rest_full: np.ndarray, rest_partial: np.ndarray
+                 ) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`_choose` for a batch of row value tables ``[N, cols, M+1]``: the optima ``[N]`` and the
+    measured cells ``[N, cols]``."""
+    n_batch, cols, _ = rows.shape
+    best = np.empty(n_batch)
+    measured = np.zeros((n_batch, cols), np.bool_)
+    for b in range(n_batch):
+        best[b] = _choose(rows[b], rest_full, rest_partial, measured[b])
+    return best, measured
 
 
 @njit(cache=True, nogil=True)
@@ -64,7 +81,7 @@ def pooled_counts(draws: np.ndarray, given_y: np.ndarray, rest_full: np.ndarray,
             for t in range(trials):
                 for j in range(cols):
                     row[j] = given_y[j, draws[i, y, t, j]]
-                _measured(row, rest_full, rest_partial, measured)
+                _choose(row, rest_full, rest_partial, measured)
                 for j in range(cols):
                     if j == i:
                         own[i, y] += measured[j]
