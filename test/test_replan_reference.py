@@ -11,13 +11,11 @@ bit for bit, with cold caches and with caches warmed by other trials.
 import numpy as np
 import pytest
 
-from search_planner.evaluation.monte_carlo import ACCURACY_FLOOR, MODES, Evaluation, fly_replanning
+from search_planner.evaluation.monte_carlo import MODES, Evaluation, accuracies, fly_replanning, scores
 from search_planner.evaluation.visit_beliefs import VisitBeliefs
 from search_planner.model import evidence_values as ev
-from search_planner.model.accuracy import estimated_accuracy_combined
 from search_planner.model.cell_evidence import CellEvidence
 from search_planner.model.likelihood import search_likelihood
-from search_planner.model.posterior import mixture_object_posterior
 from search_planner.model.scenario import load_scenario, parse_scenario, scenario_text
 from search_planner.planning.lanes import EAST, WEST, LaneState
 
@@ -158,18 +156,9 @@ def reference_trial(evaluation, index, seed):
                                              [seed, index], measure_y=False)
         counts = evidence.search_visits.copy()
         post, p_z = evidence.object_posteriors(s)
-        env = evidence.environment_belief(s)
-        if evaluation.mode == "combined" and method != "no-env":
-            anticipated = estimated_accuracy_combined(post, env, s.over, s.under)
-        else:
-            env = s.env_prior if method == "no-env" else env
-            anticipated = mixture_object_posterior(post, p_z, env, s.object_prior).max(axis=-1)
-        actual = post[np.arange(s.n_cells), truth.environment].max(axis=-1)
-        searched = counts > 0
-        log_a = np.log(np.maximum(actual[searched], ACCURACY_FLOOR))
-        log_hat = np.log(np.maximum(anticipated[searched], ACCURACY_FLOOR))
-        err = abs(float(log_hat.sum() - log_a.sum()))
-        perf = float(np.sum(log_a - np.log(np.max(s.object_prior))))
+        # scoring the flown evidence is not what this reference checks: the package's own rule
+        anticipated, actual = accuracies(s, evaluation.mode, method, post, p_z, evidence.environment_belief(s), truth)
+        err, perf = scores(counts, anticipated, actual, float(np.log(np.max(s.object_prior))))
         out[method] = (err, perf, counts, evidence, flown)
     return out
 

@@ -161,13 +161,7 @@ class Evaluation:
             evidence = beliefs.evidence(counts, env_counts)
             post, p_z = beliefs.search(counts)
             env = beliefs.environment_belief(env_counts)
-        if self.mode == "combined" and method != "no-env":
-            anticipated = estimated_accuracy_combined(post, env, s.over, s.under)
-        else:
-            env = s.env_prior if method == "no-env" else env
-            anticipated = mixture_object_posterior(post, p_z, env, s.object_prior).max(axis=-1)
-        actual = post[np.arange(s.n_cells), truth.environment].max(axis=-1)
-        return counts, anticipated, actual, evidence
+        return (counts, *accuracies(s, self.mode, method, post, p_z, env, truth), evidence)
 
     def _open_loop(self, method: str, beliefs: VisitBeliefs) -> tuple[np.ndarray, np.ndarray]:
         """(search, environment) visit counts of the paths planned before the mission (the
@@ -211,11 +205,7 @@ class Evaluation:
         out, records = {}, {}
         for method in MODES[self.mode]:
             counts, anticipated, actual, evidence = self.fly(tables, truth, method, index, seed, beliefs)
-            searched = counts > 0
-            log_a = np.log(np.maximum(actual[searched], ACCURACY_FLOOR))
-            log_hat = np.log(np.maximum(anticipated[searched], ACCURACY_FLOOR))
-            out[method] = (abs(float(log_hat.sum() - log_a.sum())),
-                           float(np.sum(log_a - self._log_prior_certainty)))
+            out[method] = scores(counts, anticipated, actual, self._log_prior_certainty)
             if keep:
                 records[method] = TrialRecord(counts, evidence.environment_belief(self.scenario),
                                               evidence.object_belief(self.scenario))
@@ -251,6 +241,30 @@ class Evaluation:
             performance={m: table[i, :, 1] for i, m in enumerate(methods)},
             seconds=time.perf_counter() - start_time, records=records, replan=self.replan,
         )
+
+
+def accuracies(scenario: Scenario, mode: str, method: str, post: np.ndarray, p_z: np.ndarray, env: np.ndarray,
+               truth: Truth) -> tuple[np.ndarray, np.ndarray]:
+    """Per cell, the anticipated accuracy of ``method``'s estimate (combined: ``C``, else the mixture
+    over ``env``, the prior for ``no-env``) and the actual one under the true environment, from the
+    object posteriors ``post`` ``[K, m, M+1]`` and ``P(z|w)`` ``p_z`` of the flown evidence."""
+    s = scenario
+    if mode == "combined" and method != "no-env":
+        anticipated = estimated_accuracy_combined(post, env, s.over, s.under)
+    else:
+        env = s.env_prior if method == "no-env" else env
+        anticipated = mixture_object_posterior(post, p_z, env, s.object_prior).max(axis=-1)
+    return anticipated, post[np.arange(s.n_cells), truth.environment].max(axis=-1)
+
+
+def scores(counts: np.ndarray, anticipated: np.ndarray, actual: np.ndarray,
+           log_prior_certainty: float) -> tuple[float, float]:
+    """``(err, perf)`` over the searched cells: ``|sum log anticipated - sum log actual|`` and
+    ``sum (log actual - log max_x p(x))`` (docs/evaluation.md)."""
+    searched = counts > 0
+    log_a = np.log(np.maximum(actual[searched], ACCURACY_FLOOR))
+    log_hat = np.log(np.maximum(anticipated[searched], ACCURACY_FLOOR))
+    return abs(float(log_hat.sum() - log_a.sum())), float(np.sum(log_a - log_prior_certainty))
 
 
 def first_pass_end(result: PlanResult, positions: list[tuple[int, int]] | None = None) -> int:
