@@ -41,8 +41,8 @@ lanes = lanes.continuation(LaneState(used=moves, row=3, col=4, side=EAST, visits
 """
 
 
-def _planner(path: str, baseline: bool) -> str:
-    return _SETUP[baseline] + _WARM + f"planner = Planner(load_scenario({path!r}))\n"
+def _planner(path: str, baseline: bool, jobs: int = 1) -> str:
+    return _SETUP[baseline] + _WARM + f"planner = Planner(load_scenario({path!r}), jobs={jobs})\n"
 
 
 def _timed(code: str) -> str:
@@ -115,9 +115,7 @@ def characterization_100() -> list[list[str]]:
         old_s, old_text = None, f"> {BASELINE_STOP_S:g} s (stopped)"
     rows = []
     for jobs in (1, 2):
-        setup = _planner(path, False).replace("planner = Planner(load_scenario(",
-                                              f"planner = Planner(jobs={jobs}, scenario=load_scenario(")
-        ours = run_python(snippet, baseline=False, setup=setup)
+        ours = run_python(snippet, baseline=False, setup=_planner(path, False, jobs))
         ratio = f"{old_s / ours['seconds']:.1f}x" if old_s else f"> {BASELINE_STOP_S / ours['seconds']:.0f}x"
         rows.append([f"--jobs {jobs}", f"{ours['seconds']:.2f} s ({ours['cpu']:.2f})", old_text, ratio, "<= 30 s",
                      f"{ours['peak_rss_mib']:.0f} MiB", "yes" if ours["seconds"] <= 30 else "NO"])

@@ -75,7 +75,8 @@ class PlannerNode(ValidatedNode):
         super().__init__(name, **kwargs)
         self.scenario = self.declare_scenario()
         self.planner = Planner(self.scenario)
-        load_kernels()  # before any input arrives: the first plan answers as fast as the next ones
+        # before any input arrives: the first plan answers as fast as the next ones
+        load_kernels(characterization=self.prefix == "characterization")
         self._declare_own()
         self.declare("method", "proposed", "planning method: proposed, entropy, lawnmower or no-env",
                      self._check_method)

@@ -172,11 +172,13 @@ class Planner:
                              None if evidence is None else past_visits(evidence, result.vehicle, result.lanes))
 
 
-def load_kernels() -> None:
-    """Run the compiled kernels once on a tiny problem, so that a node's first real plan does not
-    pay for loading them from numba's cache (a few hundred ms in a fresh process)."""
+def load_kernels(characterization: bool = False) -> None:
+    """Run the compiled kernels a planner uses once on a tiny problem, so that a node's first real
+    plan does not pay for loading them from numba's cache (a few hundred ms in a fresh process);
+    ``characterization`` adds those of the characterization gains."""
     model = LanesModel(2, 2, 0, 0, 3, 1)
     values = np.arange(8.0).reshape(2, 2, 2)
     optimise_lanes(model, values)
-    row = decompose_rows(model, values)[0]
-    pooled_counts(np.zeros((2, 2, 1, 2), np.int64), np.zeros((2, 2, 2)), row.rest_full, row.rest_partial)
+    if characterization:
+        row = decompose_rows(model, values)[0]
+        pooled_counts(np.zeros((2, 2, 1, 2), np.int64), np.zeros((2, 2, 2)), row.rest_full, row.rest_partial)
