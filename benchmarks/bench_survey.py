@@ -42,7 +42,9 @@ lanes = lanes.continuation(LaneState(used=moves, row=3, col=4, side=EAST, visits
 
 
 def _planner(path: str, baseline: bool, jobs: int = 1) -> str:
-    return _SETUP[baseline] + _WARM + f"planner = Planner(load_scenario({path!r}), jobs={jobs})\n"
+    """Setup code: the scenario's planner (``jobs`` processes for P̄ sampling; 4bc3659 has no ``jobs``)."""
+    options = f", jobs={jobs}" if jobs != 1 else ""
+    return _SETUP[baseline] + _WARM + f"planner = Planner(load_scenario({path!r}){options})\n"
 
 
 def _timed(code: str) -> str:
