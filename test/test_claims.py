@@ -99,3 +99,28 @@ def test_combined_paper_numbers_are_judged_against_the_intervals():
     _, (order, *numbers, perf) = bullets[0]
     assert [v.status for v in numbers] == [claims.REPRODUCED, claims.REPRODUCED, claims.NOT]
     assert order.status == claims.REPRODUCED
+
+
+def test_random_layouts_make_a_condition_only_beyond_chance():
+    """Proposed errs more than its rivals on ``paper`` and at no sweep point: a significant share of
+    layouts whose interval reaches down to the 2.5 % a one-sided verdict gets by chance (1 of 200)
+    names no condition; 40 of 200 do."""
+    from search_planner.evaluation.intervals import wilson_ci
+    from search_planner.evaluation.monte_carlo import Evaluation
+    from search_planner.model.scenario import load_scenario
+
+    rng = np.random.default_rng(8)
+    base = rng.exponential(1.0, N)
+    errors = {"no-env": base, "proposed": 0.9 * base, "entropy": 0.5 * base, "lawnmower": 0.6 * base}
+    result = _result("combined", errors, {m: rng.normal(40, 1, N) for m in errors})
+    evaluation = Evaluation(load_scenario("paper"), "combined")
+    statuses = {}
+    for count in (1, 40):
+        ci = list(wilson_ci(count, 200))
+        robust = {"combined": {"proposed_beats_entropy_and_lawnmower": count / 200, "ci": ci,
+                               "significant": {"share": count / 200, "count": count, "ci": ci}}}
+        order = claims.combined_claims(evaluation, result, result, 0.99, {}, robust)[0][1][0]
+        statuses[count] = order.status
+        assert ("no more than" in order.text) == (count == 1)
+    assert wilson_ci(1, 200)[0] < claims.CHANCE < wilson_ci(40, 200)[0]  # the two sides of the rule
+    assert statuses == {1: claims.NOT, 40: claims.CONDITIONAL}

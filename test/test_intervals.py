@@ -31,7 +31,13 @@ def test_mean_ci_by_hand():
     low, high = mean_ci(np.array([1.0, 2.0, 3.0, 4.0, 5.0]))
     half = Z95 * math.sqrt(0.5)
     assert (low, high) == pytest.approx((3 - half, 3 + half), abs=1e-12)
-    assert mean_ci(np.array([7.0])) == (7.0, 7.0)
+
+
+def test_one_sample_gives_an_unbounded_interval_that_decides_nothing():
+    assert mean_ci(np.array([7.0])) == (-math.inf, math.inf)
+    assert reduction_ci(np.array([1.0]), np.array([2.0])) == (-math.inf, math.inf)
+    assert paired_difference_ci(np.array([1.0]), np.array([3.0])) == (-math.inf, math.inf)
+    assert excludes_zero(mean_ci(np.array([7.0]))) == 0
 
 
 def test_mean_ci_covers_a_known_mean_95_percent_of_the_time():

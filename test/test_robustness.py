@@ -82,7 +82,8 @@ def test_summary_shares_and_wilson_intervals():
     assert sep["ci"] == pytest.approx([0.3006, 0.9544], abs=1e-4)
     assert sep["significant"]["share"] == 0.25 and sep["significantly_worse"]["share"] == 0.25
     assert comb["proposed_beats_entropy_and_lawnmower"] == 0.5  # the first and the fourth beat both
-    assert comb["proposed_beats_entropy"]["share"] == 0.75 and comb["proposed_beats_lawnmower"]["share"] == 0.75
+    assert comb["per_rival"]["entropy"]["share"] == 0.75 and comb["per_rival"]["lawnmower"]["share"] == 0.75
+    assert "proposed_beats_entropy" not in comb and "per_rival" not in sep
     assert comb["significant"]["share"] == 0.25 and comb["significantly_worse"]["share"] == 0.25
     assert sep["error_reduction_quantiles"]["proposed"]["median"] == pytest.approx(0.3)
 
@@ -116,3 +117,23 @@ def test_each_layout_equals_evaluate_on_that_layout(capsys, tmp_path):
 def test_bad_arguments_exit_2(capsys):
     assert main(["robustness", "small", "--layouts", "0", "--trials", "5"]) == 2
     assert "--layouts" in capsys.readouterr().err
+    assert main(["robustness", "small", "--layouts", "2", "--trials", "1"]) == 2
+    assert "--trials = 1" in capsys.readouterr().err
+
+
+def test_scenarios_without_random_layouts_exit_2(capsys, tmp_path):
+    """A raster prior has no regions to lay out, and more regions than cells cannot all be placed:
+    both are refused before any layout, naming the reason."""
+    np.save(tmp_path / "p.npy", np.full((2, 2, 2), 0.5))
+    doc = yaml.safe_load(scenario_text("small"))
+    raster = {k: v for k, v in doc.items() if k not in ("regions", "layout")}
+    raster["grid"] = {"resolution": 5.0, "origin": [0.0, 0.0]}
+    raster["environment_prior"] = {"npy": "p.npy"}
+    (tmp_path / "raster.yaml").write_text(yaml.safe_dump(raster))
+    tiny = {**doc, "grid": {"rows": 1, "cols": 2, "resolution": 5.0}, "layout": ["M S"]}
+    tiny["missions"] = {name: {**m, "budget": 2} for name, m in doc["missions"].items()}
+    (tmp_path / "tiny.yaml").write_text(yaml.safe_dump(tiny))
+    for name, reason in (("raster.yaml", "must give regions and layout"), ("tiny.yaml", "3 regions do not fit")):
+        assert main(["robustness", str(tmp_path / name), "--layouts", "2", "--trials", "5"]) == 2
+        err = capsys.readouterr().err
+        assert reason in err and name in err and "Traceback" not in err

@@ -73,6 +73,34 @@ def test_each_point_equals_evaluate_on_the_edited_file(capsys, tmp_path, mode):
     assert methods != swept["points"][3]["result"]["methods"]  # the edits matter
 
 
+def test_relative_raster_paths_are_read_from_the_scenario_folder(capsys, tmp_path, monkeypatch):
+    """A raster prior next to the scenario file is found from any working directory, and each point
+    still equals ``evaluate`` on the hand-edited file."""
+    import numpy as np
+
+    survey = tmp_path / "survey"
+    survey.mkdir()
+    np.save(survey / "p.npy", np.array([[[0.9, 0.1], [0.5, 0.5]], [[0.2, 0.8], [0.2, 0.8]]]))  # 2 x 2 cells
+    doc = {key: SMALL[key] for key in ("objects", "environments", "environment_sensor", "characterization_trials")}
+    doc["grid"] = {"resolution": 5.0, "origin": [0.0, 0.0]}
+    doc["environment_prior"] = {"npy": "p.npy"}
+    doc["missions"] = {name: {**mission, "budget": 5} for name, mission in SMALL["missions"].items()}
+    (survey / "s.yaml").write_text(yaml.safe_dump(doc))
+    doc["environment_sensor"] = {"accuracy": [0.8, 0.8]}
+    (survey / "edited.yaml").write_text(yaml.safe_dump(doc))
+    elsewhere = tmp_path / "elsewhere"
+    elsewhere.mkdir()
+    (elsewhere / "p.npy").write_bytes(b"not the prior")  # a file of the same name where the command runs
+    monkeypatch.chdir(elsewhere)
+    swept = run_json(capsys, "sweep", str(survey / "s.yaml"), "--mode", "combined",
+                     "--set", "environment_sensor.accuracy=0.8", "--trials", "40", "--seed", "2")
+    alone = run_json(capsys, "evaluate", str(survey / "edited.yaml"), "--mode", "combined", "--trials", "40",
+                     "--seed", "2")
+    result = swept["points"][0]["result"]
+    result.pop("seconds"), alone.pop("seconds")
+    assert result == alone
+
+
 def test_jobs_do_not_change_results(capsys):
     argv = ["sweep", "small", "--mode", "combined", "--set", "loss.over=1,3,6", "--trials", "60", "--seed", "2"]
     one, two = run_json(capsys, *argv, "--jobs", "1"), run_json(capsys, *argv, "--jobs", "2")

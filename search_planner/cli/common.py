@@ -35,8 +35,11 @@ def add_command(sub: argparse._SubParsersAction, name: str, help_: str,
     return p
 
 
-def at_least(value: int, minimum: int, flag: str) -> int:
-    """``value`` if ``value >= minimum``, else a :class:`UsageError` naming the flag."""
+TWO_TRIALS = "a 95 % interval needs at least two trials"
+
+
+def at_least(value: int, minimum: int, flag: str, why: str = "") -> int:
+    """``value`` if ``value >= minimum``, else a :class:`UsageError` naming the flag (and ``why``)."""
     if value < minimum:
-        raise UsageError(f"{flag} = {value}: must be >= {minimum}")
+        raise UsageError(f"{flag} = {value}: must be >= {minimum}" + (f" ({why})" if why else ""))
     return value

@@ -6,7 +6,7 @@ import argparse
 import time
 from pathlib import Path
 
-from search_planner.cli.common import UsageError, add_command, at_least, emit
+from search_planner.cli.common import TWO_TRIALS, UsageError, add_command, at_least, emit
 from search_planner.model.scenario import load_scenario
 
 
@@ -16,7 +16,7 @@ def run(args: argparse.Namespace) -> None:
     from search_planner.evaluation.report import format_evaluation
     from search_planner.parallel import ClusterError
 
-    at_least(args.trials, 1, "--trials")
+    at_least(args.trials, 2, "--trials", TWO_TRIALS)
     at_least(args.jobs, 1, "--jobs")
     at_least(args.seed, 0, "--seed")
     start = time.perf_counter()

@@ -5,8 +5,8 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from search_planner.cli.common import add_command, at_least, emit
-from search_planner.cli.sweep_command import add_parallel_arguments, chunk_mapper, scenario_document
+from search_planner.cli.common import TWO_TRIALS, UsageError, add_command, at_least, emit
+from search_planner.cli.sweep_command import add_parallel_arguments, chunk_mapper, scenario_mapping
 
 
 def run(args: argparse.Namespace) -> int:
@@ -16,11 +16,17 @@ def run(args: argparse.Namespace) -> int:
     from search_planner.model.scenario import parse_scenario
 
     at_least(args.layouts, 1, "--layouts")
-    at_least(args.trials, 1, "--trials")
+    at_least(args.trials, 2, "--trials", TWO_TRIALS)
     at_least(args.jobs, 1, "--jobs")
     at_least(args.seed, 0, "--seed")
-    document, name = scenario_document(args.scenario)
-    parse_scenario(document, name)  # a bad base scenario: exit 2 before any layout
+    document, name, base_dir = scenario_mapping(args.scenario)
+    scenario = parse_scenario(document, name, base_dir)  # a bad base scenario: exit 2 before any layout
+    if "regions" not in document or "layout" not in document:
+        raise UsageError(f"scenario = {args.scenario!r}: robustness draws random region layouts, so the "
+                         "scenario must give regions and layout (not environment_prior)")
+    if len(document["regions"]) > scenario.rows * scenario.cols:
+        raise UsageError(f"scenario = {args.scenario!r}: {len(document['regions'])} regions do not fit in a "
+                         f"{scenario.rows}x{scenario.cols} grid (a random layout gives every region a cell)")
     progress = None if args.json or not ProgressBar.wanted() else ProgressBar("robustness layouts")
     summary, per_layout = run_robustness(document, name, args.layouts, args.trials, args.seed,
                                          chunk_mapper(args.jobs, args.scheduler), progress)

@@ -8,21 +8,17 @@ import sys
 from pathlib import Path
 from typing import Any
 
-import yaml
-
-from search_planner.cli.common import UsageError, add_command, at_least, emit
-from search_planner.model.scenario import ScenarioError, scenario_text
+from search_planner.cli.common import TWO_TRIALS, UsageError, add_command, at_least, emit
+from search_planner.model.scenario import ScenarioError, scenario_document
 
 
-def scenario_document(source: str) -> tuple[dict[str, Any], str]:
-    """The parsed YAML document of a scenario file or packaged scenario, and its default name."""
-    try:
-        document = yaml.safe_load(scenario_text(source))
-    except yaml.YAMLError as exc:
-        raise ScenarioError(f"scenario = {source!r}: not valid YAML: {exc}") from None
+def scenario_mapping(source: str) -> tuple[dict[str, Any], str, Path]:
+    """The scenario's YAML mapping, default name and base folder (model.scenario.scenario_document),
+    refused with exit 2 unless the file is a mapping."""
+    document, name, base_dir = scenario_document(source)
     if not isinstance(document, dict):
         raise ScenarioError(f"scenario = {source!r}: must be a mapping")
-    return document, Path(source).stem if Path(source).is_file() else str(source)
+    return document, name, base_dir
 
 
 def chunk_mapper(jobs: int, scheduler: str | None):
@@ -49,15 +45,15 @@ def run(args: argparse.Namespace) -> int:
     from search_planner.evaluation.sweep import SweepError, parse_axis, run_sweep
     from search_planner.evaluation.trade_report import format_sweep, write_sweep
 
-    at_least(args.trials, 1, "--trials")
+    at_least(args.trials, 2, "--trials", TWO_TRIALS)
     at_least(args.jobs, 1, "--jobs")
     at_least(args.seed, 0, "--seed")
-    document, name = scenario_document(args.scenario)
+    document, name, base_dir = scenario_mapping(args.scenario)
     try:
         axes = [parse_axis(text) for text in args.set]
         progress = None if args.json or not ProgressBar.wanted() else ProgressBar(f"sweep {args.mode}")
         payload = run_sweep(document, name, axes, args.mode, args.trials, args.seed,
-                            chunk_mapper(args.jobs, args.scheduler), progress)
+                            chunk_mapper(args.jobs, args.scheduler), progress, base_dir=base_dir)
     except SweepError as exc:
         raise UsageError(str(exc)) from None
     written = write_sweep(payload, [a.key for a in axes], args.mode, Path(args.out)) if args.out else []

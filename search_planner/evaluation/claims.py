@@ -22,6 +22,9 @@ PAPER_REDUCTION = {"combined": {"proposed": 0.85, "entropy": 0.56, "lawnmower": 
 NEAR_ZERO = 0.01  # an error below this (1 % in accuracy) counts as "very close to zero"
 MANY = 0.25  # "in many of the iterations": at least a quarter of the trials
 SIMILAR = 0.20  # entropy "very similar" to no information: removes at most 20 % of the baseline error
+# A one-sided verdict of a two-sided 95 % interval comes up by chance on 2.5 % of layouts where the
+# methods do not differ: a share of layouts is a condition only if its Wilson interval lies above that.
+CHANCE = 0.025
 
 REPRODUCED, CONDITIONAL, NOT = "reproduced", "reproduced only under stated conditions", "not reproduced"
 
@@ -92,14 +95,18 @@ def combined_claims(evaluation: Evaluation, result: EvaluationResult, sharp: Eva
     rivals = ("entropy", "lawnmower")
     share = robust["combined"]
     order_where = _where(sweeps, "combined", lambda r: _beats_all(r["comparisons"], rivals))
-    layouts_hold = "layouts" if share["significant"]["count"] else ""
+    significant = share["significant"]
+    layouts_hold = "layouts" if significant["ci"][0] > CHANCE else ""
+    on_layouts = (f"significantly on {significant['share']:.1%} [{significant['ci'][0]:.1%}, "
+                  f"{significant['ci'][1]:.1%}], " + ("more than" if layouts_hold else "no more than")
+                  + f" the {CHANCE:.1%} that chance gives")
     order = Verdict(_conditional(_beats_all(comps, rivals), order_where, layouts_hold),
                     f"Proposed errs less than entropy and lawnmower: paired error differences proposed − entropy "
                     f"{_diff(result, 'proposed', 'entropy')}, proposed − lawnmower "
                     f"{_diff(result, 'proposed', 'lawnmower')}. At the sensitivity points it holds at "
                     f"{', '.join(order_where) or 'none'}; over random layouts on "
                     f"{share['proposed_beats_entropy_and_lawnmower']:.1%} [{share['ci'][0]:.1%}, {share['ci'][1]:.1%}] "
-                    f"of them by point estimate, significantly on {share['significant']['share']:.1%}.")
+                    f"of them by point estimate, {on_layouts}.")
     numbers = _paper_numbers("combined", s, sweeps)
     worse = [m for m in MODES["combined"]
              if m != "proposed" and excludes_zero(result.perf_difference("proposed", m)[1]) < 0]

@@ -3,7 +3,9 @@
 Means and paired differences of means use the normal (central-limit) interval; the error
 reduction ``1 - mean(err) / mean(err_baseline)``, a ratio of two means of paired samples, uses
 the delta method with the sample covariance of the pair; a share of layouts uses the Wilson score
-interval. All are deterministic: the same samples give the same interval.
+interval. All are deterministic: the same samples give the same interval. One sample says nothing
+about its spread: its interval is unbounded, ``(-inf, inf)``, so it never decides a comparison
+(the command line asks for at least two trials).
 """
 
 from __future__ import annotations
@@ -27,9 +29,9 @@ def mean_ci(samples: np.ndarray, level: float = LEVEL) -> tuple[float, float]:
     x = np.asarray(samples, dtype=float)
     if x.size == 0:
         raise ValueError("mean_ci: no samples")
-    mean = float(np.mean(x))
     if x.size == 1:
-        return mean, mean
+        return -np.inf, np.inf
+    mean = float(np.mean(x))
     half = normal_quantile(level) * float(np.std(x, ddof=1)) / np.sqrt(x.size)
     return mean - half, mean + half
 
@@ -58,7 +60,7 @@ def reduction_ci(err: np.ndarray, baseline: np.ndarray, level: float = LEVEL) ->
         return 0.0, 0.0
     ratio = e_bar / b_bar
     if e.size == 1:
-        return 1.0 - ratio, 1.0 - ratio
+        return -np.inf, np.inf
     cov = np.cov(e, b, ddof=1)
     variance = (cov[0, 0] - 2.0 * ratio * cov[0, 1] + ratio**2 * cov[1, 1]) / (e.size * b_bar**2)
     half = normal_quantile(level) * float(np.sqrt(max(variance, 0.0)))

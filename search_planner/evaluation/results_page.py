@@ -251,8 +251,8 @@ def robustness_section(summary: dict, layouts: int, trials: int, seed: int, figu
             f"{share(sep['significantly_worse'])} | {share(sep['tied'])} |",
             f"| combined | entropy and lawnmower | {headline(comb, 'proposed_beats_entropy_and_lawnmower')} | "
             f"{share(comb['significant'])} | {share(comb['significantly_worse'])} | {share(comb['tied'])} |",
-            f"| combined | entropy | {share(comb['proposed_beats_entropy'])} | | | |",
-            f"| combined | lawnmower | {share(comb['proposed_beats_lawnmower'])} | | | |"]
+            f"| combined | entropy | {share(comb['per_rival']['entropy'])} | | | |",
+            f"| combined | lawnmower | {share(comb['per_rival']['lawnmower'])} | | | |"]
     quantiles = ["| mode | method | median error reduction | q10 – q90 over layouts |", "|---|---|---|---|"]
     for mode in ("separate", "combined"):
         for method, q in summary[mode]["error_reduction_quantiles"].items():

@@ -93,9 +93,10 @@ def draw_layout(task: LayoutTask) -> tuple[list[list[str]], int]:
 def run_layout(task: LayoutTask) -> dict[str, Any]:
     """One layout: per mode, each method's error reduction with its interval, and per rival the
     paired error difference ``err(proposed) − err(rival)`` with its interval."""
-    layout, trial_seed = draw_layout(task)
-    out: dict[str, Any] = {"index": task.index, "layout": [" ".join(r) for r in layout], "trial_seed": trial_seed}
+    out: dict[str, Any] = {"index": task.index}
     try:
+        layout, trial_seed = draw_layout(task)
+        out.update(layout=[" ".join(r) for r in layout], trial_seed=trial_seed)
         scenario = parse_scenario(layout_document(task.document, layout), f"{task.name} layout {task.index}")
         for mode in MODES:
             result = Evaluation(scenario, mode).run(task.trials, trial_seed)
@@ -124,7 +125,8 @@ def summarise(layouts: list[dict[str, Any]]) -> dict[str, Any]:
     ``proposed_beats_…`` counts a layout when proposed's mean error is below every rival's on that
     layout's trials (point estimates); ``significant`` when, for every rival, the interval of the
     paired difference lies below 0; ``significantly_worse`` when for some rival it lies above 0;
-    ``tied`` when proposed's errors equal some rival's in every trial (the same path).
+    ``tied`` when proposed's errors equal some rival's in every trial (the same path); with more
+    than one rival, ``per_rival`` gives the share beating each one alone.
     """
     good = [entry for entry in layouts if "error" not in entry]
     out: dict[str, Any] = {"layouts": len(good), "failed": [{"index": e["index"], "error": e["error"]}
@@ -140,8 +142,8 @@ def summarise(layouts: list[dict[str, Any]]) -> dict[str, Any]:
                                    "tied": _share([any(e[mode]["difference"][r].get("tied", False) for r in rivals)
                                                    for e in good])}
         if len(rivals) > 1:
-            for rival in rivals:
-                section[f"proposed_beats_{rival}"] = _share([e[mode]["difference"][rival]["mean"] < 0 for e in good])
+            section["per_rival"] = {rival: _share([e[mode]["difference"][rival]["mean"] < 0 for e in good])
+                                    for rival in rivals}
         reductions = {m: [e[mode]["error_reduction"][m] for e in good] for m in MODES[mode]}
         section["error_reduction_quantiles"] = {
             m: dict(zip(("q10", "q25", "median", "q75", "q90"),

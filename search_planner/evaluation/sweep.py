@@ -13,6 +13,7 @@ import copy
 import itertools
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any
 
 import yaml
@@ -100,13 +101,14 @@ def label(assignments: dict[str, Any]) -> str:
     return ", ".join(f"{k}={v}" for k, v in assignments.items())
 
 
-def validate_points(document: dict[str, Any], points: Sequence[dict[str, Any]], name: str
-                    ) -> list[Scenario]:
-    """Every point's scenario, or a :class:`SweepError` naming the first point the file rejects."""
+def validate_points(document: dict[str, Any], points: Sequence[dict[str, Any]], name: str,
+                    base_dir: str | Path | None = None) -> list[Scenario]:
+    """Every point's scenario, or a :class:`SweepError` naming the first point the file rejects
+    (relative raster paths are read from ``base_dir``, the scenario file's folder)."""
     scenarios = []
     for assignments in points:
         try:
-            scenarios.append(parse_scenario(point_document(document, assignments), name))
+            scenarios.append(parse_scenario(point_document(document, assignments), name, base_dir))
         except ScenarioError as exc:
             raise SweepError(f"--set {label(assignments)}: {exc}") from None
     return scenarios
@@ -122,6 +124,7 @@ class PointTask:
     mode: str
     trials: int
     seed: int
+    base_dir: str | None = None  # absolute, so that a worker on another machine reads the same path
 
 
 def run_point(task: PointTask) -> tuple[int, dict[str, Any] | None, str | None]:
@@ -129,7 +132,7 @@ def run_point(task: PointTask) -> tuple[int, dict[str, Any] | None, str | None]:
     from search_planner.evaluation.monte_carlo import Evaluation
 
     try:
-        scenario = parse_scenario(task.document, task.name)
+        scenario = parse_scenario(task.document, task.name, task.base_dir)
         return task.index, Evaluation(scenario, task.mode).run(task.trials, task.seed).to_json(), None
     except Exception as exc:  # noqa: BLE001 -- one failing point must not lose the others
         return task.index, None, f"{type(exc).__name__}: {exc}"
@@ -139,12 +142,15 @@ MapFunction = Callable[..., list]
 
 
 def run_sweep(document: dict[str, Any], name: str, axes: Sequence[Axis], mode: str, trials: int, seed: int,
-              mapper: MapFunction, progress: Callable[[int, int], None] | None = None) -> dict[str, Any]:
+              mapper: MapFunction, progress: Callable[[int, int], None] | None = None,
+              base_dir: str | Path | None = None) -> dict[str, Any]:
     """``{"points": [{"set", "result"[, "error"]}, …]}`` in grid order; ``mapper(func, chunks, progress=)``
-    runs the points (in-process, on processes or on a cluster)."""
+    runs the points (in-process, on processes or on a cluster); relative raster paths are read from
+    ``base_dir`` (default: the working directory, as :func:`parse_scenario`)."""
     points = grid(axes)
-    validate_points(document, points, name)
-    tasks = [PointTask(i, point_document(document, p), name, mode, trials, seed) for i, p in enumerate(points)]
+    validate_points(document, points, name, base_dir)
+    where = str(Path(base_dir).resolve()) if base_dir is not None else None
+    tasks = [PointTask(i, point_document(document, p), name, mode, trials, seed, where) for i, p in enumerate(points)]
     outcomes = mapper(run_point, tasks, progress=progress)
     out = []
     for assignments, (_, result, error) in zip(points, outcomes, strict=True):

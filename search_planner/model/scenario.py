@@ -330,8 +330,9 @@ def scenario_text(source: str | Path) -> str:
     )
 
 
-def load_scenario(source: str | Path) -> Scenario:
-    """Load a scenario from a YAML path or a packaged scenario's name (e.g. ``paper``)."""
+def scenario_document(source: str | Path) -> tuple[Any, str, Path]:
+    """A scenario file's (or packaged scenario's) parsed YAML, its default name, and the folder its
+    relative ``environment_prior`` paths are read from (the file's own)."""
     text = scenario_text(source)
     is_file = Path(source).is_file()
     default_name = Path(source).stem if is_file else str(source)
@@ -340,4 +341,9 @@ def load_scenario(source: str | Path) -> Scenario:
     except yaml.YAMLError as exc:
         raise ScenarioError(f"scenario = {str(source)!r}: not valid YAML: {exc}") from None
     base_dir = Path(source).resolve().parent if is_file else Path(str(resources.files("search_planner") / "scenarios"))
-    return parse_scenario(data, default_name, base_dir)
+    return data, default_name, base_dir
+
+
+def load_scenario(source: str | Path) -> Scenario:
+    """Load a scenario from a YAML path or a packaged scenario's name (e.g. ``paper``)."""
+    return parse_scenario(*scenario_document(source))
