@@ -101,6 +101,24 @@ def test_relative_raster_paths_are_read_from_the_scenario_folder(capsys, tmp_pat
     assert result == alone
 
 
+def test_a_mission_the_mode_does_not_fly_is_warned_about(capsys):
+    """Combined mode flies only missions.combined: a characterization budget changes no number, and
+    the sweep says so; separate mode flies it, so no warning there."""
+    assert main(["sweep", "small", "--mode", "combined", "--set", "missions.characterization.budget=5,9",
+                 "--trials", "20", "--json"]) == 0
+    out = capsys.readouterr()
+    assert "warning: --set missions.characterization.budget: the combined mode does not fly" in out.err
+    swept = json.loads(out.out)
+    first, second = (p["result"] for p in swept["points"])
+    first.pop("seconds"), second.pop("seconds")
+    assert first == second
+    assert main(["sweep", "small", "--mode", "separate", "--set", "missions.characterization.budget=5,9",
+                 "--trials", "20", "--json"]) == 0
+    assert "warning" not in capsys.readouterr().err
+    assert sweep.unflown_keys([Axis("missions.search.max_visits", (1,)), Axis("missions.search.budget", (1,))],
+                              "combined") == ["missions.search.budget"]
+
+
 def test_jobs_do_not_change_results(capsys):
     argv = ["sweep", "small", "--mode", "combined", "--set", "loss.over=1,3,6", "--trials", "60", "--seed", "2"]
     one, two = run_json(capsys, *argv, "--jobs", "1"), run_json(capsys, *argv, "--jobs", "2")

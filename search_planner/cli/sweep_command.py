@@ -42,7 +42,7 @@ def add_parallel_arguments(parser: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from search_planner.evaluation.progress import ProgressBar
-    from search_planner.evaluation.sweep import SweepError, parse_axis, run_sweep
+    from search_planner.evaluation.sweep import SweepError, parse_axis, run_sweep, unflown_keys
     from search_planner.evaluation.trade_report import format_sweep, write_sweep
 
     at_least(args.trials, 2, "--trials", TWO_TRIALS)
@@ -58,6 +58,9 @@ def run(args: argparse.Namespace) -> int:
         raise UsageError(str(exc)) from None
     written = write_sweep(payload, [a.key for a in axes], args.mode, Path(args.out)) if args.out else []
     emit(args, payload, lambda: format_sweep(payload, args.mode, written))
+    for key in unflown_keys(axes, args.mode):
+        print(f"search-planner: warning: --set {key}: the {args.mode} mode does not fly "
+              f"missions.{key.split('.')[1]}, so this edit changes no result", file=sys.stderr)
     failed = [p for p in payload["points"] if "error" in p]
     for point in failed:
         print(f"search-planner: sweep point {json.dumps(point['set'])} failed: {point['error']}", file=sys.stderr)

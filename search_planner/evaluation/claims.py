@@ -3,8 +3,8 @@
 Each bullet of the paper's two result lists is split into the statements it makes; each statement
 gets a verdict computed from the runs of the results page, never typed in: **reproduced** (holds on
 `paper` with the 95 % interval on the right side of 0, or a published figure inside our interval),
-**reproduced only under stated conditions** (holds at some sweep points or on some random
-layouts, which are named), or **not reproduced**.
+**reproduced only under stated conditions** (holds at some sweep points, which are named, or
+significantly on a share of random layouts beyond chance, which is given), or **not reproduced**.
 """
 
 from __future__ import annotations
@@ -205,9 +205,9 @@ def claims_section(evaluations: dict[str, Evaluation], results: dict[str, Evalua
              "Each bullet of the paper's two result lists, split into the statements it makes. Verdicts are "
              "computed from the runs above: *reproduced* where it holds on `paper` (a difference whose 95 % "
              "interval lies on the claimed side of 0, or a published figure inside our interval), *reproduced "
-             "only under stated conditions* where it holds only at the named sensitivity points or on some "
-             "random layouts, *not reproduced* otherwise. A bullet is *partly reproduced* when some of its "
-             "statements are not.", ""]
+             "only under stated conditions* where it holds only at the named sensitivity points or, "
+             f"significantly, on more random layouts than the {CHANCE:.1%} chance gives, *not reproduced* "
+             "otherwise. A bullet is *partly reproduced* when some of its statements are not.", ""]
     sections = (("Both sensors on one vehicle", combined_claims(evaluations["combined"], results["combined"], sharp,
                                                                  sharp_accuracy, sweeps, robust)),
                 ("Sensors on separate vehicles", separate_claims(results, sweeps, robust)))

@@ -8,6 +8,7 @@ from pathlib import Path
 
 import numpy as np
 
+from search_planner.evaluation.intervals import paired_difference_ci
 from search_planner.evaluation.monte_carlo import MODES, Evaluation, EvaluationResult
 from search_planner.evaluation.progress import ProgressBar
 from search_planner.model.scenario import Scenario
@@ -35,24 +36,33 @@ def run_comparison(scenario: Scenario, mode: str, trials: int, seed: int, jobs: 
     return ReplanComparison(label, open_loop, replanned)
 
 
-def _paired(a: np.ndarray, b: np.ndarray) -> tuple[float, float, float]:
-    """Mean of ``b - a``, its standard error, and the fraction of trials where they differ."""
-    d = b - a
-    return float(d.mean()), float(d.std(ddof=1) / np.sqrt(d.size)) if d.size > 1 else 0.0, float(np.mean(d != 0))
+def paired_change(a: np.ndarray, b: np.ndarray) -> tuple[float, tuple[float, float], float]:
+    """Mean of ``b - a``, its paired 95 % interval, and the fraction of trials where they differ."""
+    return float(np.mean(b - a)), paired_difference_ci(b, a), float(np.mean(b != a))
+
+
+def _ci(value: float, ci, digits: int = 4, pct: bool = False, sign: str = "") -> str:
+    if pct:
+        return f"{value:{sign}.1%} [{ci[0]:.1%}, {ci[1]:.1%}]"
+    return f"{value:{sign}.{digits}f} [{ci[0]:.{digits}f}, {ci[1]:.{digits}f}]"
 
 
 def comparison_table(c: ReplanComparison) -> list[str]:
-    rows = ["| method | error open loop | error re-planned | Δ error (± s.e.) | perf open loop | perf re-planned "
-            "| Δ perf (± s.e.) | trials changed | error reduction open → re-planned |",
-            "|---|---|---|---|---|---|---|---|---|"]
+    """One row per method: means, paired changes and error reductions, each with its 95 % interval."""
+    rows = ["| method | error open loop | error re-planned | Δ error | perf open loop | perf re-planned "
+            "| Δ perf | trials changed | error reduction open loop | error reduction re-planned |",
+            "|---|---|---|---|---|---|---|---|---|---|"]
     so, sr = c.open_loop.summary(), c.replanned.summary()
     for method in MODES[c.open_loop.mode]:
-        de, se_e, changed_e = _paired(c.open_loop.error[method], c.replanned.error[method])
-        dp, se_p, changed_p = _paired(c.open_loop.performance[method], c.replanned.performance[method])
-        rows.append(f"| {method} | {so[method]['error_mean']:.4f} | {sr[method]['error_mean']:.4f} | "
-                    f"{de:+.4f} ± {se_e:.4f} | {so[method]['perf_mean']:.3f} | {sr[method]['perf_mean']:.3f} | "
-                    f"{dp:+.3f} ± {se_p:.3f} | {max(changed_e, changed_p):.1%} | "
-                    f"{so[method]['error_reduction']:.1%} → {sr[method]['error_reduction']:.1%} |")
+        de, ci_e, changed_e = paired_change(c.open_loop.error[method], c.replanned.error[method])
+        dp, ci_p, changed_p = paired_change(c.open_loop.performance[method], c.replanned.performance[method])
+        o, r = so[method], sr[method]
+        rows.append(f"| {method} | {_ci(o['error_mean'], o['error_mean_ci'])} | "
+                    f"{_ci(r['error_mean'], r['error_mean_ci'])} | {_ci(de, ci_e, sign='+')} | "
+                    f"{_ci(o['perf_mean'], o['perf_mean_ci'], 3)} | {_ci(r['perf_mean'], r['perf_mean_ci'], 3)} | "
+                    f"{_ci(dp, ci_p, 3, sign='+')} | {max(changed_e, changed_p):.1%} | "
+                    f"{_ci(o['error_reduction'], o['error_reduction_ci'], pct=True)} | "
+                    f"{_ci(r['error_reduction'], r['error_reduction_ci'], pct=True)} |")
     return rows
 
 

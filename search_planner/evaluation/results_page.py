@@ -20,6 +20,7 @@ from search_planner.evaluation.replan_study import (
     ReplanComparison,
     comparison_table,
     long_budget,
+    paired_change,
     plot_comparisons,
     run_comparison,
 )
@@ -79,7 +80,8 @@ def _table(result: EvaluationResult) -> list[str]:
 
 
 def _reading(c: ReplanComparison) -> str:
-    """What the paired numbers of one study say, method by method (|Δ| > 2 s.e. counts as a change)."""
+    """What the paired numbers of one study say, method by method: a change is stated only where the
+    95 % interval of the paired difference excludes 0."""
     parts = []
     for method in MODES[c.open_loop.mode]:
         d_err = c.replanned.error[method] - c.open_loop.error[method]
@@ -92,13 +94,14 @@ def _reading(c: ReplanComparison) -> str:
             parts.append(f"`{method}`: no trial changes (every re-plan keeps the rest of the open-loop path)")
             continue
         words = []
-        for name, d, better in (("error", d_err, -1), ("actual performance", d_perf, 1)):
-            se = d.std(ddof=1) / np.sqrt(d.size) if d.size > 1 else 0.0
-            if abs(d.mean()) <= 2 * se:
-                words.append(f"{name} unchanged within noise ({d.mean():+.4f} ± {se:.4f})")
+        for name, key, better in (("error", "error", -1), ("actual performance", "performance", 1)):
+            mean, ci, _ = paired_change(getattr(c.open_loop, key)[method], getattr(c.replanned, key)[method])
+            side = excludes_zero(ci)
+            interval = f"{mean:+.4f} [{ci[0]:.4f}, {ci[1]:.4f}]"
+            if side == 0:
+                words.append(f"{name} unchanged within noise ({interval})")
             else:
-                verdict = "better" if np.sign(d.mean()) == better else "worse"
-                words.append(f"{name} {verdict} by {abs(d.mean()):.4f} (± {se:.4f})")
+                words.append(f"{name} {'better' if side == better else 'worse'}: {interval}")
         parts.append(f"`{method}`: {changed:.1%} of the trials end differently; " + ", ".join(words))
     return f"- **{c.label}**: " + "; ".join(parts) + "."
 
@@ -123,7 +126,9 @@ def replanning_section(scenario: Scenario, open_results: dict[str, EvaluationRes
         "whose method optimises re-plans the rest of its mission from its state after each completed pass, on",
         "everything measured so far (docs/replanning.md). Both runs use the same trials and the same pre-drawn",
         "measurement for the v-th visit of a cell, so the differences are paired: Δ = re-planned − open loop,",
-        "± one standard error of the paired mean. The lawnmower is not re-planned. One study:",
+        "with the 95 % interval of the paired mean; every mean and error reduction has its 95 % interval",
+        "(docs/trade-studies.md). A change is stated only where the interval of Δ excludes 0. The lawnmower",
+        "is not re-planned. One study:",
         f"`search-planner evaluate paper --mode MODE --trials N --seed {seed} --replan pass`.",
         "",
     ]

@@ -114,6 +114,21 @@ def validate_points(document: dict[str, Any], points: Sequence[dict[str, Any]], 
     return scenarios
 
 
+# The missions each mode flies (docs/evaluation.md); ``max_visits`` of every mission sets how many
+# measurements per cell are pre-drawn, so it is the one key of another mission that still counts.
+FLOWN = {"separate": ("characterization", "search"), "combined": ("combined",)}
+
+
+def unflown_keys(axes: Sequence[Axis], mode: str) -> list[str]:
+    """Keys of ``axes`` under a mission ``mode`` does not fly: sweeping them changes nothing."""
+    out = []
+    for axis in axes:
+        parts = axis.key.split(".")
+        if len(parts) > 2 and parts[0] == "missions" and parts[1] not in FLOWN[mode] and parts[2] != "max_visits":
+            out.append(axis.key)
+    return out
+
+
 @dataclass(frozen=True)
 class PointTask:
     """One sweep point to evaluate (picklable: it travels to worker processes)."""
