@@ -83,3 +83,13 @@ def test_state_schema_agrees_with_the_state_parser():
         assert list(check.iter_errors(bad))
         with pytest.raises(StateError):
             parse_mission_state(bad)
+
+
+@pytest.mark.parametrize("target", ["missing/schema.json", "."])
+def test_schema_output_that_cannot_be_written_is_refused(tmp_path, target):
+    out = tmp_path / target  # a folder that does not exist; a directory
+    run = subprocess.run([sys.executable, "-m", "search_planner", "schema", "state", "--output", str(out)],
+                         capture_output=True, text=True, timeout=60)
+    assert run.returncode == 2 and "Traceback" not in run.stderr
+    assert run.stderr.count("\n") == 1 and f"--output {out}: cannot write" in run.stderr
+    assert run.stdout == ""

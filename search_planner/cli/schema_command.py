@@ -10,7 +10,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from search_planner.cli.common import add_command
+from search_planner.cli.common import UsageError, add_command
 
 JSON_SCHEMA_DIALECT = "https://json-schema.org/draft/2020-12/schema"
 # file -> the pydantic model that defines it (imported when asked for)
@@ -33,7 +33,10 @@ def schema_text(which: str) -> str:
 def run(args: argparse.Namespace) -> None:
     text = schema_text(args.which)
     if args.output:
-        Path(args.output).write_text(text)
+        try:
+            Path(args.output).write_text(text)
+        except OSError as exc:
+            raise UsageError(f"--output {args.output}: cannot write ({exc.strerror or exc})") from None
     else:
         sys.stdout.write(text)
 
