@@ -76,7 +76,7 @@ BAD = [
     ("unknown key", lambda d: d.update(speed=3), "speed"),
     ("unknown position key", lambda d: d["position"].update(col_=1), "position.col_"),
     ("missing used", lambda d: d.pop("used"), "used"),
-    ("used negative", lambda d: d.update(used=-1), "used = -1"),
+    ("used negative", lambda d: d.update(used=-1), "used = -1: must be >= 0"),
     ("used over budget", lambda d: d.update(used=15), "used = 15"),
     ("used not an integer", lambda d: d.update(used=2.5), "used = 2.5"),
     ("row off the grid", lambda d: d["position"].update(row=3), "position.row = 3"),

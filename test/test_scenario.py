@@ -156,7 +156,11 @@ def test_grid_crs_forms(doc):
 
 @pytest.mark.parametrize(("crs", "shown"), [
     (4326, "geographic"), ("EPSG:4979", "geographic"), ("not a crs", "not a CRS pyproj accepts"),
-    (True, "must be a string"), ("EPSG:4978", "not a projected CRS"),
+    (True, "expected a CRS string"), ("EPSG:4978", "not a projected CRS"),
+    ("EPSG:2263", "has axes in US survey foot, not metres"),  # NAD83 / New York Long Island (ftUS)
+    ("+proj=utm +zone=19 +units=km", "has axes in kilometre, not metres"),
+    (-5, "grid.crs = -5: an EPSG code is an integer >= 1"), (0, "grid.crs = 0: an EPSG code"),
+    (32619.0, "grid.crs = 32619.0: expected a CRS string"),
 ])
 def test_grid_crs_refused(doc, crs, shown):
     doc["grid"]["crs"] = crs

@@ -54,6 +54,8 @@ def test_packaged_scenarios_carry_the_schema_comment_and_validate(name):
     (("regions", "A2", 0), 1.2),
     (("environment_prior",), {"tif": "x.tif"}),
     (("grid", "crs"), [32619]),
+    (("grid", "crs"), -5),
+    (("grid", "crs"), 0),
 ])
 def test_schema_and_parser_both_refuse(path, value):
     doc = yaml.safe_load((SCENARIOS / "paper.yaml").read_text())
@@ -78,7 +80,7 @@ def test_state_schema_agrees_with_the_state_parser():
             "detections": [{"row": 2, "col": 3, "sensor": "search", "value": 1}]}
     check.validate(good)
     parse_mission_state(good)
-    for bad in ({**good, "used": "12"}, {**good, "colour": 1},
+    for bad in ({**good, "used": "12"}, {**good, "used": -1}, {**good, "colour": 1},
                 {**good, "detections": [{"row": 2, "col": 3, "sensor": "sonar", "value": 1}]}):
         assert list(check.iter_errors(bad))
         with pytest.raises(StateError):

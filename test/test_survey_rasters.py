@@ -196,6 +196,8 @@ def _bad_cases():
          "environment_prior.geotiff", "no georeferencing"),
         ("geographic CRS", THREE, {"crs": "EPSG:4326", "transform": from_origin(-69.0, 42.0, 1e-4, 1e-4)},
          "environment_prior", "geographic"),
+        ("CRS in feet", THREE, {"crs": "EPSG:2263", "transform": from_origin(980000.0, 200100.0, 10.0, 10.0)},
+         "environment_prior", "has axes in US survey foot, not metres"),
     ]
 
 

@@ -21,13 +21,19 @@ def _crs(text: str) -> CRS:
 
 
 def projected_crs(text: str) -> CRS:
-    """The CRS of ``text`` if it is projected (metres on a plane); a ValueError saying why not otherwise."""
+    """The CRS of ``text`` if it is projected with both axes in metres; a ValueError saying why not
+    otherwise (a CRS in feet would silently scale every cell, docs/survey-data.md "The CRS and the map frame")."""
     crs = _crs(text)
     if crs.is_geographic:
         raise ValueError(f"{crs.name} is geographic (degrees): give a projected CRS in metres, "
                          "e.g. the survey's UTM zone (EPSG:326xx / 327xx)")
     if not crs.is_projected:
         raise ValueError(f"{crs.name} is not a projected CRS: give one in metres on a plane, e.g. a UTM zone")
+    units = {(axis.unit_name, axis.unit_conversion_factor) for axis in crs.axis_info}
+    if units != {("metre", 1.0)}:
+        names = ", ".join(sorted(name for name, _ in units))
+        raise ValueError(f"{crs.name} has axes in {names}, not metres: the grid's resolution and origin are "
+                         "metres, so give a projected CRS in metres (e.g. the survey's UTM zone)")
     return crs
 
 

@@ -11,7 +11,7 @@ from typing import Any, Literal
 
 import numpy as np
 import yaml
-from pydantic import BaseModel, ConfigDict, StrictInt, ValidationError, model_validator
+from pydantic import BaseModel, ConfigDict, Field, StrictInt, ValidationError, model_validator
 
 from search_planner.model.cell_evidence import CellEvidence
 from search_planner.model.scenario import Scenario
@@ -55,7 +55,7 @@ class Detection(_Strict):
 class MissionStateFile(_Strict):
     """The file as written (docs/state-file.md)."""
 
-    used: StrictInt
+    used: StrictInt = Field(ge=0)
     position: Position
     last_pass_row: StrictInt | None = None
     detections: list[Detection] = []
@@ -63,8 +63,6 @@ class MissionStateFile(_Strict):
     def resolve(self, scenario: Scenario, vehicle: str) -> MissionState:
         """Check the state against ``scenario`` and ``vehicle``'s mission; the state and evidence."""
         mission = scenario.mission(vehicle)
-        if self.used < 0:
-            raise StateError(f"used = {self.used}: must be >= 0")
         if self.used > mission.budget:
             raise StateError(f"used = {self.used}: over the {vehicle} mission's budget {mission.budget}")
         pos = self.position
@@ -129,7 +127,8 @@ def parse_mission_state(data: Any) -> MissionStateFile:
         loc = error["loc"]
         value = error.get("input")
         shown = "" if error["type"] == "missing" else f" = {value!r}"
-        raise StateError(f"{_location(loc)}{shown}: {error['msg']}") from None
+        reason = f"must be >= {error['ctx']['ge']}" if error["type"] == "greater_than_equal" else error["msg"]
+        raise StateError(f"{_location(loc)}{shown}: {reason}") from None
 
 
 def load_mission_state(path: str | Path) -> MissionStateFile:

@@ -35,10 +35,16 @@ def _sums_to_one(p: list[float]) -> list[float]:
 
 
 def _epsg(value: Any) -> Any:
-    """An EPSG integer becomes ``EPSG:<n>``; anything else is validated as a string."""
+    """An EPSG integer (>= 1, as the schema's ``minimum``) becomes ``EPSG:<n>``; a string is kept;
+    anything else is refused, the error showing the value as written."""
+    if isinstance(value, str):
+        return value
     if isinstance(value, int) and not isinstance(value, bool):
+        if value < 1:
+            raise PydanticCustomError("epsg", "an EPSG code is an integer >= 1")
         return f"EPSG:{value}"
-    return value
+    raise PydanticCustomError("epsg", "expected a CRS string (EPSG:32619, WKT, PROJ) or an EPSG integer "
+                                      "code (32619, not 32619.0)")
 
 
 Probability = Annotated[float, Field(ge=0.0, le=1.0)]
