@@ -46,3 +46,21 @@ def bayes_estimate(q: list[float], values: list[float], over: float, under: floa
 def expected_loss(q: list[float], values: list[float], est: int, over: float, under: float) -> float:
     return sum(qj * (over * (values[est] - values[j]) if values[est] > values[j] else under * (values[j] - values[est]))
                for j, qj in enumerate(q))
+
+
+def accuracy_given(prior: list[float], env_weights: list[float], d: list[float], f: list[float],
+                   past_z: list[int], k: int, tail: float = 1e-13) -> float:
+    """A(k | Z, Y) = sum_j P(w_j | Y) V_k(w_j | Z), V_k(w | Z) = sum over z-sequences of
+    max_x P(z^k | x, w) P(x | Z, w), with P(x | Z, w) ∝ P(x) prod_{z in Z} P(z | x, w)
+    (docs/replanning.md "The tables"); ``env_weights`` = P(w_j | Y), already normalised."""
+    total = 0.0
+    for weight, dj, fj in zip(env_weights, d, f, strict=True):
+        zs = z_range(fj, len(prior) - 1, tail)
+        table = [[lik(z, x, dj, fj) for x in range(len(prior))] for z in zs]
+        post = [prior[x] * math.prod(lik(z, x, dj, fj) for z in past_z) for x in range(len(prior))]
+        post = [p / sum(post) for p in post]
+        v = 0.0
+        for seq in itertools.product(zs, repeat=k):
+            v += max(post[x] * math.prod(table[z][x] for z in seq) for x in range(len(prior)))
+        total += weight * v
+    return total
