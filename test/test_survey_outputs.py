@@ -244,3 +244,23 @@ def test_replay_geojson_accuracies_are_conditioned_on_the_bag(utm_scenario, tmp_
     a0 = np.max(s.object_prior)  # A_i(0) of a cell without evidence: max_x P(x)
     log_total += np.log(a0) * (s.n_cells - len(measured) - sum((r, c) not in measured for (r, c) in z_at))
     assert log_total == pytest.approx(plan["objective"], abs=1e-9)
+
+
+@pytest.mark.parametrize("origin", [(500_000.0, 4_700_000.0), (600_000.0, 4_700_000.0), (400_000.0, 5_500_000.0)])
+def test_navsat_datum_is_the_origin_and_grid_east(origin):
+    """The datum for navsat_transform_node: the origin's WGS84 latitude/longitude (back in the CRS
+    within 1 mm) and the ENU yaw of grid east, -gamma, gamma the Transverse Mercator meridian
+    convergence gamma = dl sin(phi) (1 + dl^2 cos^2(phi) (1 + 3 eta^2 + 2 eta^4) / 3) (dl from the
+    zone's central meridian, 69 W; eta^2 = e'^2 cos^2(phi)); 0 on the central meridian."""
+    from search_planner.io.geo import navsat_datum
+
+    lat, lon, yaw = navsat_datum("EPSG:32619", origin)
+    east, north = Transformer.from_crs("EPSG:4326", "EPSG:32619", always_xy=True).transform(lon, lat)
+    assert abs(east - origin[0]) < 1e-3 and abs(north - origin[1]) < 1e-3
+    phi, dl = np.radians(lat), np.radians(lon + 69.0)
+    e2 = 0.00669437999014  # WGS84 first eccentricity squared
+    eta2 = e2 / (1 - e2) * np.cos(phi) ** 2
+    gamma = dl * np.sin(phi) * (1 + dl**2 * np.cos(phi) ** 2 * (1 + 3 * eta2 + 2 * eta2**2) / 3)
+    assert yaw == pytest.approx(-gamma, abs=1e-7)
+    if origin[0] == 500_000.0:
+        assert abs(yaw) < 1e-9

@@ -3,10 +3,11 @@ scenario's CRS and carrying map-frame points to it and to WGS84 longitude/latitu
 
 from __future__ import annotations
 
+import math
 from functools import lru_cache
 
 import numpy as np
-from pyproj import CRS, Transformer
+from pyproj import CRS, Geod, Transformer
 from pyproj.exceptions import CRSError
 
 WGS84 = "EPSG:4326"
@@ -65,3 +66,22 @@ def from_lonlat(crs: str, lon: np.ndarray, lat: np.ndarray) -> tuple[np.ndarray,
     x, y = _to_wgs84(crs).transform(np.asarray(lon, dtype=float), np.asarray(lat, dtype=float),
                                     direction="INVERSE")
     return np.asarray(x), np.asarray(y)
+
+
+def grid_east_yaw(crs: str, x: float, y: float, step: float = 1.0) -> float:
+    """The ENU heading referenced to true north (radians, 0 east, counter-clockwise) of the CRS's
+    grid east at ``(x, y)``: minus the meridian convergence there, i.e. minus the WGS84 azimuth
+    of a ``step``-metre move grid north."""
+    lon, lat = to_lonlat(crs, np.array([x, x]), np.array([y, y + step]))
+    azimuth, _, _ = Geod(ellps="WGS84").inv(lon[0], lat[0], lon[1], lat[1])
+    return -math.radians(azimuth)
+
+
+def navsat_datum(crs: str, origin: tuple[float, float]) -> tuple[float, float, float]:
+    """``[latitude, longitude, yaw]`` of the grid origin for robot_localization's
+    ``navsat_transform_node`` ``datum`` (docs/survey-data.md "Setting up a GPS → map transform"):
+    WGS84 degrees and the ENU yaw of grid east (radians), so that with ``wait_for_datum`` its world
+    frame is the map frame. Subtract the node's ``magnetic_declination_radians`` and
+    ``yaw_offset`` from the yaw when they are not 0 (it adds them to the datum's yaw)."""
+    lon, lat = to_lonlat(crs, np.array([origin[0]]), np.array([origin[1]]))
+    return float(lat[0]), float(lon[0]), grid_east_yaw(crs, origin[0], origin[1])
