@@ -5,7 +5,9 @@ the old file as a backup; one server per state file."""
 from __future__ import annotations
 
 import copy
+import os
 import subprocess
+from pathlib import Path
 
 import pytest
 import yaml
@@ -20,6 +22,7 @@ from search_planner.model.fingerprint import model_fingerprint  # noqa: E402
 from search_planner.model.scenario import load_scenario, parse_scenario, scenario_text  # noqa: E402
 from search_planner.nodes.common import wait_until  # noqa: E402
 from test.processes import BIN, start, stop  # noqa: E402
+from test.test_reliability_state import write_earlier_release_file  # noqa: E402
 
 SMALL = load_scenario("small")
 
@@ -35,23 +38,48 @@ def run_server(*params: str) -> subprocess.CompletedProcess:
                            *[a for p in params for a in ("-p", p)]], capture_output=True, text=True, timeout=60)
 
 
-@pytest.mark.parametrize("case", ["truncated", "other scenario", "garbage"])
+def one_line_error(done: subprocess.CompletedProcess) -> str:
+    """The refusal: exit 2, one line on stderr, no traceback."""
+    assert done.returncode == 2, done.stderr
+    lines = done.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("error: state file ") and "Traceback" not in done.stderr, lines
+    return lines[0]
+
+
+REASONS = {"truncated": "unreadable or truncated", "garbage": "unreadable or truncated",
+           "other scenario": "another scenario model",
+           "earlier release": "format version 1 (the unversioned file of an earlier release)"}
+
+
+@pytest.mark.parametrize("case", list(REASONS))
 def test_unusable_state_file_stops_the_node_and_stays_untouched(tmp_path, case):
     path = tmp_path / "belief.npz"
     if case == "other scenario":
         BeliefState(other_scenario()).save(path)
+    elif case == "earlier release":
+        write_earlier_release_file(path)
     else:
         BeliefState(SMALL).save(path)
         data = path.read_bytes()
         path.write_bytes(data[: len(data) // 2] if case == "truncated" else b"\x00garbage" * 50)
     before = path.read_bytes()
-    done = run_server(f"state_file:={path}")
-    assert done.returncode == 2, done.stderr
-    assert "Traceback" not in done.stderr and str(path) in done.stderr
-    assert ("another scenario model" if case == "other scenario" else "unreadable or truncated") in done.stderr
-    assert "reset_state:=true" in done.stderr
+    line = one_line_error(run_server(f"state_file:={path}"))
+    assert str(path) in line and REASONS[case] in line and "reset_state:=true" in line
     assert path.read_bytes() == before
     assert sorted(p.name for p in tmp_path.iterdir()) == ["belief.npz", "belief.npz.lock"]
+
+
+@pytest.mark.parametrize("where", ["parent is a file", "procfs"])
+def test_a_lock_that_cannot_be_created_stops_the_node(tmp_path, where):
+    if where == "parent is a file":
+        (tmp_path / "plain.npz").write_bytes(b"not a directory")
+        path = tmp_path / "plain.npz" / "belief.npz"
+    else:
+        path = Path("/proc") / f"search_planner_{os.getpid()}.npz"
+    line = one_line_error(run_server(f"state_file:={path}"))
+    assert f"state file {path}: cannot create its lock {path}.lock" in line
+    if where == "parent is a file":
+        assert (tmp_path / "plain.npz").read_bytes() == b"not a directory"
 
 
 def test_reset_state_starts_over_and_keeps_the_old_file(tmp_path):

@@ -6,6 +6,7 @@ import copy
 import os
 import time
 import zipfile
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -114,6 +115,15 @@ def refused(path, scenario=SMALL) -> str:
     return str(err.value)
 
 
+def write_earlier_release_file(path, scenario=SMALL) -> None:
+    """A state file as the belief server of an earlier release (commit 4bc3659, BeliefState.save)
+    wrote it: no header, the evidence, two counters and the grid's shape."""
+    s = scenario
+    with open(path, "wb") as f:
+        np.savez(f, log_lik_z=np.zeros((s.n_cells, s.n_env, s.max_count + 1)), log_lik_y=np.zeros((s.n_cells, s.n_env)),
+                 applied=3, dropped=1, shape=np.array([s.rows, s.cols, s.n_env, s.max_count + 1]))
+
+
 @pytest.mark.parametrize("cut", [0, 1, 100, -1, -200])
 def test_truncated_file_is_refused(tmp_path, cut):
     path = tmp_path / "s.npz"
@@ -138,6 +148,18 @@ def test_garbage_and_corrupt_files_are_refused(tmp_path):
     assert "checksum mismatch" in reason or "unreadable" in reason
 
 
+def test_a_body_entry_rewritten_under_the_old_header_fails_the_checksum(tmp_path):
+    """A well-formed archive (the zip CRCs are right) whose body no longer matches its header."""
+    path = tmp_path / "s.npz"
+    filled_state().save(path)
+    with np.load(path) as data:
+        contents = {name: data[name] for name in data.files}
+    assert int(contents["counter.applied"]) == 4
+    contents["counter.applied"] = np.array(5, dtype=np.int64)  # format, version, fingerprint, checksum kept
+    np.savez(path, **contents)
+    assert "checksum mismatch: the file is corrupt" in refused(path)
+
+
 def test_another_scenarios_file_is_refused(tmp_path):
     other = variant(lambda d: d["objects"].update(prior=[0.5, 0.5]))  # same grid, same shapes
     path = tmp_path / "s.npz"
@@ -147,10 +169,10 @@ def test_another_scenarios_file_is_refused(tmp_path):
 
 def test_other_versions_and_formats_are_refused(tmp_path, monkeypatch):
     path = tmp_path / "s.npz"
-    # the unversioned files of earlier releases
-    np.savez(path, log_lik_z=np.zeros((12, 2, 2)), log_lik_y=np.zeros((12, 2)), applied=0, dropped=0,
-             shape=np.array([3, 4, 2, 2]))
-    assert "not a belief state file" in refused(path)
+    write_earlier_release_file(path)
+    assert "format version 1 (the unversioned file of an earlier release)" in refused(path)
+    np.savez(path, log_lik_z=np.zeros((12, 2, 2)), shape=np.array([3, 4, 2, 2]))  # some other archive
+    assert "not a belief state file (format missing)" in refused(path)
     np.savez(path, format=np.array(belief_file.FORMAT), log_lik_z=np.zeros((12, 2, 2)))
     assert "version 1" in refused(path)
     monkeypatch.setattr(belief_file, "VERSION", 3)
@@ -205,6 +227,18 @@ def test_backup_keeps_every_old_file(tmp_path):
     second = back_up(path)
     assert not path.exists() and first != second
     assert (first.read_bytes(), second.read_bytes()) == (b"one", b"two")
+
+
+@pytest.mark.parametrize("where", ["parent is a file", "procfs"])
+def test_a_lock_that_cannot_be_created_is_a_state_file_error(tmp_path, where):
+    if where == "parent is a file":
+        (tmp_path / "plain").write_bytes(b"")
+        path = tmp_path / "plain" / "s.npz"
+    else:
+        path = Path("/proc") / f"search_planner_{os.getpid()}.npz"  # no new files there, even as root
+    with pytest.raises(StateFileError) as err:
+        belief_file.StateLock(path)
+    assert f"state file {path}: cannot create its lock {path}.lock" in str(err.value)
 
 
 def test_one_process_per_state_file(tmp_path):
@@ -289,6 +323,20 @@ def test_huge_and_far_away_values_are_dropped_not_crashing():
         with pytest.raises(DetectionError):
             state.receive("search", 1, "map", x, y, z)
     assert state.counters.dropped == 4 and state.counters.applied == 0
+
+
+def test_an_invalid_detection_is_dropped_whatever_its_stamp():
+    """Validation comes before the window: an invalid value older than the horizon is a drop, not stale."""
+    state = BeliefState(SMALL, window=1)
+    x, y = SMALL.cell_centre(1, 2)
+    assert [state.receive("search", stamp, "map", x, y, 1) for stamp in (10, 20)] == [NEW, NEW]  # horizon 10
+    for bad in (-3, 0.5, 2.0**60):
+        with pytest.raises(DetectionError):
+            state.receive("search", 5, "map", x, y, bad)
+    with pytest.raises(DetectionError, match="frame"):
+        state.receive("search", 5, "odom", x, y, 1)
+    assert state.receive("search", 5, "map", x, y, 1) == STALE  # valid and older than the horizon
+    assert state.counters.as_dict() == {"applied": 2, "dropped": 4, "duplicates": 1, "stale": 1}
 
 
 def test_reset_forgets_identities():

@@ -26,6 +26,8 @@ import numpy as np
 FORMAT = "search_planner belief state"
 VERSION = 2  # 1: the unversioned files of earlier releases (refused)
 _HEADER = ("format", "version", "fingerprint", "checksum")
+# the entries of a version-1 file (no header): the evidence, two counters and the grid's shape
+_VERSION_1 = frozenset({"log_lik_z", "log_lik_y", "applied", "dropped", "shape"})
 
 
 class StateFileError(ValueError):
@@ -97,6 +99,9 @@ def read_state(path: str | Path, fingerprint: str) -> dict[str, np.ndarray]:
     except (OSError, ValueError, EOFError, KeyError, zipfile.BadZipFile) as exc:
         raise fail(f"unreadable or truncated ({type(exc).__name__}: {exc})") from exc
     missing = [k for k in _HEADER if k not in contents]
+    if "format" in missing and set(contents) == _VERSION_1:
+        raise fail(f"format version 1 (the unversioned file of an earlier release); this release reads "
+                   f"version {VERSION}")
     if "format" in missing or str(contents.get("format")) != FORMAT:
         raise fail(f"not a belief state file (format {contents.get('format', 'missing')!s:.60})")
     if "version" in missing:
@@ -133,12 +138,18 @@ def back_up(path: str | Path) -> Path | None:
 
 class StateLock:
     """An exclusive lock on ``<state file>.lock``: one belief server per state file. The kernel
-    releases it when the process dies, SIGKILL included."""
+    releases it when the process dies, SIGKILL included. A lock that cannot be created or is held
+    by another process raises :class:`StateFileError`."""
 
     def __init__(self, path: str | Path) -> None:
         self.path = Path(f"{path}.lock")
-        self.path.parent.mkdir(parents=True, exist_ok=True)
-        self._fd = os.open(self.path, os.O_RDWR | os.O_CREAT, 0o644)
+        try:
+            self.path.parent.mkdir(parents=True, exist_ok=True)
+            self._fd = os.open(self.path, os.O_RDWR | os.O_CREAT, 0o644)
+        except OSError as exc:  # a parent that is a file, a read-only or virtual file system, no permission
+            where = f": {exc.filename}" if exc.filename else ""
+            raise StateFileError(f"state file {path}: cannot create its lock {self.path} "
+                                 f"({exc.strerror or exc}{where})") from None
         try:
             fcntl.flock(self._fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
         except BlockingIOError:

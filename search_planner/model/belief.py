@@ -112,12 +112,13 @@ class BeliefState:
         return v
 
     def receive(self, kind: str, stamp_ns: int, frame_id: str, x: float, y: float, z: float) -> str:
-        """Apply a detection exactly once (docs/reliability.md "Exactly once"): ``"new"`` if it was
-        applied, ``"duplicate"`` or ``"stale"`` if its identity (kind, stamp, frame, position,
-        value) says it was applied before (counted, not applied); a drop is counted and raises
-        :class:`DetectionError`."""
+        """Apply a detection exactly once (docs/reliability.md "Exactly once"). It is validated first:
+        an invalid one is counted as dropped and raises :class:`DetectionError`, whatever its stamp.
+        A valid one is ``"new"`` if it was applied, ``"duplicate"`` or ``"stale"`` if its identity
+        (kind, stamp, frame, position, value) says it was applied before (counted, not applied)."""
         try:
             cell, value = locate_detection(self.scenario, frame_id, x, y, z)
+            v = self.check(kind, cell, value)
         except DetectionError:
             self.counters.dropped += 1
             raise
@@ -127,7 +128,7 @@ class BeliefState:
             self.counters.duplicates += 1
             self.counters.stale += verdict != DUPLICATE
             return verdict
-        self.apply(kind, cell, value)
+        self._add(kind, cell, v)
         self.window.record(kind, stamp_ns, key)
         return verdict
 
@@ -138,6 +139,10 @@ class BeliefState:
         except DetectionError:
             self.counters.dropped += 1
             raise
+        self._add(kind, cell, v)
+
+    def _add(self, kind: str, cell: int, v: int) -> None:
+        """Add a checked measurement ``v`` at ``cell`` (eqs. ``updated_search`` / ``updated_environment``)."""
         if kind == SEARCH:
             self.evidence.log_lik_z[cell] += self._search_log_likelihood(v)
             self.evidence.search_visits[cell] += 1
