@@ -1,5 +1,5 @@
-"""Planners ignore malformed beliefs and poses (docs/reliability.md "Planners"): a throttled
-warning, a counter on diagnostics, no re-plan, and the last good path stays published."""
+"""Planners ignore malformed beliefs, evidence and poses (docs/reliability.md "Diagnostics"): a
+throttled warning, a counter on diagnostics, no re-plan, and the last good path stays published."""
 
 from __future__ import annotations
 
@@ -19,11 +19,13 @@ from std_msgs.msg import Float64MultiArray, Header  # noqa: E402
 
 from msg_adapters.arrays import to_multiarray  # noqa: E402
 from msg_adapters.beliefs import environment_belief_from_multiarray  # noqa: E402
+from msg_adapters.evidence import evidence_from_multiarray, evidence_to_multiarray  # noqa: E402
 from msg_adapters.paths import measured_cells, pose_cell  # noqa: E402
 from search_planner.model.belief import DetectionError, locate_detection  # noqa: E402
+from search_planner.model.cell_evidence import CellEvidence  # noqa: E402
 from search_planner.model.scenario import load_scenario, parse_scenario, scenario_text  # noqa: E402
 from search_planner.nodes.common import POSE_QOS, wait_until  # noqa: E402
-from search_planner.nodes.planners import SearchPlanner  # noqa: E402
+from search_planner.nodes.planners import CharacterizationPlanner, SearchPlanner  # noqa: E402
 from search_planner.planning.planner import Planner  # noqa: E402
 from test.ros_helpers import Probe, wait_for  # noqa: E402
 
@@ -54,6 +56,30 @@ def malformed_beliefs() -> list[Float64MultiArray]:
             belief_msg(b.reshape(SMALL.rows, -1), ("rows", "flat"))]
 
 
+def malformed_evidence() -> list[Float64MultiArray]:
+    """Six ``belief/evidence`` messages the planners must ignore: NaN, a positive log-likelihood, a
+    short array, and negative, fractional and infinite visit counts."""
+    good = evidence_to_multiarray(SMALL, CellEvidence.empty(SMALL))
+    stats = np.array(good.data).reshape(SMALL.rows, SMALL.cols, -1)
+    m, x = SMALL.n_env, SMALL.max_count + 1
+    counts = m * x + m  # index of the search visit count
+    changes = [(0, 0, 0, np.nan), (1, 1, 1, 0.5), (2, 3, counts, -1.0), (0, 2, counts + 1, 0.5),
+               (1, 0, counts, np.inf)]
+    out = []
+    for r, c, k, value in changes:
+        bad = stats.copy()
+        bad[r, c, k] = value
+        out.append(to_multiarray(bad, ("rows", "cols", "statistics")))
+    out.append(to_multiarray(stats[:, :, :-1], ("rows", "cols", "statistics")))  # one statistic short
+    return out
+
+
+@pytest.mark.parametrize("index", range(6))
+def test_malformed_evidence_is_refused(index):
+    with pytest.raises(ValueError, match="shape|log-likelihoods|visit counts"):
+        evidence_from_multiarray(malformed_evidence()[index], SMALL)
+
+
 @pytest.mark.parametrize("index", range(6))
 def test_validation_names_what_is_wrong(index):
     with pytest.raises(ValueError, match="shape|probabilities|sums to|layout"):
@@ -69,23 +95,33 @@ def test_a_pose_too_far_for_a_cell_index_is_refused():
         locate_detection(fine, "map", 1.7e308, 0.0, 1.0)
 
 
-def test_malformed_beliefs_and_poses_are_ignored_and_counted(ros):
-    planner = ros.add(SearchPlanner(context=ros.context, parameter_overrides=[
+VEHICLES = {"search": (SearchPlanner, {}),
+            "characterization": (CharacterizationPlanner, {"exact": False, "seed": SMALL.seed})}
+
+
+@pytest.mark.parametrize("vehicle", list(VEHICLES))
+def test_malformed_beliefs_evidence_and_poses_are_ignored_and_counted(ros, vehicle):
+    node, options = VEHICLES[vehicle]
+    planner = ros.add(node(context=ros.context, parameter_overrides=[
         Parameter("scenario", value="small"), Parameter("replan_on_update", value=True)]))
     probe = ros.add(Probe(ros.context))
-    paths = probe.listen(Path, "search/path")
+    paths = probe.listen(Path, f"{vehicle}/path")
     diagnostics = probe.listen(DiagnosticArray, "diagnostics", latched=False)
     good = good_belief()
     probe.publish(Float64MultiArray, "belief/environment", belief_msg(good), latched=True)
     wait_for(lambda: paths, what="the path planned on the good belief")
-    expected = Planner(SMALL).plan("search", "proposed", env_belief=good.reshape(SMALL.n_cells, 2))
+    expected = Planner(SMALL).plan(vehicle, "proposed", env_belief=good.reshape(SMALL.n_cells, 2), **options)
     assert measured_cells(paths[-1], SMALL) == expected.measured
     first = paths[-1]
 
     for n, msg in enumerate(malformed_beliefs(), start=1):  # latched, depth 1: one at a time
         probe.publish(Float64MultiArray, "belief/environment", msg, latched=True)
         wait_for(lambda n=n: planner.ignored["beliefs_ignored"] == n, what=f"malformed belief {n} ignored")
-    poses = probe.create_publisher(PoseStamped, "search/pose", POSE_QOS)
+    for n, msg in enumerate(malformed_evidence(), start=1):
+        probe.publish(Float64MultiArray, "belief/evidence", msg, latched=True)
+        wait_for(lambda n=n: planner.ignored["evidence_ignored"] == n, what=f"malformed evidence {n} ignored")
+    assert planner.evidence is None
+    poses = probe.create_publisher(PoseStamped, f"{vehicle}/pose", POSE_QOS)
     wait_for(lambda: poses.get_subscription_count() > 0, what="the planner's pose subscription")
     off_path = [c for c in np.ndindex(SMALL.rows, SMALL.cols) if c not in expected.measured]
     for p in [pose(np.nan, 1.0), pose(1.0, np.inf), pose(2.5, 2.5, frame="odom"),  # ignored
@@ -96,16 +132,62 @@ def test_malformed_beliefs_and_poses_are_ignored_and_counted(ros):
     def report():
         return {kv.key: int(kv.value) for kv in diagnostics[-1].status[0].values} if diagnostics else {}
 
-    want = {"beliefs_ignored": 6, "evidence_ignored": 0, "poses_ignored": 3, "poses_off_path": 3 + len(off_path)}
+    want = {"beliefs_ignored": 6, "evidence_ignored": 6, "poses_ignored": 3, "poses_off_path": 3 + len(off_path)}
     wait_until(lambda: report() == want, 15)
     assert report() == want
     assert diagnostics[-1].status[0].name == planner.get_name()
     # nothing re-planned, and a late joiner still gets the last good path
     assert len(paths) == 1
     late = ros.add(Probe(ros.context, "late"))
-    late_paths = late.listen(Path, "search/path")
+    late_paths = late.listen(Path, f"{vehicle}/path")
     wait_for(lambda: late_paths, what="the latched path")
     assert [(p.pose.position.x, p.pose.position.y) for p in late_paths[-1].poses] == \
         [(p.pose.position.x, p.pose.position.y) for p in first.poses]
     # the planner still plans on the last good belief
     assert planner.plan_and_publish().measured == expected.measured
+
+
+def test_an_off_grid_pose_before_any_path_is_counted(ros):
+    planner = ros.add(SearchPlanner(context=ros.context, parameter_overrides=[Parameter("scenario", value="small")]))
+    assert planner.flight is None
+    for p in [pose(-500.0, 3.0), pose(1e308, 1.0), pose(*SMALL.cell_centre(SMALL.rows, 0))]:  # no lane cell
+        planner._on_pose(p)
+    planner._on_pose(pose(*SMALL.cell_centre(1, -1)))  # an outside lane cell: where a vehicle may be
+    assert planner.ignored == {"beliefs_ignored": 0, "evidence_ignored": 0, "poses_ignored": 0, "poses_off_path": 3}
+    assert planner.pose_cell == (1, -1)
+
+
+class WarningLines:
+    """The planner's logger, recording each warning it is asked to emit."""
+
+    def __init__(self, logger) -> None:
+        self.logger, self.lines = logger, []
+
+    def warning(self, message: str, **kwargs) -> bool:
+        self.lines.append(message)
+        return self.logger.warning(message, **kwargs)
+
+    def __getattr__(self, name: str):
+        return getattr(self.logger, name)
+
+
+def test_warnings_are_throttled_per_counter(ros, monkeypatch):
+    planner = ros.add(SearchPlanner(context=ros.context, parameter_overrides=[Parameter("scenario", value="small")]))
+    log = WarningLines(planner.get_logger())
+    monkeypatch.setattr(planner, "_logger", log)
+    planner._warning_due.period = 3600.0  # every message below falls within one throttle period
+    beliefs = malformed_beliefs()
+    for msg in beliefs:
+        planner._on_belief(msg)
+    for _ in range(4):
+        planner._on_pose(pose(np.nan, 1.0))
+    for msg in malformed_evidence():
+        planner._on_evidence(msg)
+    # every message counted, one line per counter: a flood of one kind hides no other kind
+    assert (planner.ignored["beliefs_ignored"], planner.ignored["poses_ignored"],
+            planner.ignored["evidence_ignored"]) == (6, 4, 6)
+    assert [line.split(" ignored")[0] for line in log.lines] == ["belief/environment", "search/pose",
+                                                                 "belief/evidence"]
+    planner._warning_due.period = 0.0  # the period is over: the next one is logged, with the count so far
+    planner._on_belief(beliefs[0])
+    assert len(log.lines) == 4 and log.lines[-1].endswith("(7 beliefs ignored so far)")

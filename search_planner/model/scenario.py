@@ -97,6 +97,10 @@ class Scenario:
         """Whether ``(row, col)`` is a grid cell (outside lane cells are not)."""
         return 0 <= row < self.rows and 0 <= col < self.cols
 
+    def on_lanes(self, row: int, col: int) -> bool:
+        """Whether a vehicle can be at ``(row, col)``: a grid cell or an outside lane cell (column -1 or ``cols``)."""
+        return 0 <= row < self.rows and -1 <= col <= self.cols
+
     def measured_cells(self, points: list[tuple[float, float]]) -> list[tuple[int, int]]:
         """The grid cells of a path's poses after the start, in order: what the path measures (docs/ros.md)."""
         return [cell for cell in (self.cell_of(x, y) for x, y in points[1:]) if self.contains(*cell)]

@@ -12,7 +12,6 @@ overwritten unless it was read (docs/reliability.md).
 from __future__ import annotations
 
 import threading
-import time
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -33,7 +32,7 @@ from search_planner.io.belief_file import BackgroundWriter, StateFileError, Stat
 from search_planner.model.belief import ENVIRONMENT, SEARCH, BeliefState, DetectionError
 from search_planner.model.detection_window import DEFAULT_CAPACITY, DUPLICATE, NEW
 
-from .common import DETECTION_QOS, LATCHED_QOS, ValidatedNode, at_least, run, topic_token
+from .common import DETECTION_QOS, LATCHED_QOS, Throttle, ValidatedNode, at_least, run, topic_token
 
 # Detections as senders publish them, with a deep queue on this side: a burst (a resend after a fault,
 # `search-planner play`) waits here instead of overwriting detections not yet taken (docs/reliability.md).
@@ -57,7 +56,7 @@ class BeliefServer(ValidatedNode):
         self.state = BeliefState(self.scenario, window=window)
         self.lock = threading.Lock()
         self._dirty = True
-        self._last_warning = -1.0
+        self._warning_due = Throttle(1.0)
         self._unsaved = False
         self._state_lock: StateLock | None = None
         self._writer: BackgroundWriter | None = None
@@ -137,10 +136,8 @@ class BeliefServer(ValidatedNode):
             self._dirty = True
 
     def _warn(self, what: str) -> None:
-        """At most one warning a second (checked here: rclpy's own throttling costs more than a detection)."""
-        now = time.monotonic()
-        if now - self._last_warning >= 1.0:
-            self._last_warning = now
+        """At most one warning a second."""
+        if self._warning_due():
             c = self.state.counters
             self.get_logger().warning(f"{what} ({c.dropped} dropped, {c.duplicates} duplicates so far)")
 

@@ -104,6 +104,23 @@ def topic_token(name: str) -> str:
     return token if token and not token[0].isdigit() else f"w_{token}"
 
 
+class Throttle:
+    """At most one event per ``period`` seconds for each key: ``throttle(key)`` says whether this one
+    may go out. Checked in Python: rclpy's own throttling costs more than a detection, and keys one
+    call site for every kind of warning."""
+
+    def __init__(self, period: float = 1.0) -> None:
+        self.period = period
+        self._last: dict[str, float] = {}
+
+    def __call__(self, key: str = "") -> bool:
+        now = time.monotonic()
+        if now - self._last.get(key, -float("inf")) < self.period:
+            return False
+        self._last[key] = now
+        return True
+
+
 def make_executor(threads: int) -> Executor:
     """A single-threaded executor (fastest dispatch) or a multi-threaded one for ``threads > 1``."""
     return SingleThreadedExecutor() if threads <= 1 else MultiThreadedExecutor(num_threads=threads)

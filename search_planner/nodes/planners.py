@@ -33,7 +33,7 @@ from search_planner.planning.lanes import LaneState, PlanError
 from search_planner.planning.path_tracking import PathTracker
 from search_planner.planning.planner import METHODS_OF, MethodError, Planner, PlanResult, load_kernels
 
-from .common import LATCHED_QOS, POSE_QOS, ValidatedNode, at_least, one_of, run
+from .common import LATCHED_QOS, POSE_QOS, Throttle, ValidatedNode, at_least, one_of, run
 
 
 @dataclass
@@ -93,6 +93,7 @@ class PlannerNode(ValidatedNode):
         # is one (nothing is published while all is well: belief_server's status stays the only one)
         self.ignored = {"beliefs_ignored": 0, "evidence_ignored": 0, "poses_ignored": 0, "poses_off_path": 0}
         self._report_due = False
+        self._warning_due = Throttle(1.0)  # one warning a second per counter
         self.replans: list[Replan] = []
         self._lock = threading.Lock()  # belief, evidence, flights
         self._planning = threading.Lock()  # one plan at a time
@@ -133,11 +134,12 @@ class PlannerNode(ValidatedNode):
     # ------------------------------------------------------------------ callbacks
 
     def _warn(self, what: str, counter: str) -> None:
-        """A throttled warning and one more on ``counter`` (diagnostics); the last good path stays."""
+        """One more on ``counter`` (diagnostics) and a warning, at most one a second per counter; the
+        last good path stays."""
         self.ignored[counter] += 1
         self._report_due = True
-        self.get_logger().warning(f"{what} ({self.ignored[counter]} {counter.replace('_', ' ')} so far)",
-                                  throttle_duration_sec=1.0)
+        if self._warning_due(counter):
+            self.get_logger().warning(f"{what} ({self.ignored[counter]} {counter.replace('_', ' ')} so far)")
 
     def _report(self) -> None:
         if self._report_due:
@@ -175,6 +177,10 @@ class PlannerNode(ValidatedNode):
             cell = pose_cell(msg, self.scenario)
         except ValueError as exc:
             self._warn(f"{self.prefix}/pose ignored: {exc}", "poses_ignored")
+            return
+        if not self.scenario.on_lanes(*cell):  # with or without a path: the last known progress is kept
+            self._warn(f"{self.prefix}/pose at cell {cell} is off the grid and its outside lane cells: kept the "
+                       "last known progress", "poses_off_path")
             return
         replan = False
         with self._lock:
