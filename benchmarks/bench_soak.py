@@ -1,6 +1,10 @@
 """Soak (issue 13): belief_server in its own process, with a state file, fed 1,000 detections/s
 for ``--minutes`` (default 10) while it publishes the belief and saves the state after each batch.
 
+The sender's writer history is ``--sender-qos``: ``inbox`` (default; ``INBOX_QOS``, 20,000 deep,
+as deep as the server's own queue, as docs/reliability.md "Senders" advises) or ``standard``
+(``DETECTION_QOS``, 1,000 deep).
+
 Targets: none lost (applied == sent; every detection is valid and unique), resident memory growth
 <= 20 MB over the run. Baseline, measured in the same run: the server's resident memory right after
 its start, and the offered rate. Writes ``out/bench/soak.csv`` and ``out/bench/soak.png`` (memory
@@ -33,11 +37,12 @@ from diagnostic_msgs.msg import DiagnosticArray  # noqa: E402
 from geometry_msgs.msg import PointStamped  # noqa: E402
 from rclpy.executors import SingleThreadedExecutor  # noqa: E402
 from rclpy.node import Node  # noqa: E402
+from rclpy.qos import QoSProfile  # noqa: E402
 
 from msg_adapters.detections import detection_msg  # noqa: E402
 from search_planner.model.scenario import load_scenario  # noqa: E402
-from search_planner.nodes.belief_server import INBOX_QOS as SENDER_QOS  # noqa: E402
-from search_planner.nodes.common import RCLError, wait_until  # noqa: E402
+from search_planner.nodes.belief_server import INBOX_QOS  # noqa: E402
+from search_planner.nodes.common import DETECTION_QOS, RCLError, wait_until  # noqa: E402
 
 from .timing import table  # noqa: E402
 
@@ -46,17 +51,18 @@ RATE = 1000  # detections per second
 BATCH = 20  # detections per send (every 20 ms)
 GROWTH_LIMIT_MB = 20.0
 OUT = ROOT / "out" / "bench"
+SENDER_QOS = {"inbox": INBOX_QOS, "standard": DETECTION_QOS}  # --sender-qos
 
 
 class Feeder(Node):
     """Publishes detections and follows belief_server's counters."""
 
-    def __init__(self) -> None:
+    def __init__(self, qos: QoSProfile) -> None:
         super().__init__("soak_feeder")
         self.counters: dict[str, int] = {}
-        # a writer history as deep as the server's inbox: a sample the transport dropped while the
-        # server was starved of CPU can still be repaired (docs/reliability.md "Senders")
-        self.pubs = {k: self.create_publisher(PointStamped, f"detections/{k}", SENDER_QOS)
+        # with the inbox QoS, a writer history as deep as the server's queue: a sample the transport
+        # dropped while the server was starved of CPU can still be repaired (docs/reliability.md "Senders")
+        self.pubs = {k: self.create_publisher(PointStamped, f"detections/{k}", qos)
                      for k in ("search", "environment")}
         self.create_subscription(DiagnosticArray, "diagnostics", self._on_diag, 10)
 
@@ -86,10 +92,14 @@ def rss_mb(pid: int) -> float:
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(prog="python -m benchmarks soak", description=__doc__.splitlines()[0])
     parser.add_argument("--minutes", type=float, default=10.0, help="how long to feed (default 10)")
+    parser.add_argument("--sender-qos", choices=sorted(SENDER_QOS), default="inbox",
+                        help="the feeder's writer history: inbox (INBOX_QOS, 20,000 deep; default) or standard "
+                             "(DETECTION_QOS, 1,000 deep)")
     args = parser.parse_args(argv)
+    qos = SENDER_QOS[args.sender_qos]
     scenario = load_scenario("paper")
     rclpy.init()
-    feeder = Feeder()
+    feeder = Feeder(qos)
     executor = SingleThreadedExecutor()
     executor.add_node(feeder)
     threading.Thread(target=executor.spin, daemon=True).start()
@@ -169,8 +179,9 @@ def main(argv: list[str] | None = None) -> None:
          f"growth {growth:+.1f} MB", f"<= {GROWTH_LIMIT_MB:.0f} MB", f"{growth / GROWTH_LIMIT_MB:.2f}x of limit",
          "yes" if growth <= GROWTH_LIMIT_MB else "NO"],
     ]
-    print(table(f"benchmark: soak, belief_server with a state file, {args.minutes:g} min at {RATE:,} det/s "
-                "(issue 13)", ["quantity", "measured", "detail", "target", "ratio", "met"], rows))
+    print(table(f"benchmark: soak, belief_server with a state file, {args.minutes:g} min at {RATE:,} det/s, "
+                f"sender QoS {args.sender_qos} (writer history {qos.depth:,}) (issue 13)",
+                ["quantity", "measured", "detail", "target", "ratio", "met"], rows))
     _write_outputs(samples, base_rss)
 
 
