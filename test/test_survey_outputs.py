@@ -203,17 +203,20 @@ def test_plan_geojson_in_flight_starts_at_the_state(utm_scenario, tmp_path):
     assert log_total == pytest.approx(plan["objective"], abs=1e-9)
 
 
-def test_replay_geojson_accuracies_are_conditioned_on_the_bag(utm_scenario, tmp_path):
-    """replay --geojson: the search plan on the final belief values every cell by all the bag's
-    detections, so a measured cell's anticipated accuracy is A_i(k | Z, Y) (brute force over
-    z-sequences from the paper's likelihood), and their logs with A_i(0 | Z, Y) of the unmeasured
-    cells sum to the replayed plan's objective."""
+def test_replay_geojson_accuracies_are_those_of_the_search_plan_on_the_final_environment_belief(
+        utm_scenario, tmp_path):
+    """replay's search plan is the search mission planned on the final environment belief, as the
+    search vehicle's planner plans it from the characterization data (docs/bags.md): a measured
+    cell's anticipated accuracy is A_i(k) with P(w_j | Y) from the bag's environment readings and
+    the objects at their prior (brute force over z-sequences from the paper's likelihood); search
+    detections in the bag move the object belief, not these values. Their logs with A_i(0) =
+    max_x P(x) of the unmeasured cells sum to the plan's objective."""
     from test.reference import accuracy_given
 
     s = load_scenario(utm_scenario)
-    # map (x, y) = ((c + 0.5)·10, (r + 0.5)·10); the prior's plan measures rows 4-8, where most are
+    # map (x, y) = ((c + 0.5)·10, (r + 0.5)·10); the prior's plan measures rows 4-8
     z_at = {(4, 1): [1], (5, 2): [0, 2], (6, 4): [1], (7, 7): [0], (5, 5): [3], (0, 3): [1]}
-    y_at = {(5, 2): 1}  # one environment measurement y = w2
+    y_at = {(5, 2): 1, (6, 4): 0}  # environment measurements y = w2 and y = w1
     detections = [("search", (c + 0.5) * 10, (r + 0.5) * 10, float(z)) for (r, c), zs in z_at.items() for z in zs]
     detections += [("environment", (c + 0.5) * 10, (r + 0.5) * 10, float(y)) for (r, c), y in y_at.items()]
     bag = tmp_path / "bag"
@@ -229,20 +232,16 @@ def test_replay_geojson_accuracies_are_conditioned_on_the_bag(utm_scenario, tmp_
         if (r, c) in y_at:  # P(w_j | Y) ∝ p_j(i) a[y][j]
             weights = [p * s.env_sensor[y_at[r, c], j] for j, p in enumerate(prior)]
             weights = [w / sum(weights) for w in weights]
-        return accuracy_given(list(s.object_prior), weights, list(s.detection), list(s.false_alarm),
-                              z_at.get((r, c), []), k)
+        return accuracy_given(list(s.object_prior), weights, list(s.detection), list(s.false_alarm), [], k)
 
     cells = json.loads(geojson.read_text())["features"][1:]
     measured = {(c["properties"]["row"], c["properties"]["col"]): c["properties"] for c in cells}
-    with_evidence = set(z_at) & set(measured)
-    assert len(with_evidence) >= 2, "too few cells with evidence on the re-planned path"
-    for (r, c) in sorted(with_evidence) + sorted(set(measured) - set(z_at))[:3]:
+    assert set(y_at) <= set(measured), "the re-planned path should cross the characterized cells"
+    for (r, c) in sorted(y_at) + sorted(set(measured) - set(y_at))[:3]:
         props = measured[r, c]
         assert props["anticipated_accuracy"] == pytest.approx(reference(r, c, props["visits"]), abs=1e-9)
     log_total = sum(np.log(p["anticipated_accuracy"]) for p in measured.values())
-    log_total += sum(np.log(reference(r, c, 0)) for (r, c) in z_at if (r, c) not in measured)
-    a0 = np.max(s.object_prior)  # A_i(0) of a cell without evidence: max_x P(x)
-    log_total += np.log(a0) * (s.n_cells - len(measured) - sum((r, c) not in measured for (r, c) in z_at))
+    log_total += np.log(np.max(s.object_prior)) * (s.n_cells - len(measured))
     assert log_total == pytest.approx(plan["objective"], abs=1e-9)
 
 

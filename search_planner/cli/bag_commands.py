@@ -28,8 +28,7 @@ def replay(args: argparse.Namespace) -> tuple[dict[str, Any], str]:
         from search_planner.cli.geo_output import write_geojson, write_geotiffs
 
         if args.geojson:
-            write_geojson(args.geojson, result.scenario, result.search_plan, result.scenario.env_prior,
-                          result.state.evidence)
+            write_geojson(args.geojson, result.scenario, result.search_plan, result.state.environment())
         if args.geotiff:
             write_geotiffs(args.geotiff, result.scenario, result.state.environment(), result.state.objects())
     return result.to_json(), format_replay(args.bag, result)

@@ -135,9 +135,7 @@ def replay_bag(path: str | Path, scenario: Scenario | None = None, method: str =
     Every detection on a topic ending in ``detections/search`` or ``detections/environment`` is
     applied with the belief server's validation, starting from the scenario's prior. At every
     recorded path the path is re-planned on the belief at that point, to compare with what was
-    flown. The final search plan is a fresh mission conditioned on all the bag's detections
-    (search and environment). Raises :class:`BagError` for an unreadable bag or one without
-    detection topics.
+    flown. Raises :class:`BagError` for an unreadable bag or one without detection topics.
     """
     from rosbags.rosbag2 import Reader
 
@@ -180,9 +178,7 @@ def replay_bag(path: str | Path, scenario: Scenario | None = None, method: str =
     planner = Planner(scenario)
     recorded = [RecordedPath(topic, vehicle, measured, planner.plan(vehicle, method, env_belief=belief))
                 for topic, vehicle, measured, belief in flown]
-    # a fresh search mission on everything the bag holds, as a search_planner node started on the
-    # final belief/evidence would plan it: the values conditioned on every detection (docs/bags.md)
-    search_plan = planner.plan(search_vehicle, method, evidence=state.evidence)
+    search_plan = planner.plan(search_vehicle, method, env_belief=state.environment())
     return ReplayResult(scenario, state, search_plan, recorded)
 
 
