@@ -54,6 +54,8 @@ def test_packaged_scenarios_carry_the_schema_comment_and_validate(name):
     (("regions", "A2", 0), 1.2),
     (("environment_prior",), {"tif": "x.tif"}),
     (("grid", "crs"), [32619]),
+    (("grid", "crs"), -5),
+    (("grid", "crs"), 0),
 ])
 def test_schema_and_parser_both_refuse(path, value):
     doc = yaml.safe_load((SCENARIOS / "paper.yaml").read_text())
@@ -78,8 +80,18 @@ def test_state_schema_agrees_with_the_state_parser():
             "detections": [{"row": 2, "col": 3, "sensor": "search", "value": 1}]}
     check.validate(good)
     parse_mission_state(good)
-    for bad in ({**good, "used": "12"}, {**good, "colour": 1},
+    for bad in ({**good, "used": "12"}, {**good, "used": -1}, {**good, "colour": 1},
                 {**good, "detections": [{"row": 2, "col": 3, "sensor": "sonar", "value": 1}]}):
         assert list(check.iter_errors(bad))
         with pytest.raises(StateError):
             parse_mission_state(bad)
+
+
+@pytest.mark.parametrize("target", ["missing/schema.json", "."])
+def test_schema_output_that_cannot_be_written_is_refused(tmp_path, target):
+    out = tmp_path / target  # a folder that does not exist; a directory
+    run = subprocess.run([sys.executable, "-m", "search_planner", "schema", "state", "--output", str(out)],
+                         capture_output=True, text=True, timeout=60)
+    assert run.returncode == 2 and "Traceback" not in run.stderr
+    assert run.stderr.count("\n") == 1 and f"--output {out}: cannot write" in run.stderr
+    assert run.stdout == ""

@@ -201,3 +201,65 @@ def test_plan_geojson_in_flight_starts_at_the_state(utm_scenario, tmp_path):
     log_total = sum(np.log(c["properties"]["anticipated_accuracy"]) for c in cells)
     log_total += sum(np.log(a0[i]) for i in range(s.n_cells) if i not in measured)
     assert log_total == pytest.approx(plan["objective"], abs=1e-9)
+
+
+def test_replay_geojson_accuracies_are_those_of_the_search_plan_on_the_final_environment_belief(
+        utm_scenario, tmp_path):
+    """replay's search plan is the search mission planned on the final environment belief, as the
+    search vehicle's planner plans it from the characterization data (docs/bags.md): a measured
+    cell's anticipated accuracy is A_i(k) with P(w_j | Y) from the bag's environment readings and
+    the objects at their prior (brute force over z-sequences from the paper's likelihood); search
+    detections in the bag move the object belief, not these values. Their logs with A_i(0) =
+    max_x P(x) of the unmeasured cells sum to the plan's objective."""
+    from test.reference import accuracy_given
+
+    s = load_scenario(utm_scenario)
+    # map (x, y) = ((c + 0.5)·10, (r + 0.5)·10); the prior's plan measures rows 4-8
+    z_at = {(4, 1): [1], (5, 2): [0, 2], (6, 4): [1], (7, 7): [0], (5, 5): [3], (0, 3): [1]}
+    y_at = {(5, 2): 1, (6, 4): 0}  # environment measurements y = w2 and y = w1
+    detections = [("search", (c + 0.5) * 10, (r + 0.5) * 10, float(z)) for (r, c), zs in z_at.items() for z in zs]
+    detections += [("environment", (c + 0.5) * 10, (r + 0.5) * 10, float(y)) for (r, c), y in y_at.items()]
+    bag = tmp_path / "bag"
+    write_bag(bag, utm_scenario.read_text(), detections)
+    geojson = tmp_path / "replay.geojson"
+    run = cli("replay", str(bag), "--geojson", str(geojson), "--json")
+    assert run.returncode == 0, run.stderr
+    plan = json.loads(run.stdout)["search_plan"]
+
+    def reference(r: int, c: int, k: int) -> float:
+        prior = s.env_prior[r * s.cols + c]
+        weights = list(prior)
+        if (r, c) in y_at:  # P(w_j | Y) ∝ p_j(i) a[y][j]
+            weights = [p * s.env_sensor[y_at[r, c], j] for j, p in enumerate(prior)]
+            weights = [w / sum(weights) for w in weights]
+        return accuracy_given(list(s.object_prior), weights, list(s.detection), list(s.false_alarm), [], k)
+
+    cells = json.loads(geojson.read_text())["features"][1:]
+    measured = {(c["properties"]["row"], c["properties"]["col"]): c["properties"] for c in cells}
+    assert set(y_at) <= set(measured), "the re-planned path should cross the characterized cells"
+    for (r, c) in sorted(y_at) + sorted(set(measured) - set(y_at))[:3]:
+        props = measured[r, c]
+        assert props["anticipated_accuracy"] == pytest.approx(reference(r, c, props["visits"]), abs=1e-9)
+    log_total = sum(np.log(p["anticipated_accuracy"]) for p in measured.values())
+    log_total += np.log(np.max(s.object_prior)) * (s.n_cells - len(measured))
+    assert log_total == pytest.approx(plan["objective"], abs=1e-9)
+
+
+@pytest.mark.parametrize("origin", [(500_000.0, 4_700_000.0), (600_000.0, 4_700_000.0), (400_000.0, 5_500_000.0)])
+def test_navsat_datum_is_the_origin_and_grid_east(origin):
+    """The datum for navsat_transform_node: the origin's WGS84 latitude/longitude (back in the CRS
+    within 1 mm) and the ENU yaw of grid east, -gamma, gamma the Transverse Mercator meridian
+    convergence gamma = dl sin(phi) (1 + dl^2 cos^2(phi) (1 + 3 eta^2 + 2 eta^4) / 3) (dl from the
+    zone's central meridian, 69 W; eta^2 = e'^2 cos^2(phi)); 0 on the central meridian."""
+    from search_planner.io.geo import navsat_datum
+
+    lat, lon, yaw = navsat_datum("EPSG:32619", origin)
+    east, north = Transformer.from_crs("EPSG:4326", "EPSG:32619", always_xy=True).transform(lon, lat)
+    assert abs(east - origin[0]) < 1e-3 and abs(north - origin[1]) < 1e-3
+    phi, dl = np.radians(lat), np.radians(lon + 69.0)
+    e2 = 0.00669437999014  # WGS84 first eccentricity squared
+    eta2 = e2 / (1 - e2) * np.cos(phi) ** 2
+    gamma = dl * np.sin(phi) * (1 + dl**2 * np.cos(phi) ** 2 * (1 + 3 * eta2 + 2 * eta2**2) / 3)
+    assert yaw == pytest.approx(-gamma, abs=1e-7)
+    if origin[0] == 500_000.0:
+        assert abs(yaw) < 1e-9
