@@ -107,3 +107,24 @@ def test_a_second_server_on_the_same_state_file_refuses(tmp_path):
     finally:
         assert stop([first]) == [0]
     read_state(path, model_fingerprint(SMALL))  # still a good file
+
+
+def test_a_signal_while_a_node_is_starting_is_a_clean_stop():
+    """SIGINT during a node's constructor makes rclpy shut the context down under it; the node's next
+    publisher then fails. ``run`` treats that as a stop (code 0), while the same failure with the
+    context still up is a real error and propagates."""
+    import rclpy
+
+    from search_planner.nodes.common import run
+
+    def interrupted():
+        rclpy.shutdown()  # what rclpy's signal handler does on SIGINT
+        raise RuntimeError("Failed to create publisher: rcl node's context is invalid")
+
+    def broken():
+        raise RuntimeError("a bug in the constructor")
+
+    assert run(interrupted, args=[]) == 0
+    with pytest.raises(RuntimeError, match="a bug"):
+        run(broken, args=[])
+    assert not rclpy.ok()  # run shut its context down either way

@@ -129,7 +129,8 @@ def make_executor(threads: int) -> Executor:
 def run(node_factory: Callable[[], Node], args: Sequence[str] | None = None, threads: int = 1) -> int:
     """``main()`` of a node executable: init, spin, clean shutdown on SIGINT/SIGTERM.
 
-    A node that cannot start (bad scenario or parameter) reports why and exits with code 2.
+    A node that cannot start (bad scenario or parameter) reports why and exits with code 2; one
+    stopped by a signal while it is starting exits with code 0, like one stopped later.
     """
     rclpy.init(args=args)
     nodes: list[Node] = []
@@ -143,6 +144,12 @@ def run(node_factory: Callable[[], Node], args: Sequence[str] | None = None, thr
     except (ScenarioError, ValueError, InvalidParameterValueException) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
+    except Exception:
+        if nodes or rclpy.ok():
+            raise
+        # SIGINT/SIGTERM while the node was being built: rclpy shut the context down under it, so
+        # its next publisher or timer failed. That is a stop, not a crash (what the node had
+        # written by then, e.g. belief_server's first state file, is complete).
     finally:
         for node in nodes:
             node.destroy_node()
