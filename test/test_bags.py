@@ -118,6 +118,32 @@ def test_bag_written_with_rosbags_writer_is_read(tmp_path, storage):
     assert out["applied"] == 4 and out["dropped"] == 2
 
 
+@pytest.mark.parametrize("key", ["search_planner.scenario", "search_planner.model.scenario"])
+def test_the_scenario_is_found_under_its_documented_metadata_key(tmp_path, key):
+    """docs/bags.md: the scenario's text is in the bag's custom_data under ``search_planner.scenario``
+    (what ``record`` writes, checked in the metadata file itself); bags written by releases that
+    used ``search_planner.model.scenario`` are still read."""
+    from search_planner.io.bags import open_writer
+    from search_planner.model.scenario import scenario_text
+
+    ours = tmp_path / "ours"
+    with open_writer(ours, "mcap", scenario_text("small")):
+        pass
+    assert "search_planner.scenario:" in (ours / "metadata.yaml").read_text()
+    bag = tmp_path / "foreign"
+    with Writer(bag, version=9) as writer:
+        writer.set_custom_data(key, scenario_text("small"))
+        store = typestore()
+        conn = writer.add_connection("/detections/search", "geometry_msgs/msg/PointStamped", typestore=store)
+        stamp = store.types["builtin_interfaces/msg/Time"](sec=1, nanosec=0)
+        msg = store.types["geometry_msgs/msg/PointStamped"](
+            header=store.types["std_msgs/msg/Header"](stamp=stamp, frame_id="map"),
+            point=store.types["geometry_msgs/msg/Point"](x=2.5, y=2.5, z=1.0))
+        writer.write(conn, 1, store.serialize_cdr(msg, "geometry_msgs/msg/PointStamped"))
+    out = json.loads(cli("replay", str(bag), "--json").stdout)  # no --scenario: the recorded one
+    assert out["applied"] == 1 and len(out["environment"]) == SMALL.rows
+
+
 def test_bad_bags_give_clear_errors(tmp_path):
     bag = tmp_path / "foreign"
     write_foreign_bag(bag, "mcap", [("search", "map", 2.5, 2.5, 1.0)] * 50)

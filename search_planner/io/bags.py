@@ -34,7 +34,9 @@ RECORDED_TOPICS = (
 )
 DETECTION_SUFFIXES = {"detections/search": SEARCH, "detections/environment": ENVIRONMENT}
 PATH_SUFFIXES = {"characterization/path": "characterization", "search/path": "search"}
-SCENARIO_KEY, MODE_KEY = "search_planner.model.scenario", "search_planner.mode"
+SCENARIO_KEY, MODE_KEY = "search_planner.scenario", "search_planner.mode"  # docs/bags.md
+# written by the releases between the package's split into subpackages and this fix; still read
+_MISNAMED_SCENARIO_KEY = "search_planner.model.scenario"
 STORAGE = ("mcap", "sqlite3")
 
 
@@ -86,7 +88,9 @@ def custom_data(path: str | Path) -> dict[str, str]:
 
 
 def scenario_of(path: str | Path) -> Scenario | None:
-    text = custom_data(path).get(SCENARIO_KEY)
+    """The scenario recorded in a bag's metadata, or None if it holds none."""
+    data = custom_data(path)
+    text = data.get(SCENARIO_KEY, data.get(_MISNAMED_SCENARIO_KEY))
     if text is None:
         return None
     try:
