@@ -150,6 +150,9 @@ def test_grid_crs_forms(doc):
     assert s.crs == "EPSG:32619" and s.crs_origin == (500000.0, 4700000.0) and s.origin == (0.0, 0.0)
     doc["grid"]["crs"] = CRS.from_epsg(32619).to_wkt()  # WKT, as a raster carries it
     assert CRS.from_user_input(parse_scenario(doc).crs).to_epsg() == 32619
+    # GDAL-style WKT1 spells the metre as it likes: the unit's size, 1 m, is what counts
+    doc["grid"]["crs"] = CRS.from_epsg(32619).to_wkt("WKT1_GDAL").replace('UNIT["metre",1', 'UNIT["Meter",1')
+    assert 'UNIT["Meter",1' in doc["grid"]["crs"] and parse_scenario(doc).crs == doc["grid"]["crs"]
     doc["grid"].pop("crs")
     assert parse_scenario(doc).crs is None and parse_scenario(doc).origin == (500000.0, 4700000.0)
 
@@ -158,7 +161,7 @@ def test_grid_crs_forms(doc):
     (4326, "geographic"), ("EPSG:4979", "geographic"), ("not a crs", "not a CRS pyproj accepts"),
     (True, "expected a CRS string"), ("EPSG:4978", "not a projected CRS"),
     ("EPSG:2263", "has axes in US survey foot, not metres"),  # NAD83 / New York Long Island (ftUS)
-    ("+proj=utm +zone=19 +units=km", "has axes in kilometre, not metres"),
+    ("+proj=utm +zone=19 +units=km", "the CRS has axes in kilometre, not metres"),
     (-5, "grid.crs = -5: an EPSG code is an integer >= 1"), (0, "grid.crs = 0: an EPSG code"),
     (32619.0, "grid.crs = 32619.0: expected a CRS string"),
 ])

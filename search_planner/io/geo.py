@@ -30,11 +30,12 @@ def projected_crs(text: str) -> CRS:
                          "e.g. the survey's UTM zone (EPSG:326xx / 327xx)")
     if not crs.is_projected:
         raise ValueError(f"{crs.name} is not a projected CRS: give one in metres on a plane, e.g. a UTM zone")
-    units = {(axis.unit_name, axis.unit_conversion_factor) for axis in crs.axis_info}
-    if units != {("metre", 1.0)}:
-        names = ", ".join(sorted(name for name, _ in units))
-        raise ValueError(f"{crs.name} has axes in {names}, not metres: the grid's resolution and origin are "
-                         "metres, so give a projected CRS in metres (e.g. the survey's UTM zone)")
+    # the unit's size decides (WKT1 may spell the metre "Meter", "meters", "m"); its name is for the message
+    other = sorted({axis.unit_name for axis in crs.axis_info if axis.unit_conversion_factor != 1.0})
+    if other:
+        name = "the CRS" if crs.name == "unknown" else crs.name
+        raise ValueError(f"{name} has axes in {', '.join(other)}, not metres: the grid's resolution and origin "
+                         "are metres, so give a projected CRS in metres (e.g. the survey's UTM zone)")
     return crs
 
 
