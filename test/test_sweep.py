@@ -208,3 +208,27 @@ def test_an_unreachable_scheduler_exits_2(capsys):
             "--scheduler", "tcp://127.0.0.1:9"]
     assert main(argv) == 2
     assert "--scheduler" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("argv", [
+    ["sweep", "small", "--mode", "separate", "--set", "loss.over=1,2", "--trials", "3", "--out"],
+    ["robustness", "small", "--layouts", "2", "--trials", "3", "--out"],
+    ["evaluate", "small", "--mode", "combined", "--trials", "3", "--figures"],
+    ["replay", "no-such-bag", "--figures"],
+])
+def test_an_output_folder_that_cannot_be_written_is_refused_before_any_work(capsys, tmp_path, monkeypatch, argv):
+    """A file where the folder should be: exit 2 and one line naming the flag and the path, before any
+    trial runs (a typo must not cost a long run)."""
+    from search_planner.evaluation.monte_carlo import Evaluation
+
+    def no_trials(*args, **kwargs):
+        raise AssertionError("a trial ran before the output folder was checked")
+
+    monkeypatch.setattr(Evaluation, "run", no_trials)
+    blocker = tmp_path / "afile"
+    blocker.write_text("")
+    target = str(blocker / "out")
+    assert main([*argv, target]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.startswith("search-planner: error:") and "\n" not in err and "Traceback" not in err
+    assert f"{argv[-1]} {target}: cannot write there" in err

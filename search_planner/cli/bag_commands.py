@@ -4,10 +4,9 @@ from __future__ import annotations
 
 import argparse
 from collections.abc import Callable
-from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from search_planner.cli.common import UsageError, add_command, emit
+from search_planner.cli.common import UsageError, add_command, emit, output_folder
 from search_planner.model.scenario import load_scenario
 
 if TYPE_CHECKING:
@@ -18,12 +17,13 @@ def replay(args: argparse.Namespace) -> tuple[dict[str, Any], str]:
     from search_planner.io.bags import replay_bag
 
     scenario = load_scenario(args.scenario) if args.scenario else None
+    figures = output_folder(args.figures, "--figures")
     result = replay_bag(args.bag, scenario)
-    if args.figures:
+    if figures:
         from search_planner.evaluation.figures import plot_mission
 
         plot_mission(result.scenario, result.state.environment(), result.state.objects(), None,
-                     {"search (re-planned)": result.search_plan}, Path(args.figures) / "replay.png")
+                     {"search (re-planned)": result.search_plan}, figures / "replay.png")
     if args.geojson or args.geotiff:
         from search_planner.cli.geo_output import write_geojson, write_geotiffs
 

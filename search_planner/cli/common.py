@@ -5,7 +5,9 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+import tempfile
 from collections.abc import Callable
+from pathlib import Path
 from typing import Any
 
 SCENARIO_HELP = "a scenario YAML file or a packaged scenario's name (e.g. 'paper')"
@@ -13,6 +15,21 @@ SCENARIO_HELP = "a scenario YAML file or a packaged scenario's name (e.g. 'paper
 
 class UsageError(ValueError):
     """A command-line value that is out of range; reported like a scenario error (exit 2)."""
+
+
+def output_folder(path: str | None, flag: str) -> Path | None:
+    """``path`` as a folder results can be written to (created if missing), checked *before* the
+    work that fills it, so a typo costs no run; a :class:`UsageError` naming ``flag`` otherwise."""
+    if path is None:
+        return None
+    folder = Path(path)
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+        probe = tempfile.NamedTemporaryFile(dir=folder, prefix=".write-check-")
+        probe.close()
+    except OSError as exc:
+        raise UsageError(f"{flag} {path}: cannot write there ({exc.strerror or exc})") from None
+    return folder
 
 
 def emit(args: argparse.Namespace, payload: dict[str, Any], text: Callable[[], str]) -> None:

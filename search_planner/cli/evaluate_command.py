@@ -4,9 +4,8 @@ from __future__ import annotations
 
 import argparse
 import time
-from pathlib import Path
 
-from search_planner.cli.common import TWO_TRIALS, UsageError, add_command, at_least, emit
+from search_planner.cli.common import TWO_TRIALS, UsageError, add_command, at_least, emit, output_folder
 from search_planner.model.scenario import load_scenario
 
 
@@ -19,6 +18,7 @@ def run(args: argparse.Namespace) -> None:
     at_least(args.trials, 2, "--trials", TWO_TRIALS)
     at_least(args.jobs, 1, "--jobs")
     at_least(args.seed, 0, "--seed")
+    figures = output_folder(args.figures, "--figures")
     start = time.perf_counter()
     scenario = load_scenario(args.scenario)
     evaluation = Evaluation(scenario, args.mode, replan=args.replan)
@@ -29,10 +29,10 @@ def run(args: argparse.Namespace) -> None:
     except ClusterError as exc:
         raise UsageError(str(exc)) from None
     written = []
-    if args.figures:
+    if figures:
         from search_planner.evaluation.figures import evaluation_figures
 
-        written = evaluation_figures(scenario, evaluation.paths, result, Path(args.figures))
+        written = evaluation_figures(scenario, evaluation.paths, result, figures)
     result.seconds = time.perf_counter() - start
     emit(args, result.to_json(), lambda: format_evaluation(scenario, result, written))
 

@@ -3,9 +3,8 @@
 from __future__ import annotations
 
 import argparse
-from pathlib import Path
 
-from search_planner.cli.common import TWO_TRIALS, UsageError, add_command, at_least, emit
+from search_planner.cli.common import TWO_TRIALS, UsageError, add_command, at_least, emit, output_folder
 from search_planner.cli.sweep_command import add_parallel_arguments, chunk_mapper, scenario_mapping
 
 
@@ -27,10 +26,11 @@ def run(args: argparse.Namespace) -> int:
     if len(document["regions"]) > scenario.rows * scenario.cols:
         raise UsageError(f"scenario = {args.scenario!r}: {len(document['regions'])} regions do not fit in a "
                          f"{scenario.rows}x{scenario.cols} grid (a random layout gives every region a cell)")
+    out = output_folder(args.out, "--out")
     progress = None if args.json or not ProgressBar.wanted() else ProgressBar("robustness layouts")
     summary, per_layout = run_robustness(document, name, args.layouts, args.trials, args.seed,
                                          chunk_mapper(args.jobs, args.scheduler), progress)
-    written = write_robustness(summary, per_layout, Path(args.out)) if args.out else []
+    written = write_robustness(summary, per_layout, out) if out else []
     emit(args, {**summary, "per_layout": per_layout}, lambda: format_robustness(summary, args.trials, written))
     return 1 if summary["failed"] else 0
 

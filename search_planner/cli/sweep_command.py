@@ -8,7 +8,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from search_planner.cli.common import TWO_TRIALS, UsageError, add_command, at_least, emit
+from search_planner.cli.common import TWO_TRIALS, UsageError, add_command, at_least, emit, output_folder
 from search_planner.model.scenario import ScenarioError, scenario_document
 
 
@@ -49,6 +49,7 @@ def run(args: argparse.Namespace) -> int:
     at_least(args.jobs, 1, "--jobs")
     at_least(args.seed, 0, "--seed")
     document, name, base_dir = scenario_mapping(args.scenario)
+    out = output_folder(args.out, "--out")
     try:
         axes = [parse_axis(text) for text in args.set]
         progress = None if args.json or not ProgressBar.wanted() else ProgressBar(f"sweep {args.mode}")
@@ -56,7 +57,7 @@ def run(args: argparse.Namespace) -> int:
                             chunk_mapper(args.jobs, args.scheduler), progress, base_dir=base_dir)
     except SweepError as exc:
         raise UsageError(str(exc)) from None
-    written = write_sweep(payload, [a.key for a in axes], args.mode, Path(args.out)) if args.out else []
+    written = write_sweep(payload, [a.key for a in axes], args.mode, out) if out else []
     emit(args, payload, lambda: format_sweep(payload, args.mode, written))
     for key in unflown_keys(axes, args.mode):
         print(f"search-planner: warning: --set {key}: the {args.mode} mode does not fly "

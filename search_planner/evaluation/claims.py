@@ -74,6 +74,10 @@ def _conditional(holds_here: bool, where: list[str], extra: str = "") -> str:
     return CONDITIONAL if where or extra else NOT
 
 
+def _share(entry: dict[str, Any]) -> str:
+    return _ci(entry["share"], entry["ci"], True)
+
+
 def _diff(result: EvaluationResult, a: str, b: str, perf: bool = False) -> str:
     mean, ci = result.perf_difference(a, b) if perf else result.error_difference(a, b)
     return _ci(mean, ci)
@@ -166,8 +170,8 @@ def separate_claims(results: dict[str, EvaluationResult], sweeps: dict, robust: 
                     f"{_diff(result, 'proposed', 'entropy')}, proposed − none {_diff(result, 'proposed', 'none')}. "
                     f"At the sensitivity points: {', '.join(where) or 'none'}. Over random layouts proposed errs "
                     f"less than entropy on {share['proposed_beats_entropy']:.1%} [{share['ci'][0]:.1%}, "
-                    f"{share['ci'][1]:.1%}] of them, significantly on {share['significant']['share']:.1%}, "
-                    f"significantly more on {share['significantly_worse']['share']:.1%}.")
+                    f"{share['ci'][1]:.1%}] of them, significantly on {_share(share['significant'])}, "
+                    f"significantly more on {_share(share['significantly_worse'])}.")
     numbers = _paper_numbers("separate", s, sweeps)
     ent = s["entropy"]
     similar = Verdict(REPRODUCED if ent["error_reduction_ci"][1] <= SIMILAR else NOT,

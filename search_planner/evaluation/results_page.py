@@ -183,14 +183,17 @@ def mode_section(mode: str, result: EvaluationResult, figures: list[Path], jobs:
 
 def differences_section(results: dict[str, EvaluationResult], evaluation: Evaluation, miss: float,
                         miss_trials: int) -> list[str]:
-    s_comb = results["combined"].summary()
+    s_comb, comps = results["combined"].summary(), results["combined"].comparisons()
     n_searched = int(np.count_nonzero(evaluation.counts["proposed"]))
+    # where proposed's reduction stands against each rival's: only what the paired interval allows
+    place = {1: "below", -1: "above", 0: "not distinguishable from"}
+    against = " and ".join(f"{place[claims.error_side(comps, 'proposed', m)]} {m}'s "
+                           f"({s_comb[m]['error_reduction']:.0%})" for m in ("entropy", "lawnmower"))
     return [
         "## Where ours differ from the paper, and why",
         "",
         f"- **Combined, proposed error reduction**: {s_comb['proposed']['error_reduction']:.0%} here against 85 % "
-        f"in the paper, and below entropy ({s_comb['entropy']['error_reduction']:.0%}) and lawnmower "
-        f"({s_comb['lawnmower']['error_reduction']:.0%}). The error is the "
+        f"in the paper, {against}. The error is the "
         "`|Σ log â − Σ log a|` over the searched cells (docs/evaluation.md). It is zero in a trial only if "
         "`δ*_W` picks the true environment in every searched cell. With one environment measurement per cell "
         f"and sensor accuracies 0.90–0.94, `δ*_W` misses the true environment in {miss:.1%} of the cells the "

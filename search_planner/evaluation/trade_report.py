@@ -64,6 +64,10 @@ def write_sweep(payload: dict[str, Any], keys: list[str], mode: str, folder: Pat
     return [json_path, csv_path, plot]
 
 
+def _share(entry: dict[str, Any]) -> str:
+    return f"{entry['share']:.1%} ({entry['ci'][0]:.1%}–{entry['ci'][1]:.1%})"
+
+
 def format_robustness(summary: dict[str, Any], trials: int, written: list[Path]) -> str:
     lines = [f"robustness: {summary['layouts']} random layouts, {trials} trials per layout and mode", ""]
     for mode, rivals in RIVALS.items():
@@ -72,8 +76,10 @@ def format_robustness(summary: dict[str, Any], trials: int, written: list[Path])
         ci = section["ci"]
         lines.append(f"{mode}: proposed errs less than {' and '.join(rivals)} on {section[key]:.1%} of layouts "
                      f"(95 % Wilson interval {ci[0]:.1%}–{ci[1]:.1%}); significantly on "
-                     f"{section['significant']['share']:.1%}, significantly worse on "
-                     f"{section['significantly_worse']['share']:.1%}")
+                     f"{_share(section['significant'])}, significantly worse on "
+                     f"{_share(section['significantly_worse'])}")
+        for rival, share in section.get("per_rival", {}).items():
+            lines.append(f"  less than {rival} alone on {_share(share)}")
         for method, q in section["error_reduction_quantiles"].items():
             if q:
                 lines.append(f"  {method:<10s} error reduction median {q['median']:6.1%}, "
