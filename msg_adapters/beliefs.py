@@ -1,4 +1,5 @@
-"""Validation of an incoming ``belief/environment`` message (docs/reliability.md "Planners")."""
+"""Validation of an incoming ``belief/environment`` message (docs/ros.md "Message layouts"; what a
+planner does with a bad one: docs/reliability.md "Diagnostics")."""
 
 from __future__ import annotations
 

@@ -1,4 +1,5 @@
-"""Per-cell evidence <-> std_msgs/Float64MultiArray on ``belief/evidence`` (docs/ros.md "Evidence").
+"""Per-cell evidence <-> std_msgs/Float64MultiArray on ``belief/evidence`` (docs/ros.md "The whole
+belief").
 
 Dims ``rows, cols, statistics``; the ``m·X + m + 2`` statistics of a cell are
 ``log P(z^k | x, w_j)`` (``j``-major, ``x`` = 0..L), then ``log P(y^k | w_j)``, then the number

@@ -4,6 +4,7 @@ nodes, and nothing in the repository that points outside it."""
 from __future__ import annotations
 
 import ast
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -147,3 +148,47 @@ def test_public_names_are_re_exported():
         assert getattr(search_planner, name) is not None
     with pytest.raises(AttributeError):
         search_planner.no_such_name  # noqa: B018
+
+
+# a docs citation in code: docs/PAGE.md "Section name" (a comma may come between) or docs/PAGE.md §Section
+CITATION = re.compile(r'docs/([a-z-]+\.md),?\s*(?:"([^"]+)"|§\s?([A-Za-z][\w-]*))')
+
+
+def _titles(page: Path) -> list[str]:
+    """The section headings and bold paragraph titles of a docs page, lower case, without backticks."""
+    text = page.read_text()
+    titles = [line.lstrip("#").strip() for line in text.splitlines() if line.startswith("#")]
+    titles += re.findall(r"\*\*([^*]+)\*\*", text)
+    return [t.replace("`", "").strip(" .:").lower() for t in titles]
+
+
+def docs_citations() -> list[tuple[str, str, str]]:
+    """(where, page, section) of every section citation in the code, tests and benchmarks."""
+    found = []
+    for folder in (*PACKAGES, "test", "benchmarks", "launch"):
+        for path in sorted((ROOT / folder).rglob("*.py")):
+            for n, line in enumerate(path.read_text().splitlines(), start=1):
+                for page, quoted, word in CITATION.findall(line):
+                    found.append((f"{path.relative_to(ROOT)}:{n}", page, quoted or word))
+    return found
+
+
+def test_cited_docs_sections_exist():
+    """Code comments cite docs/ sections by name: every cited page exists and has a heading or a bold
+    paragraph title containing the cited name."""
+    citations = docs_citations()
+    assert len(citations) > 50  # the finder finds the citations
+    missing = []
+    for where, page, section in citations:
+        path = ROOT / "docs" / page
+        name = section.replace("`", "").strip(" .:").lower()
+        if not path.exists() or not any(name in title for title in _titles(path)):
+            missing.append(f"{where}: docs/{page} {section!r}")
+    assert missing == []
+
+
+def test_no_bare_section_numbers():
+    """Sections are cited by name (docs/PAGE.md "Name"); a bare section number points nowhere."""
+    done = subprocess.run(["git", "grep", "-n", "-E", "§ ?[0-9]", "--", ".", ":!*.png", ":!*.tex"], cwd=ROOT,
+                          capture_output=True, text=True)
+    assert done.stdout == "", done.stdout

@@ -1,4 +1,4 @@
-"""Coordinate reference systems of survey data (docs/survey-data.md "Frames"): checking a
+"""Coordinate reference systems of survey data (docs/survey-data.md "The CRS and the map frame"): checking a
 scenario's CRS and carrying map-frame points to it and to WGS84 longitude/latitude."""
 
 from __future__ import annotations

@@ -1,5 +1,5 @@
 """Bayes updates of the cell beliefs (paper eqs. updated_search, updated_environment, and the
-mixture ``P(x|z,y) = sum_j P(x|z,w_j) P(w_j|y)`` of its §III-C), with docs/model.md §Sensors
+mixture ``P(x|z,y) = sum_j P(x|z,w_j) P(w_j|y)`` of its §III-C), with docs/model.md §Posteriors
 impossible-evidence rule.
 
 Beliefs after many visits are kept as log-likelihoods, so the functions here take
@@ -15,7 +15,7 @@ def bayes_update(log_likelihood: np.ndarray, prior: np.ndarray) -> tuple[np.ndar
     """Posterior over the last axis and the evidence ``sum_h P(e|h) P(h)``.
 
     Where the evidence is impossible (probability 0) the posterior is all zeros, which is how
-    docs/model.md §Sensors counts ``max_x P(x|z,w)`` there.
+    docs/model.md §Posteriors counts ``max_x P(x|z,w)`` there.
     """
     log_lik = np.asarray(log_likelihood, dtype=float)
     with np.errstate(divide="ignore"):

@@ -201,7 +201,7 @@ def _columns_sum_to_one(a: np.ndarray, key: str) -> np.ndarray:
 
 
 def _layout_prior(doc: ScenarioFile, rows: int, cols: int, m: int) -> tuple[np.ndarray, list[str]]:
-    """The prior from ``regions`` + ``layout`` (docs/scenario-file.md "Regions and layout")."""
+    """The prior from ``regions`` + ``layout`` (docs/scenario-file.md "Keys": regions, layout)."""
     for key in ("regions", "layout"):
         if getattr(doc, key) is None:
             raise ScenarioError(f"{key}: required key is missing (or give environment_prior)")

@@ -89,7 +89,7 @@ class PlannerNode(ValidatedNode):
         self.previous: Flight | None = None  # the one before: the vehicle may not have taken the last yet
         self.passes = 0  # passes the vehicle has completed
         self.pose_cell: tuple[int, int] | None = None
-        # malformed inputs ignored (docs/reliability.md "Planners"), reported on diagnostics once there
+        # malformed inputs ignored (docs/reliability.md "Diagnostics"), reported on diagnostics once there
         # is one (nothing is published while all is well: belief_server's status stays the only one)
         self.ignored = {"beliefs_ignored": 0, "evidence_ignored": 0, "poses_ignored": 0, "poses_off_path": 0}
         self._report_due = False

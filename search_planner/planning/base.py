@@ -1,7 +1,7 @@
 """What every motion model shares: plans as passes, the plan error, the motion-model interface.
 
 A new motion model (e.g. 4-connected moves) implements :class:`MotionModel`, including its own
-``optimise``; planners and nodes only call these methods (docs/planning.md, "Motion models").
+``optimise``; planners and nodes only call these methods (docs/planning.md, "Motion model").
 """
 
 from __future__ import annotations

@@ -54,8 +54,9 @@ class LaneState:
 
 @dataclass(frozen=True)
 class LanesModel:
-    """§4 for one mission: grid size, start outside cell, budget and visit cap; with ``state``, the
-    continuation of that mission from a vehicle's state (docs/replanning.md "Continuations")."""
+    """The lanes motion model (docs/planning.md §Motion) for one mission: grid size, start outside
+    cell, budget and visit cap; with ``state``, the continuation of that mission from a vehicle's
+    state (docs/replanning.md "Continuations")."""
 
     rows: int
     cols: int
