@@ -7,6 +7,8 @@ belief_server:
   ros__parameters:
     state_file: ""            # e.g. /var/lib/search_planner/belief.npz to survive restarts
     publish_period: 0.02      # s between publications of a batch of detections
+    reset_state: false        # true: start from the prior, keeping the old state_file as a .bak
+    dedup_window: 10000       # identities of applied detections remembered per topic (resends)
 characterization_planner:
   ros__parameters:
     method: proposed          # proposed | entropy | lawnmower | no-env
