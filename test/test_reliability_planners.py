@@ -157,6 +157,33 @@ def test_an_off_grid_pose_before_any_path_is_counted(ros):
     assert planner.pose_cell == (1, -1)
 
 
+def test_an_off_path_pose_leaves_the_next_path_alone(ros):
+    """A pose behind the vehicle's progress is counted and changes nothing: the next plan starts
+    where the vehicle really is and is published whole, even where it passes the bad pose's cell
+    later (were the bad pose kept, the path would be published from that cell on)."""
+    cases = 0
+    for seed in range(5, 15):
+        for k in (3, 4, 5):
+            planner = ros.add(SearchPlanner(context=ros.context,
+                                            parameter_overrides=[Parameter("scenario", value="small")]))
+            planner._on_belief(belief_msg(good_belief(seed)))
+            planner.plan_and_publish()
+            cells = list(planner.flight.tracker.cells)
+            for i in range(1, k + 1):
+                planner._on_pose(pose(*SMALL.cell_centre(*cells[i])))
+            behind = [c for c in cells[1:k] if c not in cells[k:]]
+            if not behind:
+                continue
+            planner._on_pose(pose(*SMALL.cell_centre(*behind[0])))
+            assert planner.ignored["poses_off_path"] == 1 and planner.pose_cell == cells[k]
+            planner._on_belief(belief_msg(good_belief(seed + 100)))
+            planner.plan_and_publish()
+            tracker = planner.flight.tracker
+            assert tracker.cells[0] == cells[k] and tracker.reached == 0
+            cases += behind[0] in tracker.cells[1:]
+    assert cases >= 1  # at least one new path passes the bad pose's cell later
+
+
 class WarningLines:
     """The planner's logger, recording each warning it is asked to emit."""
 

@@ -184,18 +184,19 @@ class PlannerNode(ValidatedNode):
             return
         replan = False
         with self._lock:
-            self.pose_cell = cell
             completed = self.flight.tracker.advance(cell) if self.flight else None
             if self.flight and completed is None and self.previous:
                 completed = self.previous.tracker.advance(cell)
                 if completed is not None:  # the vehicle is still on the path before the last one
                     self.flight, self.previous, replan = self.previous, None, True
-            if self.flight and completed is None:
+            if self.flight and completed is None:  # neither the pose nor anything else of it is taken
                 self._warn(f"{self.prefix}/pose at cell {cell} is not on the rest of the last path: kept the last "
                            "known progress", "poses_off_path")
-            elif completed:
-                self.passes += completed
-                replan = True
+            else:
+                self.pose_cell = cell  # where the next path is published from (plan_and_publish)
+                if completed:
+                    self.passes += completed
+                    replan = True
         if replan and self.param("replan_on_update"):
             self._replan.set()
 
