@@ -31,6 +31,9 @@ def evidence_to_multiarray(scenario: Scenario, evidence: CellEvidence) -> Float6
     return to_multiarray(stats.reshape(scenario.rows, scenario.cols, -1), LABELS)
 
 
+MAX_COUNT = 2.0**53
+
+
 def evidence_from_multiarray(msg: Float64MultiArray, scenario: Scenario) -> CellEvidence:
     """The evidence of a message written by :func:`evidence_to_multiarray`; ``ValueError`` naming
     what is wrong (shape, NaN or positive log-likelihoods, counts not non-negative integers)."""
@@ -45,6 +48,8 @@ def evidence_from_multiarray(msg: Float64MultiArray, scenario: Scenario) -> Cell
         raise ValueError("belief/evidence log-likelihoods must be <= 0 and not NaN")
     if not np.all(np.isfinite(counts)) or (counts < 0).any() or (counts != np.round(counts)).any():
         raise ValueError("belief/evidence visit counts must be non-negative integers")
+    if (counts > MAX_COUNT).any():  # beyond 2^53 a float no longer holds every integer (belief_server's bound)
+        raise ValueError(f"belief/evidence visit counts must be <= 2^53, got {counts.max():.6g}")
     counts = counts.astype(np.int64)
     return CellEvidence(logs[:, : m * x].reshape(k, m, x).copy(), logs[:, m * x:].copy(), counts[:, 0].copy(),
                         counts[:, 1].copy())

@@ -57,14 +57,15 @@ def malformed_beliefs() -> list[Float64MultiArray]:
 
 
 def malformed_evidence() -> list[Float64MultiArray]:
-    """Six ``belief/evidence`` messages the planners must ignore: NaN, a positive log-likelihood, a
-    short array, and negative, fractional and infinite visit counts."""
+    """Eight ``belief/evidence`` messages the planners must ignore: NaN, a positive log-likelihood, a
+    short array, and negative, fractional, infinite and too large (above 2^53, 1e300 beyond int64)
+    visit counts."""
     good = evidence_to_multiarray(SMALL, CellEvidence.empty(SMALL))
     stats = np.array(good.data).reshape(SMALL.rows, SMALL.cols, -1)
     m, x = SMALL.n_env, SMALL.max_count + 1
     counts = m * x + m  # index of the search visit count
     changes = [(0, 0, 0, np.nan), (1, 1, 1, 0.5), (2, 3, counts, -1.0), (0, 2, counts + 1, 0.5),
-               (1, 0, counts, np.inf)]
+               (1, 0, counts, np.inf), (0, 1, counts, 2.0**60), (2, 2, counts + 1, 1e300)]
     out = []
     for r, c, k, value in changes:
         bad = stats.copy()
@@ -74,7 +75,7 @@ def malformed_evidence() -> list[Float64MultiArray]:
     return out
 
 
-@pytest.mark.parametrize("index", range(6))
+@pytest.mark.parametrize("index", range(8))
 def test_malformed_evidence_is_refused(index):
     with pytest.raises(ValueError, match="shape|log-likelihoods|visit counts"):
         evidence_from_multiarray(malformed_evidence()[index], SMALL)
@@ -132,7 +133,7 @@ def test_malformed_beliefs_evidence_and_poses_are_ignored_and_counted(ros, vehic
     def report():
         return {kv.key: int(kv.value) for kv in diagnostics[-1].status[0].values} if diagnostics else {}
 
-    want = {"beliefs_ignored": 6, "evidence_ignored": 6, "poses_ignored": 3, "poses_off_path": 3 + len(off_path)}
+    want = {"beliefs_ignored": 6, "evidence_ignored": 8, "poses_ignored": 3, "poses_off_path": 3 + len(off_path)}
     wait_until(lambda: report() == want, 15)
     assert report() == want
     assert diagnostics[-1].status[0].name == planner.get_name()
@@ -153,8 +154,15 @@ def test_an_off_grid_pose_before_any_path_is_counted(ros):
     for p in [pose(-500.0, 3.0), pose(1e308, 1.0), pose(*SMALL.cell_centre(SMALL.rows, 0))]:  # no lane cell
         planner._on_pose(p)
     planner._on_pose(pose(*SMALL.cell_centre(1, -1)))  # an outside lane cell: where a vehicle may be
+    planner._on_pose(pose(*SMALL.cell_centre(2, 0)))  # a grid cell
     assert planner.ignored == {"beliefs_ignored": 0, "evidence_ignored": 0, "poses_ignored": 0, "poses_off_path": 3}
-    assert planner.pose_cell == (1, -1)
+    # no path to place them on: the first plan starts at the mission start and is published whole,
+    # and the next one still has the whole budget (no move was taken as flown)
+    assert planner.pose_cell is None
+    first = planner.plan_and_publish()
+    assert planner.flight.tracker.reached == 0  # published from its first pose
+    second = planner.plan_and_publish()
+    assert planner.replans[-1].used == 0 and second.cost == first.cost
 
 
 def test_an_off_path_pose_leaves_the_next_path_alone(ros):
@@ -182,6 +190,21 @@ def test_an_off_path_pose_leaves_the_next_path_alone(ros):
             assert tracker.cells[0] == cells[k] and tracker.reached == 0
             cases += behind[0] in tracker.cells[1:]
     assert cases >= 1  # at least one new path passes the bad pose's cell later
+
+
+def test_evidence_above_the_visit_cap_uses_the_cell_up(ros):
+    """More search measurements at a cell than ``max_visits`` (another sender measured it too) are
+    accepted: the cell counts as used up, so neither the first plan nor a re-plan from the same
+    state visits it (row 0 holds it, so no pass over row 0), and planning keeps working."""
+    planner = ros.add(SearchPlanner(context=ros.context, parameter_overrides=[Parameter("scenario", value="small")]))
+    evidence = CellEvidence.empty(SMALL)
+    evidence.search_visits[0 * SMALL.cols + 1] = SMALL.missions["search"].max_visits + 1
+    planner._on_evidence(evidence_to_multiarray(SMALL, evidence))
+    assert planner.ignored["evidence_ignored"] == 0
+    first = planner.plan_and_publish()
+    again = planner.plan_and_publish()  # from the state at move 0 of the first path
+    assert planner.replans[-1].used == 0
+    assert first.measured == again.measured and all(r != 0 for r, _ in first.measured)
 
 
 class WarningLines:
@@ -212,7 +235,7 @@ def test_warnings_are_throttled_per_counter(ros, monkeypatch):
         planner._on_evidence(msg)
     # every message counted, one line per counter: a flood of one kind hides no other kind
     assert (planner.ignored["beliefs_ignored"], planner.ignored["poses_ignored"],
-            planner.ignored["evidence_ignored"]) == (6, 4, 6)
+            planner.ignored["evidence_ignored"]) == (6, 4, 8)
     assert [line.split(" ignored")[0] for line in log.lines] == ["belief/environment", "search/pose",
                                                                  "belief/evidence"]
     planner._warning_due.period = 0.0  # the period is over: the next one is logged, with the count so far

@@ -29,6 +29,7 @@ from msg_adapters.diagnostics import counters_status
 from msg_adapters.evidence import evidence_from_multiarray
 from msg_adapters.paths import pose_cell, waypoints_to_path
 from search_planner.model.cell_evidence import CellEvidence
+from search_planner.planning.flight_state import initial_state, past_visits
 from search_planner.planning.lanes import LaneState, PlanError
 from search_planner.planning.path_tracking import PathTracker
 from search_planner.planning.planner import METHODS_OF, MethodError, Planner, PlanResult, load_kernels
@@ -184,12 +185,14 @@ class PlannerNode(ValidatedNode):
             return
         replan = False
         with self._lock:
-            completed = self.flight.tracker.advance(cell) if self.flight else None
-            if self.flight and completed is None and self.previous:
+            if self.flight is None:  # no path to place it on: the first plan starts at the mission start
+                return
+            completed = self.flight.tracker.advance(cell)
+            if completed is None and self.previous:
                 completed = self.previous.tracker.advance(cell)
                 if completed is not None:  # the vehicle is still on the path before the last one
                     self.flight, self.previous, replan = self.previous, None, True
-            if self.flight and completed is None:  # neither the pose nor anything else of it is taken
+            if completed is None:  # neither the pose nor anything else of it is taken
                 self._warn(f"{self.prefix}/pose at cell {cell} is not on the rest of the last path: kept the last "
                            "known progress", "poses_off_path")
             else:
@@ -240,7 +243,21 @@ class PlannerNode(ValidatedNode):
         if evidence is None:
             return on_path
         counted = self.planner.state_on_path(flight.result, moves, evidence).visits
-        return replace(on_path, visits=np.maximum(counted, on_path.visits))
+        # more measurements than the cap (another sender, a resent bag): the cell is used up, no more
+        cap = flight.result.lanes.max_visits
+        return replace(on_path, visits=np.minimum(np.maximum(counted, on_path.visits), cap))
+
+    def _start(self, evidence: CellEvidence | None) -> LaneState | None:
+        """The mission start for a first plan: None (a fresh mission), or, where the evidence already
+        holds this vehicle's visits (another sender, a restart), the start with those visits, at most
+        ``max_visits`` a cell, counted against the cap."""
+        if evidence is None:
+            return None
+        lanes = self.planner.lanes(self.vehicle())
+        visits = past_visits(evidence, self.vehicle(), lanes)
+        if not visits.any():
+            return None
+        return replace(initial_state(lanes), visits=np.minimum(visits, lanes.max_visits))
 
     def plan_and_publish(self) -> PlanResult:
         with self._planning:
@@ -249,7 +266,7 @@ class PlannerNode(ValidatedNode):
                 evidence, flight, passes = self.evidence, self.flight, self.passes
                 moves = flight.tracker.reached if flight else 0
             try:
-                state = self._state(flight, moves, evidence) if flight else None
+                state = self._state(flight, moves, evidence) if flight else self._start(evidence)
                 # with evidence the values are conditioned on it, from the prior (docs/replanning.md)
                 result = self.planner.plan(self.vehicle(), self.param("method"),
                                            env_belief=belief if evidence is None else None, state=state,
