@@ -31,7 +31,7 @@ test: $(STAMP)
 	SEARCH_PLANNER_REQUIRE_ROS=1 $(BIN)/python -m pytest
 
 lint: $(STAMP)
-	$(BIN)/ruff check search_planner msg_adapters test benchmarks
+	$(BIN)/ruff check search_planner msg_adapters test benchmarks launch
 
 bench: $(STAMP)
 	$(BIN)/python -m benchmarks

@@ -180,10 +180,23 @@ def test_mission_replanned_in_flight_by_separate_processes(ros):
     assert codes == [0, 0, 0], [p.stdout.read() for p in processes]
 
 
-def test_bad_parameter_stops_a_node_with_the_reason():
-    run = subprocess.run([str(BIN / "search_planner"), "--ros-args", "-p", "scenario:=small", "-p", "mode:=upside"],
-                         capture_output=True, text=True, timeout=30)
-    assert run.returncode == 2 and "mode = 'upside'" in run.stderr and "Traceback" not in run.stderr
+@pytest.mark.parametrize(("executable", "param", "named"), [
+    ("search_planner", "mode:=upside", "mode = 'upside'"),
+    ("belief_server", "scenario:=nope", "'nope': no such file"),
+    ("belief_server", "publish_period:=0.0", "publish_period out of range"),
+    ("belief_server", "dedup_window:=0", "dedup_window out of range"),
+    ("characterization_planner", "scenario:=nope", "'nope': no such file"),
+    ("simulated_sensor", "speed:=5", "expecting type 'DOUBLE'"),  # an integer for a float parameter
+    ("bringup", "timeout:=0.5", "timeout out of range"),
+    ("bringup", "scenario:=nope", "'nope': no such file"),
+])
+def test_bad_parameter_stops_a_node_with_the_reason(executable, param, named):
+    """Every executable refuses a bad start-up value with exit 2 and the reason, never a traceback
+    (belief_server used to fail in its clean-up, bringup on range and type errors)."""
+    run = subprocess.run([str(BIN / executable), "--ros-args", "-p", param], capture_output=True, text=True,
+                         timeout=30)
+    assert run.returncode == 2, run.stderr
+    assert named in run.stderr and "Traceback" not in run.stderr + run.stdout
 
 
 COLCON_OPTIONAL = os.environ.get("SEARCH_PLANNER_REQUIRE_ROS") != "1"

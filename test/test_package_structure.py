@@ -1,4 +1,4 @@
-"""The package's shape (docs/CONTRIBUTING): no import cycles between modules, rclpy only in the
+"""The package's shape (CONTRIBUTING.md): no import cycles between modules, rclpy only in the
 nodes, and nothing in the repository that points outside it."""
 
 from __future__ import annotations
@@ -192,3 +192,37 @@ def test_no_bare_section_numbers():
     done = subprocess.run(["git", "grep", "-n", "-E", "§ ?[0-9]", "--", ".", ":!*.png", ":!*.tex"], cwd=ROOT,
                           capture_output=True, text=True)
     assert done.stdout == "", done.stdout
+
+
+# The equation labels of the paper (H. Yetkin, C. Lutz, D. J. Stilwell, "Environmental Information
+# Improves Robotic Search Performance"), as its LaTeX source defines them with \label{eq:...}.
+PAPER_EQUATIONS = frozenset({
+    "approximate_optimalpath", "bayesEstimator", "bayesEstimatorForLoss", "bayesEstimatorForLossCompound",
+    "bestPath_searchonly", "bestPath_searchonlyAfterY", "bestPath_searchonlyCompound", "budgetConstraint_eta",
+    "characterizationpath_entropy", "condExpLoss", "convolution", "cumulativeIsSum", "EEAgZY", "ellDef",
+    "estimateAccuracyEstimate", "estimationaccuracy", "estimationaccuracy_wj", "estimationaccuracy_z_wj",
+    "expectedLoss", "expectedLossCompound", "expectedutility", "expUtilPathCompound", "falseAlarm",
+    "gain_line_cell", "gain_path_cell", "hoelfding_characterizationgain", "hoelfding_Pbar", "indicator",
+    "likelihood_search", "lossFunction", "lossFunctionCompound", "optimalEhat", "pathGain", "pathGain_approximate",
+    "pathGain_arranged", "pathGain_arranged2", "pathutility", "Pbar", "Pbar_line", "PzyJoint",
+    "sensormodel_environment", "U2(y)", "updated_environment", "updated_search", "utility_function", "V_EEA",
+    "W_EA",
+})
+EQUATION = re.compile(r"(?:\beq:([A-Za-z][\w()]*))|(?:\beqs?\.?\s+``?([A-Za-z][\w()]*)``?)")
+
+
+def test_cited_equation_labels_are_the_papers():
+    """Docs and code cite the paper's equations by label ("eq" and a colon, or "eq." and the label in
+    backticks): every label cited exists in the paper."""
+    files = subprocess.run(["git", "ls-files", "docs", *PACKAGES, "test", "benchmarks", "README.md", "CONTRIBUTING.md"],
+                           cwd=ROOT, capture_output=True, text=True).stdout.split()
+    cited, unknown = 0, []
+    for name in (f for f in files if f.endswith((".py", ".md"))):
+        for n, line in enumerate((ROOT / name).read_text().splitlines(), start=1):
+            for colon, dotted in EQUATION.findall(line):
+                label = colon or dotted
+                label = label[:-1] if label.endswith(")") and "(" not in label else label
+                cited += 1
+                if label not in PAPER_EQUATIONS:
+                    unknown.append(f"{name}:{n}: {label}")
+    assert cited > 20 and unknown == []

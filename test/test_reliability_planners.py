@@ -241,3 +241,15 @@ def test_warnings_are_throttled_per_counter(ros, monkeypatch):
     planner._warning_due.period = 0.0  # the period is over: the next one is logged, with the count so far
     planner._on_belief(beliefs[0])
     assert len(log.lines) == 4 and log.lines[-1].endswith("(7 beliefs ignored so far)")
+
+
+@pytest.mark.parametrize(("name", "token"), [("mud", "mud"), ("coarse sand", "coarse_sand"), ("2b", "w_2b"),
+                                             ("sablé", "sabl_"), ("", "w_")])
+def test_environment_names_become_valid_topic_tokens(name, token):
+    """docs/ros.md "Nodes": the environment topics' last token; rclpy accepts the name it makes."""
+    from rclpy.validate_topic_name import validate_topic_name
+
+    from search_planner.nodes.common import topic_token
+
+    assert topic_token(name) == token
+    assert validate_topic_name(f"belief/environment/{topic_token(name)}")

@@ -137,3 +137,20 @@ def test_scenarios_without_random_layouts_exit_2(capsys, tmp_path):
         assert main(["robustness", str(tmp_path / name), "--layouts", "2", "--trials", "5"]) == 2
         err = capsys.readouterr().err
         assert reason in err and name in err and "Traceback" not in err
+
+
+def test_when_every_layout_fails_no_share_is_claimed(capsys, monkeypatch):
+    """0 of 0 layouts is no share: the JSON gives null shares and intervals, the text says so, exit 1."""
+    from search_planner.evaluation.monte_carlo import Evaluation
+
+    def broken(*args, **kwargs):
+        raise RuntimeError("planted failure")
+
+    monkeypatch.setattr(Evaluation, "run", broken)
+    assert main(["robustness", "small", "--layouts", "2", "--trials", "5", "--json"]) == 1
+    out = json.loads(capsys.readouterr().out)
+    assert out["layouts"] == 0 and len(out["failed"]) == 2
+    assert out["separate"]["proposed_beats_entropy"] is None and out["separate"]["ci"] is None
+    assert out["combined"]["per_rival"]["lawnmower"] == {"share": None, "count": 0, "ci": None}
+    assert main(["robustness", "small", "--layouts", "2", "--trials", "5"]) == 1
+    assert "no layout succeeded" in capsys.readouterr().out

@@ -95,7 +95,7 @@ def test_plan_geojson_round_trips_to_the_cell_centres(utm_scenario, tmp_path, ve
 
 
 def test_anticipated_accuracy_of_the_cells_is_the_objective(utm_scenario, tmp_path):
-    """The search objective is sum_i log A_i(k_i) (eq:search_objective) over every cell: the
+    """The search objective is sum_i log A_i(k_i) (eq:bestPath_searchonly) over every cell: the
     measured cells' accuracies times A_i(0) of the rest give exp(objective)."""
     from search_planner.model.sensor_model import SensorModel
 
@@ -263,3 +263,16 @@ def test_navsat_datum_is_the_origin_and_grid_east(origin):
     assert yaw == pytest.approx(-gamma, abs=1e-7)
     if origin[0] == 500_000.0:
         assert abs(yaw) < 1e-9
+
+
+def test_cells_outside_the_crs_area_are_refused_for_geojson(tmp_path):
+    """pyproj gives inf for points it cannot carry to longitude/latitude: --geojson refuses them with
+    exit 2 naming grid.origin, and writes nothing."""
+    doc = yaml.safe_load((SCENARIOS / "paper.yaml").read_text())
+    doc["grid"].update(crs="EPSG:32619", origin=[1e8, 1e8])
+    path = tmp_path / "far.yaml"
+    path.write_text(yaml.safe_dump(doc))
+    run = cli("plan", str(path), "--geojson", str(tmp_path / "far.geojson"), "--json")
+    assert run.returncode == 2 and "Traceback" not in run.stderr
+    assert "grid.origin = [100000000.0, 100000000.0]" in run.stderr and "longitude/latitude" in run.stderr
+    assert not (tmp_path / "far.geojson").exists()

@@ -1,6 +1,7 @@
 """``search-planner sweep`` (docs/trade-studies.md): key edits, grid order, validation before any
 trial, each point equal to ``evaluate`` on a hand-edited scenario file, files, a failing point."""
 
+import copy
 import csv
 import json
 
@@ -134,6 +135,7 @@ def test_jobs_do_not_change_results(capsys):
     ("loss.over=0", "loss.over"),
     ("environments.5.detection=0.5", "environments.5.detection"),
     ("grid=3", "grid"),
+    ("environment_sensor.accuracy.-1=0.9", "'-1' is not an index"),  # no Python negative indices
 ])
 def test_bad_keys_and_values_exit_2_naming_them(capsys, flag, named):
     assert main(["sweep", "small", "--mode", "combined", "--set", flag, "--trials", "5"]) == 2
@@ -221,14 +223,31 @@ def test_an_output_folder_that_cannot_be_written_is_refused_before_any_work(caps
     trial runs (a typo must not cost a long run)."""
     from search_planner.evaluation.monte_carlo import Evaluation
 
-    def no_trials(*args, **kwargs):
-        raise AssertionError("a trial ran before the output folder was checked")
-
-    monkeypatch.setattr(Evaluation, "run", no_trials)
+    ran = []
+    monkeypatch.setattr(Evaluation, "run", lambda *args, **kwargs: ran.append(args))  # sweep/robustness catch errors
     blocker = tmp_path / "afile"
     blocker.write_text("")
     target = str(blocker / "out")
     assert main([*argv, target]) == 2
+    assert ran == [], "a trial ran before the output folder was checked"
     err = capsys.readouterr().err.strip()
     assert err.startswith("search-planner: error:") and "\n" not in err and "Traceback" not in err
     assert f"{argv[-1]} {target}: cannot write there" in err
+
+
+def test_a_mission_the_mode_flies_with_no_budget_is_refused_before_any_trial(capsys, tmp_path):
+    """A budget of 0 is a valid scenario file (another mode may not fly that mission), but a mode that
+    flies it cannot plan it: evaluate, sweep and robustness refuse it with exit 2 naming the key."""
+    doc = copy.deepcopy(SMALL)
+    doc["missions"]["search"]["budget"] = 0
+    path = tmp_path / "b0.yaml"
+    path.write_text(yaml.safe_dump(doc))
+    runs = [["evaluate", str(path), "--mode", "separate", "--trials", "5"],
+            ["robustness", str(path), "--layouts", "2", "--trials", "5"],
+            ["sweep", "small", "--mode", "separate", "--set", "missions.characterization.budget=9,0", "--trials", "5"]]
+    for argv, key in zip(runs, ("missions.search.budget = 0", "missions.search.budget = 0",
+                                "missions.characterization.budget = 0"), strict=True):
+        assert main(argv) == 2
+        err = capsys.readouterr().err
+        assert key in err and "measures no cell" in err and "Traceback" not in err
+    assert main(["evaluate", str(path), "--mode", "combined", "--trials", "5", "--json"]) == 0  # not flown there

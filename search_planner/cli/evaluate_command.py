@@ -10,7 +10,7 @@ from search_planner.model.scenario import load_scenario
 
 
 def run(args: argparse.Namespace) -> None:
-    from search_planner.evaluation.monte_carlo import Evaluation
+    from search_planner.evaluation.monte_carlo import Evaluation, check_flown_missions
     from search_planner.evaluation.progress import ProgressBar
     from search_planner.evaluation.report import format_evaluation
     from search_planner.parallel import ClusterError
@@ -21,6 +21,7 @@ def run(args: argparse.Namespace) -> None:
     figures = output_folder(args.figures, "--figures")
     start = time.perf_counter()
     scenario = load_scenario(args.scenario)
+    check_flown_missions(scenario, args.mode)
     evaluation = Evaluation(scenario, args.mode, replan=args.replan)
     label = f"evaluate {args.mode}" + (" --replan pass" if args.replan == "pass" else "")
     progress = None if args.json or not ProgressBar.wanted() else ProgressBar(label)

@@ -9,6 +9,7 @@ from search_planner.cli.sweep_command import add_parallel_arguments, chunk_mappe
 
 
 def run(args: argparse.Namespace) -> int:
+    from search_planner.evaluation.monte_carlo import MODES, check_flown_missions
     from search_planner.evaluation.progress import ProgressBar
     from search_planner.evaluation.robustness import run_robustness
     from search_planner.evaluation.trade_report import format_robustness, write_robustness
@@ -20,6 +21,8 @@ def run(args: argparse.Namespace) -> int:
     at_least(args.seed, 0, "--seed")
     document, name, base_dir = scenario_mapping(args.scenario)
     scenario = parse_scenario(document, name, base_dir)  # a bad base scenario: exit 2 before any layout
+    for mode in MODES:
+        check_flown_missions(scenario, mode)
     if "regions" not in document or "layout" not in document:
         raise UsageError(f"scenario = {args.scenario!r}: robustness draws random region layouts, so the "
                          "scenario must give regions and layout (not environment_prior)")

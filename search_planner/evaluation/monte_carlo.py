@@ -22,7 +22,7 @@ from search_planner.evaluation.visit_beliefs import VisitBeliefs, visit_evidence
 from search_planner.model.accuracy import estimated_accuracy_combined
 from search_planner.model.cell_evidence import CellEvidence
 from search_planner.model.posterior import mixture_object_posterior
-from search_planner.model.scenario import Scenario
+from search_planner.model.scenario import Scenario, ScenarioError
 from search_planner.parallel import map_chunks
 from search_planner.planning.flight_state import past_visits, state_on_path
 from search_planner.planning.path_tracking import completes_pass
@@ -31,6 +31,19 @@ from search_planner.planning.planner import Planner, PlanResult
 MODES = {"separate": ("proposed", "entropy", "none"), "combined": ("proposed", "entropy", "lawnmower", "no-env")}
 REPLAN = ("never", "pass")
 BASELINE = {"separate": "none", "combined": "no-env"}
+# The missions each mode flies: separate, the characterization vehicle then the search vehicle;
+# combined, the one vehicle with both sensors.
+FLOWN = {"separate": ("characterization", "search"), "combined": ("combined",)}
+
+
+def check_flown_missions(scenario: Scenario, mode: str) -> None:
+    """A :class:`ScenarioError` naming the budget of a mission ``mode`` flies that measures no cell
+    (a scenario file may hold such a mission for another mode)."""
+    for vehicle in FLOWN[mode]:
+        budget = scenario.mission(vehicle).budget
+        if budget < 1:
+            raise ScenarioError(f"missions.{vehicle}.budget = {budget}: the {mode} mode flies this mission, "
+                                "and a budget of 0 measures no cell")
 ACCURACY_FLOOR = 1e-12
 CHUNK = 200
 

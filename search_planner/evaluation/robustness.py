@@ -115,8 +115,10 @@ def run_layout(task: LayoutTask) -> dict[str, Any]:
 
 
 def _share(flags: list[bool]) -> dict[str, Any]:
+    """``{"share", "count", "ci"}`` of the true flags; share and interval ``None`` when there are none
+    (no layout succeeded: 0/0 is no share)."""
     n, k = len(flags), int(sum(flags))
-    return {"share": k / n if n else 0.0, "count": k, "ci": list(wilson_ci(k, n)) if n else [0.0, 1.0]}
+    return {"share": k / n if n else None, "count": k, "ci": list(wilson_ci(k, n)) if n else None}
 
 
 def summarise(layouts: list[dict[str, Any]]) -> dict[str, Any]:

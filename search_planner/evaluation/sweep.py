@@ -18,6 +18,7 @@ from typing import Any
 
 import yaml
 
+from search_planner.evaluation.monte_carlo import FLOWN, Evaluation, check_flown_missions
 from search_planner.model.scenario import Scenario, ScenarioError, parse_scenario
 
 
@@ -62,7 +63,7 @@ def grid(axes: Sequence[Axis]) -> list[dict[str, Any]]:
 def _step(node: Any, part: str, key: str) -> tuple[Any, Any]:
     """The container and index of ``part`` in ``node``; a missing mapping entry is created later."""
     if isinstance(node, list):
-        if not part.lstrip("-").isdigit() or not -len(node) <= int(part) < len(node):
+        if not part.isdigit() or not int(part) < len(node):
             raise SweepError(f"--set {key}: {part!r} is not an index of a {len(node)}-entry list")
         return node, int(part)
     if isinstance(node, dict):
@@ -102,25 +103,25 @@ def label(assignments: dict[str, Any]) -> str:
 
 
 def validate_points(document: dict[str, Any], points: Sequence[dict[str, Any]], name: str,
-                    base_dir: str | Path | None = None) -> list[Scenario]:
-    """Every point's scenario, or a :class:`SweepError` naming the first point the file rejects
-    (relative raster paths are read from ``base_dir``, the scenario file's folder)."""
+                    base_dir: str | Path | None = None, mode: str | None = None) -> list[Scenario]:
+    """Every point's scenario, or a :class:`SweepError` naming the first point the file rejects, or
+    (given ``mode``) whose missions that mode flies cannot measure a cell (relative raster paths
+    are read from ``base_dir``, the scenario file's folder)."""
     scenarios = []
     for assignments in points:
         try:
             scenarios.append(parse_scenario(point_document(document, assignments), name, base_dir))
+            if mode is not None:
+                check_flown_missions(scenarios[-1], mode)
         except ScenarioError as exc:
             raise SweepError(f"--set {label(assignments)}: {exc}") from None
     return scenarios
 
 
-# The missions each mode flies (docs/evaluation.md); ``max_visits`` of every mission sets how many
-# measurements per cell are pre-drawn, so it is the one key of another mission that still counts.
-FLOWN = {"separate": ("characterization", "search"), "combined": ("combined",)}
-
-
 def unflown_keys(axes: Sequence[Axis], mode: str) -> list[str]:
-    """Keys of ``axes`` under a mission ``mode`` does not fly: sweeping them changes nothing."""
+    """Keys of ``axes`` under a mission ``mode`` does not fly: sweeping them changes nothing
+    (``max_visits`` of every mission sets how many measurements per cell are pre-drawn, so it is
+    the one key of another mission that still counts)."""
     out = []
     for axis in axes:
         parts = axis.key.split(".")
@@ -144,8 +145,6 @@ class PointTask:
 
 def run_point(task: PointTask) -> tuple[int, dict[str, Any] | None, str | None]:
     """``(index, evaluate JSON, None)``, or ``(index, None, message)`` if the point failed."""
-    from search_planner.evaluation.monte_carlo import Evaluation
-
     try:
         scenario = parse_scenario(task.document, task.name, task.base_dir)
         return task.index, Evaluation(scenario, task.mode).run(task.trials, task.seed).to_json(), None
@@ -163,7 +162,7 @@ def run_sweep(document: dict[str, Any], name: str, axes: Sequence[Axis], mode: s
     runs the points (in-process, on processes or on a cluster); relative raster paths are read from
     ``base_dir`` (default: the working directory, as :func:`parse_scenario`)."""
     points = grid(axes)
-    validate_points(document, points, name, base_dir)
+    validate_points(document, points, name, base_dir, mode)
     where = str(Path(base_dir).resolve()) if base_dir is not None else None
     tasks = [PointTask(i, point_document(document, p), name, mode, trials, seed, where) for i, p in enumerate(points)]
     outcomes = mapper(run_point, tasks, progress=progress)

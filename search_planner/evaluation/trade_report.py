@@ -70,7 +70,8 @@ def _share(entry: dict[str, Any]) -> str:
 
 def format_robustness(summary: dict[str, Any], trials: int, written: list[Path]) -> str:
     lines = [f"robustness: {summary['layouts']} random layouts, {trials} trials per layout and mode", ""]
-    for mode, rivals in RIVALS.items():
+    shown = RIVALS if summary["layouts"] else {}  # no layout succeeded: no share to give
+    for mode, rivals in shown.items():
         section = summary[mode]
         key = "proposed_beats_" + "_and_".join(rivals)
         ci = section["ci"]
@@ -85,6 +86,8 @@ def format_robustness(summary: dict[str, Any], trials: int, written: list[Path])
                 lines.append(f"  {method:<10s} error reduction median {q['median']:6.1%}, "
                              f"q10..q90 {q['q10']:6.1%}..{q['q90']:6.1%}")
         lines.append("")
+    if not summary["layouts"]:
+        lines.append("no layout succeeded: no shares")
     for failure in summary["failed"]:
         lines.append(f"layout {failure['index']} FAILED: {failure['error']}")
     if written:

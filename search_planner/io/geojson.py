@@ -32,7 +32,7 @@ def crs_points(scenario: Scenario, x: np.ndarray, y: np.ndarray) -> tuple[np.nda
 def cell_accuracy(scenario: Scenario, result: PlanResult, env_belief: np.ndarray,
                   model: SensorModel | None = None, evidence: CellEvidence | None = None) -> np.ndarray | None:
     """Per cell and number of (further) visits the anticipated accuracy of the path's cells:
-    ``A_i(k)`` (eq:anticipated_accuracy) for a search path and for ``no-env`` (which plans with it),
+    ``A_i(k)`` (eq:estimationaccuracy) for a search path and for ``no-env`` (which plans with it),
     ``C_i(k)`` for a combined path, conditioned on ``evidence`` when given (a mission in flight,
     docs/replanning.md); None for characterization (its objective is no accuracy)."""
     model = model or SensorModel.for_scenario(scenario)
@@ -50,6 +50,9 @@ def cell_accuracy(scenario: Scenario, result: PlanResult, env_belief: np.ndarray
 
 def _lonlat(scenario: Scenario, x: np.ndarray, y: np.ndarray) -> list[list[float]]:
     lon, lat = to_lonlat(scenario.crs, *crs_points(scenario, x, y))
+    if not (np.all(np.isfinite(lon)) and np.all(np.isfinite(lat))):
+        raise GeoError(f"grid.origin = {list(scenario.crs_origin)}: the grid's cells cannot be converted from "
+                       f"grid.crs ({crs_name(scenario.crs)}) to longitude/latitude (outside the CRS's area of use?)")
     return [[float(a), float(b)] for a, b in zip(np.atleast_1d(lon), np.atleast_1d(lat), strict=True)]
 
 

@@ -180,7 +180,8 @@ class ScenarioFile(_Model):
     missions: Missions
     characterization_trials: int = Field(20, ge=0, description="N-bar samples; 0 = exact enumeration")
     entropy_beta: float = Field(0.5, gt=0.0, description="beta of the entropy objective")
-    seed: int = Field(0, ge=0, description="seed of sampled values and simulations")
+    seed: int = Field(0, ge=0, le=2**63 - 1, description="seed of sampled values and simulations (a ROS 2 "
+                      "integer parameter: at most 2^63 - 1)")
 
 
 # ----------------------------------------------------------------------------- error messages

@@ -42,6 +42,9 @@ INBOX_QOS = QoSProfile(depth=20_000, history=DETECTION_QOS.history, reliability=
 
 class BeliefServer(ValidatedNode):
     def __init__(self, name: str = "belief_server", **kwargs) -> None:
+        # set before anything can fail: rclpy destroys a node that failed to start (destroy_node below)
+        self._writer: BackgroundWriter | None = None
+        self._state_lock: StateLock | None = None
         super().__init__(name, **kwargs)
         self.scenario = self.declare_scenario()
         self.state_file = self.declare("state_file", "", "where the belief is persisted (atomically, after each "
@@ -58,8 +61,6 @@ class BeliefServer(ValidatedNode):
         self._dirty = True
         self._warning_due = Throttle(1.0)
         self._unsaved = False
-        self._state_lock: StateLock | None = None
-        self._writer: BackgroundWriter | None = None
         if self.state_file:
             self._open_state(Path(self.state_file), reset)
         s = self.scenario

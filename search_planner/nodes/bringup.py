@@ -13,6 +13,7 @@ compares the open-loop plan with the flown path and the anticipated accuracy wit
 
 from __future__ import annotations
 
+import sys
 import threading
 import time
 from collections.abc import Sequence
@@ -28,7 +29,7 @@ from search_planner.evaluation.monte_carlo import ACCURACY_FLOOR
 from search_planner.planning.planner import PlanResult
 
 from .belief_server import BeliefServer
-from .common import ValidatedNode, at_least, make_executor, one_of, wait_until
+from .common import STARTUP_ERRORS, ValidatedNode, at_least, make_executor, one_of, wait_until
 from .planners import CharacterizationPlanner, PlannerNode, SearchPlanner
 from .simulated_sensor import SimulatedSensor
 
@@ -207,6 +208,7 @@ def fly_mission(mission: Mission, server: BeliefServer, characterization: Charac
 def main(args: Sequence[str] | None = None) -> int:
     rclpy.init(args=args)
     nodes, executors, threads = [], [], []
+    started = False
     try:
         mission = Mission()
         mode = mission.param("mode")
@@ -225,6 +227,7 @@ def main(args: Sequence[str] | None = None) -> int:
             text = scenario_text(server.get_parameter("scenario").value)
             recorder = BagRecorder(mission.param("record"), mission.param("storage"), text, mode)
             nodes.append(recorder)
+        started = True
         for node, count in zip(nodes, (1, 1, 2, 2, 1, 1), strict=False):  # one executor per node
             executor = make_executor(count)
             executor.add_node(node)
@@ -253,7 +256,13 @@ def main(args: Sequence[str] | None = None) -> int:
                                 sensor.truth.environment, open_loop, figure, flown=flown)
             mission.get_logger().info(f"figure: {path}")
         return 0
-    except (TimeoutError, RuntimeError, ValueError) as exc:
+    except STARTUP_ERRORS as exc:
+        if started:  # the mission failed on the way
+            print(f"bringup: error: {exc}")
+            return 1
+        print(f"bringup: error: {exc}", file=sys.stderr)  # it could not start: the reason, exit 2
+        return 2
+    except (TimeoutError, RuntimeError) as exc:
         print(f"bringup: error: {exc}")
         return 1
     except KeyboardInterrupt:

@@ -9,7 +9,7 @@ from typing import Any
 
 import rclpy
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, SetParametersResult
-from rclpy.exceptions import InvalidParameterValueException
+from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
 from rclpy.executors import Executor, ExternalShutdownException, MultiThreadedExecutor, SingleThreadedExecutor
 from rclpy.impl.implementation_singleton import rclpy_implementation
 from rclpy.node import Node
@@ -79,8 +79,9 @@ class ValidatedNode(Node):
         def valid(value: str) -> str | None:
             try:
                 loaded[value] = load_scenario(value)
-            except ScenarioError as exc:
-                return str(exc)
+            except ScenarioError as exc:  # the parameter check names "scenario = value" already
+                message, named = str(exc), f"scenario = {value!r}: "
+                return message.removeprefix(named)
             return None
 
         name = self.declare("scenario", "paper", "path to a scenario YAML file or a packaged scenario's name",
@@ -99,8 +100,9 @@ def wait_until(condition: Callable[[], bool], timeout: float, poll: float = 0.00
 
 
 def topic_token(name: str) -> str:
-    """A string usable as one token of a ROS topic name."""
-    token = "".join(ch if ch.isalnum() or ch == "_" else "_" for ch in name)
+    """A string usable as one token of a ROS topic name: every character but an ASCII letter, digit
+    or ``_`` becomes ``_``, and a leading digit gets ``w_`` in front (docs/ros.md "Nodes")."""
+    token = "".join(ch if (ch.isascii() and ch.isalnum()) or ch == "_" else "_" for ch in name)
     return token if token and not token[0].isdigit() else f"w_{token}"
 
 
@@ -119,6 +121,10 @@ class Throttle:
             return False
         self._last[key] = now
         return True
+
+
+# what a node that cannot start raises: a bad scenario, a parameter out of range or of the wrong type
+STARTUP_ERRORS = (ScenarioError, ValueError, InvalidParameterValueException, InvalidParameterTypeException)
 
 
 def make_executor(threads: int) -> Executor:
@@ -141,7 +147,7 @@ def run(node_factory: Callable[[], Node], args: Sequence[str] | None = None, thr
         executor.spin()
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
-    except (ScenarioError, ValueError, InvalidParameterValueException) as exc:
+    except STARTUP_ERRORS as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
     except Exception:

@@ -302,7 +302,7 @@ class CharacterizationPlanner(PlannerNode):
 
     def _declare_own(self) -> None:
         self.declare("seed", self.scenario.seed, "seed of the sampled characterization gain (Pbar)", at_least(0),
-                     low=0)
+                     low=0, high=2**63 - 1)
         self.declare("exact", False, "characterization gain with exact Pbar (enumeration) instead of sampling")
 
     def vehicle(self) -> str:

@@ -54,7 +54,7 @@ class SimulatedSensor(ValidatedNode):
         super().__init__(name, **kwargs)
         self.scenario = self.declare_scenario()
         seed = self.declare("seed", self.scenario.seed, "seed of the ground truth and of every detection",
-                            at_least(0), read_only=True, low=0)
+                            at_least(0), read_only=True, low=0, high=2**63 - 1)
         self.declare("mode", "separate", "separate: a search path yields z; combined: z and y at each cell",
                      one_of("separate", "combined"))
         rate = self.declare("rate", 0.0, "with speed 0: detections per second; 0 = as fast as possible (set at "
