@@ -81,7 +81,8 @@ def test_state_schema_agrees_with_the_state_parser():
     check.validate(good)
     parse_mission_state(good)
     for bad in ({**good, "used": "12"}, {**good, "used": -1}, {**good, "colour": 1},
-                {**good, "detections": [{"row": 2, "col": 3, "sensor": "sonar", "value": 1}]}):
+                {**good, "detections": [{"row": 2, "col": 3, "sensor": "sonar", "value": 1}]},
+                {**good, "detections": [{"row": 2, "col": 3, "sensor": "search", "value": -1}]}):
         assert list(check.iter_errors(bad))
         with pytest.raises(StateError):
             parse_mission_state(bad)

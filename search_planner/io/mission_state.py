@@ -49,7 +49,7 @@ class Detection(_Strict):
     row: StrictInt
     col: StrictInt
     sensor: Literal["search", "environment"]
-    value: StrictInt
+    value: StrictInt = Field(ge=0)  # z >= 0; an environment index, checked against the scenario's m
 
 
 class MissionStateFile(_Strict):
