@@ -29,8 +29,24 @@ def waypoints_to_path(waypoints: list[tuple[float, float, float]], frame_id: str
 
 
 def path_cells(path: Path, scenario: Scenario) -> list[tuple[int, int]]:
-    """Cell ``(row, col)`` of every pose (outside lane cells give col -1 or cols), start included."""
-    return [scenario.cell_of(pose.pose.position.x, pose.pose.position.y) for pose in path.poses]
+    """Cell ``(row, col)`` of every pose (outside lane cells give col -1 or cols), start included;
+    ``ValueError`` naming what is wrong for a path in another frame, or with a pose that is not
+    finite or not on the grid and its outside lane cells."""
+    if path.header.frame_id != scenario.frame_id:
+        raise ValueError(f"path in frame {path.header.frame_id!r}, not the grid's frame {scenario.frame_id!r}")
+    cells = []
+    for i, pose in enumerate(path.poses):
+        x, y = pose.pose.position.x, pose.pose.position.y
+        if not (math.isfinite(x) and math.isfinite(y)):
+            raise ValueError(f"pose {i} ({x}, {y}) is not finite")
+        try:
+            cell = scenario.cell_of(x, y)
+        except OverflowError:
+            raise ValueError(f"pose {i} ({x}, {y}) is far off the grid") from None
+        if not scenario.on_lanes(*cell):
+            raise ValueError(f"pose {i} at cell {cell} is off the grid and its outside lane cells")
+        cells.append(cell)
+    return cells
 
 
 def measured_cells(path: Path, scenario: Scenario) -> list[tuple[int, int]]:

@@ -84,3 +84,57 @@ def test_environment_sensor_from_diagonal():
     np.testing.assert_allclose(a[:, 0], [0.9, 0.05, 0.05])
     np.testing.assert_allclose(a[:, 2], [0.03, 0.03, 0.94])
     np.testing.assert_allclose(a.sum(axis=0), 1.0)
+
+
+def _exact_log_likelihood(z: int, x: int, d: float, f: float) -> float:
+    """log P(z | x, w) in exact rational arithmetic on the doubles' own values (no underflow)."""
+    from fractions import Fraction
+    from math import comb, log
+
+    d, f = Fraction(d), Fraction(f)
+    p = sum(comb(x, k) * d**k * (1 - d) ** (x - k) * (1 - f) * f ** (z - k) for k in range(min(x, z) + 1))
+    return log(p.numerator) - log(p.denominator)
+
+
+def test_large_counts_keep_a_finite_log_likelihood():
+    """A count so large that F^z underflows (z = 1000 on paper) is still evidence, not impossible:
+    its log-likelihood matches exact arithmetic; small counts are bit for bit the log of the table."""
+    from search_planner.model.likelihood import search_log_likelihood
+    from search_planner.model.scenario import load_scenario
+
+    s = load_scenario("paper")
+    z = np.array([0, 2, 1000])
+    got = search_log_likelihood(z, s.detection, s.false_alarm, s.max_count)
+    assert np.array_equal(got[..., :2], np.log(search_likelihood(z[:2], s.detection, s.false_alarm, s.max_count)))
+    for j in range(s.n_env):
+        for x in range(s.max_count + 1):
+            assert got[j, x, 2] == pytest.approx(_exact_log_likelihood(1000, x, s.detection[j], s.false_alarm[j]),
+                                                 rel=1e-12)
+    f0 = search_log_likelihood(np.array([3]), np.array([0.9]), np.array([0.0]), 2)  # F = 0: z > x impossible
+    assert np.all(np.isneginf(f0[0, :, 0]))
+
+
+def test_a_large_count_moves_the_belief_instead_of_resetting_it():
+    """On paper, five z = 2 then one z = 1000 at a cell: the object belief is the exact posterior
+    (mixture over the prior environments, docs/model.md), not the prior; later counts still count."""
+    from fractions import Fraction
+    from math import exp
+
+    from search_planner.model.belief import SEARCH, BeliefState
+    from search_planner.model.scenario import load_scenario
+
+    s = load_scenario("paper")
+    cell = 0
+    state = BeliefState(s)
+    counts = [2] * 5 + [1000, 0]
+    for z in counts:
+        state.apply(SEARCH, cell, z)
+    want = np.zeros(s.max_count + 1)
+    for j in range(s.n_env):
+        logs = [sum(_exact_log_likelihood(z, x, s.detection[j], s.false_alarm[j]) for z in counts)
+                + np.log(s.object_prior[x]) for x in range(s.max_count + 1)]
+        top = max(logs)
+        weights = [Fraction(exp(v - top)) for v in logs]
+        want += s.env_prior[cell, j] * np.array([float(w / sum(weights)) for w in weights])
+    assert state.objects()[cell] == pytest.approx(want, rel=1e-9)
+    assert not np.allclose(state.objects()[cell], s.object_prior)

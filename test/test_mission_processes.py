@@ -180,20 +180,25 @@ def test_mission_replanned_in_flight_by_separate_processes(ros):
     assert codes == [0, 0, 0], [p.stdout.read() for p in processes]
 
 
-@pytest.mark.parametrize(("executable", "param", "named"), [
-    ("search_planner", "mode:=upside", "mode = 'upside'"),
-    ("belief_server", "scenario:=nope", "'nope': no such file"),
-    ("belief_server", "publish_period:=0.0", "publish_period out of range"),
-    ("belief_server", "dedup_window:=0", "dedup_window out of range"),
-    ("characterization_planner", "scenario:=nope", "'nope': no such file"),
-    ("simulated_sensor", "speed:=5", "expecting type 'DOUBLE'"),  # an integer for a float parameter
-    ("bringup", "timeout:=0.5", "timeout out of range"),
-    ("bringup", "scenario:=nope", "'nope': no such file"),
+@pytest.mark.parametrize(("executable", "ros_args", "named"), [
+    ("search_planner", ["-p", "mode:=upside"], "mode = 'upside'"),
+    ("belief_server", ["-p", "scenario:=nope"], "'nope': no such file"),
+    ("belief_server", ["-p", "publish_period:=0.0"], "publish_period out of range"),
+    ("belief_server", ["-p", "dedup_window:=0"], "dedup_window out of range"),
+    ("belief_server", ["-p", "state_file:="], "cannot start with these ROS arguments"),  # write "state_file:=''"
+    ("characterization_planner", ["-p", "scenario:=nope"], "'nope': no such file"),
+    ("simulated_sensor", ["-p", "speed:=5"], "expecting type 'DOUBLE'"),  # an integer for a float parameter
+    ("simulated_sensor", ["--params-file", "/nonexistent.yaml"], "cannot start with these ROS arguments"),
+    ("bringup", ["-p", "timeout:=0.5"], "timeout out of range"),
+    ("bringup", ["-p", "scenario:=nope"], "'nope': no such file"),
+    ("bringup", ["-p", "figure:=/proc/x.png"], "figure = '/proc/x.png': cannot write there"),  # before flying
+    ("bringup", ["-p", "record:=/proc/bag"], "record = '/proc/bag': cannot write there"),
 ])
-def test_bad_parameter_stops_a_node_with_the_reason(executable, param, named):
+def test_bad_parameter_stops_a_node_with_the_reason(executable, ros_args, named):
     """Every executable refuses a bad start-up value with exit 2 and the reason, never a traceback
-    (belief_server used to fail in its clean-up, bringup on range and type errors)."""
-    run = subprocess.run([str(BIN / executable), "--ros-args", "-p", param], capture_output=True, text=True,
+    (belief_server used to fail in its clean-up, bringup on range and type errors, and every
+    executable on ROS arguments rcl cannot parse)."""
+    run = subprocess.run([str(BIN / executable), "--ros-args", *ros_args], capture_output=True, text=True,
                          timeout=30)
     assert run.returncode == 2, run.stderr
     assert named in run.stderr and "Traceback" not in run.stderr + run.stdout

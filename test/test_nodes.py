@@ -336,3 +336,24 @@ def test_replan_on_update_replans_when_a_pass_is_completed(ros):
     assert SMALL.cell_of(paths[-1].poses[0].pose.position.x, paths[-1].poses[0].pose.position.y) == (0, 4)
     assert len(paths[-1].poses) == 1 + expected.cost and measured_cells(paths[-1], SMALL) == expected.measured
     assert node.passes == 1 and node.replans[-1].budget_left == 14 - 5
+
+
+def test_simulated_sensor_refuses_a_malformed_path_and_keeps_flying(ros):
+    """A path with a NaN, an infinite or an off-lane pose, or in another frame, is refused with a
+    counter (it used to stop the node); the path it was flying stays, and a good path is taken up."""
+    sensor = ros.add(SimulatedSensor(context=ros.context, parameter_overrides=SCENARIO))
+    plan = Planner(SMALL).plan("search", "proposed")
+    good = waypoints_to_path(plan.lanes.waypoints(plan.plan, SMALL), "map")
+    bad = []
+    for i, (x, y) in enumerate([(math.nan, 2.5), (math.inf, 2.5), (-50.0, 2.5)]):
+        path = waypoints_to_path(plan.lanes.waypoints(plan.plan, SMALL), "map")
+        path.header.stamp.sec = i + 1  # distinct paths
+        path.poses[3].pose.position.x, path.poses[3].pose.position.y = x, y
+        bad.append(path)
+    other = waypoints_to_path(plan.lanes.waypoints(plan.plan, SMALL), "odom")
+    other.header.stamp.sec = 9
+    for path in [*bad, other]:
+        sensor._on_path("search", path)
+    assert sensor.paths_refused == 4 and "search" not in sensor.vehicles
+    sensor._on_path("search", good)
+    assert sensor.paths_flown == 1 and sensor.vehicles["search"].finished

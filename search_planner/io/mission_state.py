@@ -135,6 +135,9 @@ def load_mission_state(path: str | Path) -> MissionStateFile:
     """Read and validate a state file."""
     try:
         text = Path(path).read_text()
+    except UnicodeDecodeError as exc:
+        raise StateError(f"state file {path}: not UTF-8 text (byte {exc.object[exc.start]:#04x} at offset "
+                         f"{exc.start})") from None
     except OSError as exc:
         raise StateError(f"state file {path}: {exc.strerror}") from None
     try:

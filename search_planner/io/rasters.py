@@ -31,12 +31,19 @@ class PriorRaster:
     crs: str | None = None  # WKT, or None when the raster has none
 
 
+def _existing(path: Path) -> None:
+    """A RasterError unless ``path`` is a file."""
+    if path.is_dir():
+        raise RasterError(f"is a directory ({path}): give a file")
+    if not path.is_file():
+        raise RasterError(f"no such file ({path})")
+
+
 def _open(path: Path):
     import rasterio
     from rasterio.errors import NotGeoreferencedWarning, RasterioIOError
 
-    if not path.is_file():
-        raise RasterError(f"no such file ({path})")
+    _existing(path)
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", NotGeoreferencedWarning)  # refused below, with the reason
@@ -152,12 +159,14 @@ def read_classes_prior(path: Path, confusion: np.ndarray, base_rate: np.ndarray)
 
 def read_npy_prior(path: Path, m: int, normalise: bool = False) -> PriorRaster:
     """An array ``[rows, cols, m]`` already in grid order (row 0 at the origin); no georeferencing."""
-    if not path.is_file():
-        raise RasterError(f"no such file ({path})")
+    _existing(path)
     try:
         array = np.load(path, allow_pickle=False)
     except (ValueError, OSError) as exc:
         raise RasterError(f"cannot be read as a .npy array ({exc})") from None
+    if not isinstance(array, np.ndarray):  # np.load opens an .npz archive too
+        array.close()
+        raise RasterError("is an .npz archive: need one array saved with np.save (.npy)")
     if array.ndim != 3 or array.shape[2] != m or 0 in array.shape or not np.issubdtype(array.dtype, np.number):
         raise RasterError(f"has shape {array.shape} and dtype {array.dtype}: need a numeric [rows, cols, {m}] array")
     if np.issubdtype(array.dtype, np.complexfloating):

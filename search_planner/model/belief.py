@@ -19,7 +19,7 @@ from search_planner.io.belief_file import StateFileError, read_state, write_stat
 from search_planner.model.cell_evidence import CellEvidence
 from search_planner.model.detection_window import DEFAULT_CAPACITY, DUPLICATE, NEW, DetectionWindow, identity
 from search_planner.model.fingerprint import model_fingerprint
-from search_planner.model.likelihood import search_likelihood
+from search_planner.model.likelihood import search_log_likelihood
 from search_planner.model.posterior import environment_posterior
 from search_planner.model.scenario import Scenario
 
@@ -79,8 +79,7 @@ class BeliefState:
         table = self._log_lik_z.get(z)
         if table is None:
             s = self.scenario
-            with np.errstate(divide="ignore"):
-                table = np.log(search_likelihood(z, s.detection, s.false_alarm, s.max_count))
+            table = search_log_likelihood(z, s.detection, s.false_alarm, s.max_count)
             if len(self._log_lik_z) < 4096:
                 self._log_lik_z[z] = table
         return table

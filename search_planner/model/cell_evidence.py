@@ -10,7 +10,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from search_planner.model.likelihood import search_likelihood
+from search_planner.model.likelihood import search_log_likelihood
 from search_planner.model.posterior import (
     environment_posterior,
     mixture_object_posterior,
@@ -30,9 +30,8 @@ def _log_search_likelihood(scenario: Scenario, z: np.ndarray) -> np.ndarray:
            np.asarray(z, dtype=np.int64).tobytes())
     table = _log_likelihoods.get(key)
     if table is None:
-        lik = search_likelihood(z, scenario.detection, scenario.false_alarm, scenario.max_count)
-        with np.errstate(divide="ignore"):
-            table = np.log(lik).transpose(2, 0, 1)
+        table = search_log_likelihood(z, scenario.detection, scenario.false_alarm,
+                                      scenario.max_count).transpose(2, 0, 1)
         table.setflags(write=False)
         if len(_log_likelihoods) >= LIKELIHOOD_CACHE_SIZE:
             _log_likelihoods.clear()

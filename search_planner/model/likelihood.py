@@ -34,6 +34,45 @@ def search_likelihood(z: np.ndarray | int, detection: np.ndarray, false_alarm: n
     return out.reshape(out.shape[:2] + z.shape)
 
 
+def _xlogy(n: np.ndarray, p: np.ndarray) -> np.ndarray:
+    """``n log p`` with ``0 log 0 = 0`` (a factor ``p^0 = 1``)."""
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return np.where(n == 0, 0.0, n * np.log(p))
+
+
+def search_log_likelihood(z: np.ndarray | int, detection: np.ndarray, false_alarm: np.ndarray,
+                          max_count: int) -> np.ndarray:
+    """``log P(z | x, w_j)`` (eq. likelihood_search) as ``[j, x, ...z]``: the log of
+    :func:`search_likelihood`, with every entry that underflows to 0 there (a large count ``z``:
+    ``F^z`` is below the smallest double near ``z = 250`` for ``F = 0.05``) summed in log space
+    instead, so only impossible evidence (``F = 0``, ``z > x``) is ``-inf``."""
+    z = np.asarray(z, dtype=np.int64)
+    lik = search_likelihood(z, detection, false_alarm, max_count)
+    with np.errstate(divide="ignore"):
+        out = np.log(lik)
+    if np.all(lik > 0):
+        return out
+    d = np.asarray(detection, dtype=float)[:, None, None]
+    f = np.asarray(false_alarm, dtype=float)[:, None, None]
+    zz = z.reshape(1, 1, -1)
+    x = np.arange(max_count + 1)[None, :, None]
+    terms = []
+    for k in range(max_count + 1):  # the k true detections among z counts, k <= min(x, z)
+        with np.errstate(divide="ignore"):
+            log_comb = np.log(np.array([comb(int(n), k) for n in range(max_count + 1)], float))[None, :, None]
+        term = (log_comb + _xlogy(np.array(k), d) + _xlogy(np.maximum(x - k, 0), 1.0 - d)
+                + _xlogy(np.array(1), 1.0 - f) + _xlogy(np.maximum(zz - k, 0), f))
+        terms.append(np.where((x >= k) & (zz >= k), term, -np.inf))
+    stacked = np.stack(np.broadcast_arrays(*terms))
+    top = stacked.max(axis=0)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        log_sum = top + np.log(np.sum(np.exp(stacked - np.where(np.isfinite(top), top, 0.0)), axis=0))
+    log_sum = np.where(np.isfinite(top), log_sum, -np.inf)
+    flat = out.reshape(log_sum.shape)
+    flat = np.where(lik.reshape(log_sum.shape) > 0, flat, log_sum)
+    return flat.reshape(out.shape)
+
+
 def tail_mass(z_max: int, detection: np.ndarray, false_alarm: np.ndarray, max_count: int) -> np.ndarray:
     """``P(z > z_max | x, w_j)`` as ``[j, x]``, exact, for ``z_max >= max_count``."""
     if z_max < max_count:

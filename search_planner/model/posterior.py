@@ -10,12 +10,16 @@ from __future__ import annotations
 
 import numpy as np
 
+TINY = np.finfo(float).tiny  # 2.2e-308
+
 
 def bayes_update(log_likelihood: np.ndarray, prior: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Posterior over the last axis and the evidence ``sum_h P(e|h) P(h)``.
 
     Where the evidence is impossible (probability 0) the posterior is all zeros, which is how
-    docs/model.md §Posteriors counts ``max_x P(x|z,w)`` there.
+    docs/model.md §Posteriors counts ``max_x P(x|z,w)`` there. Possible evidence whose probability
+    underflows (a very large count) is reported as the smallest normal double, so that it is
+    never taken for impossible.
     """
     log_lik = np.asarray(log_likelihood, dtype=float)
     with np.errstate(divide="ignore"):
@@ -25,7 +29,7 @@ def bayes_update(log_likelihood: np.ndarray, prior: np.ndarray) -> tuple[np.ndar
     shifted = np.exp(log_joint - np.where(possible, peak, 0.0))
     total = shifted.sum(axis=-1, keepdims=True)
     post = np.where(possible, shifted / np.where(possible, total, 1.0), 0.0)
-    evidence = np.where(possible, total * np.exp(np.where(possible, peak, 0.0)), 0.0)
+    evidence = np.where(possible, np.maximum(total * np.exp(np.where(possible, peak, 0.0)), TINY), 0.0)
     return post, evidence[..., 0]
 
 

@@ -325,7 +325,15 @@ def scenario_text(source: str | Path) -> str:
     """The YAML text of a scenario file or of a packaged scenario's name."""
     path = Path(source)
     if path.is_file():
-        return path.read_text()
+        try:
+            return path.read_text()
+        except UnicodeDecodeError as exc:
+            raise ScenarioError(f"scenario = {str(source)!r}: not UTF-8 text (byte {exc.object[exc.start]:#04x} "
+                                f"at offset {exc.start})") from None
+        except OSError as exc:
+            raise ScenarioError(f"scenario = {str(source)!r}: cannot be read ({exc.strerror})") from None
+    if path.is_dir():
+        raise ScenarioError(f"scenario = {str(source)!r}: is a directory, not a scenario file")
     if str(source) in packaged_scenarios():
         return (resources.files("search_planner") / "scenarios" / f"{source}.yaml").read_text()
     raise ScenarioError(

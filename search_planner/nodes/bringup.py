@@ -14,10 +14,12 @@ compares the open-loop plan with the flown path and the anticipated accuracy wit
 from __future__ import annotations
 
 import sys
+import tempfile
 import threading
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 import rclpy
@@ -29,7 +31,7 @@ from search_planner.evaluation.monte_carlo import ACCURACY_FLOOR
 from search_planner.planning.planner import PlanResult
 
 from .belief_server import BeliefServer
-from .common import STARTUP_ERRORS, ValidatedNode, at_least, make_executor, one_of, wait_until
+from .common import STARTUP_ERRORS, ValidatedNode, at_least, init_ros, make_executor, one_of, wait_until
 from .planners import CharacterizationPlanner, PlannerNode, SearchPlanner
 from .simulated_sensor import SimulatedSensor
 
@@ -205,12 +207,30 @@ def fly_mission(mission: Mission, server: BeliefServer, characterization: Charac
     return summary, open_loop
 
 
+def _writable(name: str, value: str, suffix: str = "") -> Path | None:
+    """Where the parameter ``name`` says to write (with ``suffix`` if it has none), checked before
+    the mission flies: its folder is created and must take a file; a ValueError naming it if not."""
+    if not value:
+        return None
+    path = Path(value)
+    path = path.with_suffix(suffix) if suffix and not path.suffix else path
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        tempfile.NamedTemporaryFile(dir=path.parent, prefix=".write-check-").close()
+    except OSError as exc:
+        raise ValueError(f"{name} = {value!r}: cannot write there ({exc.strerror or exc})") from None
+    return path
+
+
 def main(args: Sequence[str] | None = None) -> int:
-    rclpy.init(args=args)
+    if not init_ros(args):
+        return 2
     nodes, executors, threads = [], [], []
     started = False
     try:
         mission = Mission()
+        figure = _writable("figure", mission.param("figure"), ".png")
+        _writable("record", mission.param("record"))
         mode = mission.param("mode")
         overrides = [Parameter("mode", value=mode)]
         server = BeliefServer()
@@ -247,7 +267,6 @@ def main(args: Sequence[str] | None = None) -> int:
             mission.get_logger().info(f"bag {mission.param('record')}: {sum(counts.values())} messages")
         for line in summary.lines():
             mission.get_logger().info(line)
-        figure = mission.param("figure")
         if figure:
             from search_planner.evaluation.figures import plot_mission
 

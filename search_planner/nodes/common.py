@@ -132,24 +132,37 @@ def make_executor(threads: int) -> Executor:
     return SingleThreadedExecutor() if threads <= 1 else MultiThreadedExecutor(num_threads=threads)
 
 
+def init_ros(args: Sequence[str] | None) -> bool:
+    """``rclpy.init``; False, with the reason on stderr, for ROS arguments rcl cannot parse (e.g. an
+    empty ``-p name:=``: write ``-p "name:=''"``) or a parameter file it cannot read."""
+    try:
+        rclpy.init(args=args)
+    except RCLError as exc:
+        print(f"error: cannot start with these ROS arguments: {exc}", file=sys.stderr)
+        return False
+    return True
+
+
 def run(node_factory: Callable[[], Node], args: Sequence[str] | None = None, threads: int = 1) -> int:
     """``main()`` of a node executable: init, spin, clean shutdown on SIGINT/SIGTERM.
 
     A node that cannot start (bad scenario or parameter) reports why and exits with code 2; one
     stopped by a signal while it is starting exits with code 0, like one stopped later.
     """
-    rclpy.init(args=args)
+    if not init_ros(args):
+        return 2
     nodes: list[Node] = []
     try:
-        nodes = [node_factory()]
+        try:
+            nodes = [node_factory()]
+        except STARTUP_ERRORS as exc:  # only while the node is built: a callback's error is no usage error
+            print(f"error: {exc}", file=sys.stderr)
+            return 2
         executor = make_executor(threads)
         executor.add_node(nodes[0])
         executor.spin()
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
-    except STARTUP_ERRORS as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        return 2
     except Exception:
         if nodes or rclpy.ok():
             raise

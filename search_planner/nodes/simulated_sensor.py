@@ -91,7 +91,13 @@ class SimulatedSensor(ValidatedNode):
         if self._last.get(kind) == key or not msg.poses:
             return  # already taken up (or empty)
         self._last[kind] = key
-        cells = path_cells(msg, self.scenario)
+        try:
+            cells = path_cells(msg, self.scenario)
+        except ValueError as exc:  # the vehicle keeps flying the path it has
+            self.paths_refused += 1
+            self.get_logger().warning(f"{kind}/path refused: {exc} ({self.paths_refused} refused)",
+                                      throttle_duration_sec=1.0)
+            return
         with self._lock:
             vehicle = self.vehicles.get(kind)
             if self.speed == 0 or vehicle is None:
