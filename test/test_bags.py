@@ -159,8 +159,9 @@ def test_bad_bags_give_clear_errors(tmp_path):
     db.write_bytes(b"this is not an sqlite database" * 10)  # corrupt
     run = cli("replay", str(sqlite_bag), "--scenario", "small", check=False)
     assert run.returncode == 2 and "cannot be read" in run.stderr and "Traceback" not in run.stderr
-    run = cli("replay", str(tmp_path / "missing"), "--scenario", "small", check=False)
-    assert run.returncode == 2 and "missing" in run.stderr
+    for extra in (["--scenario", "small"], []):  # with or without a scenario: the bag itself is missing
+        run = cli("replay", str(tmp_path / "missing"), *extra, check=False)
+        assert run.returncode == 2 and "missing: does not exist" in run.stderr
     run = cli("replay", str(bag), check=False)  # no scenario recorded, none given
     assert run.returncode == 2 and "--scenario" in run.stderr
 

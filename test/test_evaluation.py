@@ -170,6 +170,7 @@ def test_figures_are_valid_pngs(tmp_path):
 
 @pytest.mark.parametrize(("argv", "message"), [
     (["--trials", "0"], "--trials = 0"), (["--trials", "1"], "--trials = 1: must be >= 2 (a 95 % interval"),
+    (["--trials", "10000001"], "--trials = 10000001: must be <= 10,000,000"),
     (["--trials", "5", "--jobs", "0"], "--jobs = 0")])
 def test_bad_arguments(argv, message):
     run = subprocess.run([sys.executable, "-m", "search_planner", "evaluate", "small", "--mode", "combined", *argv],

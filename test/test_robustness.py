@@ -119,6 +119,8 @@ def test_bad_arguments_exit_2(capsys):
     assert "--layouts" in capsys.readouterr().err
     assert main(["robustness", "small", "--layouts", "2", "--trials", "1"]) == 2
     assert "--trials = 1" in capsys.readouterr().err
+    assert main(["robustness", "small", "--layouts", "100001", "--trials", "5"]) == 2
+    assert "--layouts = 100001: must be <= 100,000" in capsys.readouterr().err
 
 
 def test_scenarios_without_random_layouts_exit_2(capsys, tmp_path):

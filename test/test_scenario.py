@@ -184,3 +184,18 @@ def test_range_messages_state_the_documented_range(doc, path, value, message):
     with pytest.raises(ScenarioError) as err:
         parse_scenario(_set(copy.deepcopy(doc), path, value))
     assert str(err.value) == message
+
+
+def test_files_that_are_not_scenarios_are_refused(tmp_path, capsys):
+    """Bytes that are not UTF-8, and a directory, are refused with exit 2 and the reason; the same
+    for a state file that is not UTF-8."""
+    from search_planner.cli.main import main
+
+    binary = tmp_path / "bin.yaml"
+    binary.write_bytes(b"\xff\xfe\x00bad")
+    for argv, shown in ((["inspect", str(binary)], "not UTF-8 text (byte 0xff at offset 0)"),
+                        (["inspect", str(tmp_path)], "is a directory, not a scenario file"),
+                        (["plan", "small", "--state", str(binary)], "state file")):
+        assert main(argv) == 2
+        err = capsys.readouterr().err
+        assert shown in err and "Traceback" not in err

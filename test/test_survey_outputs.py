@@ -265,14 +265,16 @@ def test_navsat_datum_is_the_origin_and_grid_east(origin):
         assert abs(yaw) < 1e-9
 
 
-def test_cells_outside_the_crs_area_are_refused_for_geojson(tmp_path):
-    """pyproj gives inf for points it cannot carry to longitude/latitude: --geojson refuses them with
-    exit 2 naming grid.origin, and writes nothing."""
+@pytest.mark.parametrize("origin", [[1e8, 1e8], [6e6, 4.5e7]])
+def test_cells_outside_the_crs_area_are_refused_for_geojson(tmp_path, origin):
+    """Outside a CRS's domain pyproj gives inf (1e8, 1e8) or longitudes/latitudes that do not convert
+    back (a northing of 45,000 km comes back 40,000 km off): --geojson refuses both with exit 2
+    naming grid.origin, and writes nothing."""
     doc = yaml.safe_load((SCENARIOS / "paper.yaml").read_text())
-    doc["grid"].update(crs="EPSG:32619", origin=[1e8, 1e8])
+    doc["grid"].update(crs="EPSG:32619", origin=origin)
     path = tmp_path / "far.yaml"
     path.write_text(yaml.safe_dump(doc))
     run = cli("plan", str(path), "--geojson", str(tmp_path / "far.geojson"), "--json")
     assert run.returncode == 2 and "Traceback" not in run.stderr
-    assert "grid.origin = [100000000.0, 100000000.0]" in run.stderr and "longitude/latitude" in run.stderr
+    assert f"grid.origin = {[float(v) for v in origin]}" in run.stderr and "within 1 cm" in run.stderr
     assert not (tmp_path / "far.geojson").exists()

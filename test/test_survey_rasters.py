@@ -236,9 +236,13 @@ IDENTITY = [[1, 0, 0], [0, 1, 0], [0, 0, 1]]
      "grid.resolution = 5.0: disagrees"),
     ({"classes": "c.tif", "confusion": [[1, 1, 1]], "geotiff": "c.tif"}, {}, "exactly one of 'geotiff'"),
     ({"npy": "missing.npy"}, {}, "environment_prior.npy = 'missing.npy': no such file"),
+    ({"npy": "two.npz"}, {}, "environment_prior.npy = 'two.npz': is an .npz archive"),
+    ({"npy": "."}, {}, "environment_prior.npy = '.': is a directory"),
+    ({"geotiff": "."}, {}, "environment_prior.geotiff = '.': is a directory"),
 ])
 def test_bad_classified_rasters_and_forms(tmp_path, prior, grid, shown):
     write_tif(tmp_path / "c.tif", np.array([[[0, 2], [1, 0]]]), dtype="uint8")
+    np.savez(tmp_path / "two.npz", a=np.ones((2, 2, 3)) / 3)
     run = cli("plan", str(_scenario_with(tmp_path, prior, **grid)), "--json")
     assert run.returncode == 2 and "Traceback" not in run.stderr
     assert shown in run.stderr, run.stderr

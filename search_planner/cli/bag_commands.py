@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 from collections.abc import Callable
+from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from search_planner.cli.common import UsageError, add_command, emit, output_folder
@@ -16,6 +17,8 @@ if TYPE_CHECKING:
 def replay(args: argparse.Namespace) -> tuple[dict[str, Any], str]:
     from search_planner.io.bags import replay_bag
 
+    if not Path(args.bag).exists():  # before looking for the scenario recorded in it
+        raise UsageError(f"bag {args.bag}: does not exist")
     scenario = load_scenario(args.scenario) if args.scenario else None
     figures = output_folder(args.figures, "--figures")
     result = replay_bag(args.bag, scenario)

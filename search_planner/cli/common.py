@@ -55,6 +55,17 @@ def add_command(sub: argparse._SubParsersAction, name: str, help_: str,
 TWO_TRIALS = "a 95 % interval needs at least two trials"
 
 
+MAX_TRIALS = 10_000_000  # 64 bytes a trial and method are kept: 10^7 trials are a few GB
+MAX_LAYOUTS = 100_000
+
+
+def at_most(value: int, maximum: int, flag: str) -> int:
+    """``value`` if ``value <= maximum``, else a :class:`UsageError` naming the flag."""
+    if value > maximum:
+        raise UsageError(f"{flag} = {value}: must be <= {maximum:,}")
+    return value
+
+
 def at_least(value: int, minimum: int, flag: str, why: str = "") -> int:
     """``value`` if ``value >= minimum``, else a :class:`UsageError` naming the flag (and ``why``)."""
     if value < minimum:

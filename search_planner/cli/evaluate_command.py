@@ -5,7 +5,16 @@ from __future__ import annotations
 import argparse
 import time
 
-from search_planner.cli.common import TWO_TRIALS, UsageError, add_command, at_least, emit, output_folder
+from search_planner.cli.common import (
+    MAX_TRIALS,
+    TWO_TRIALS,
+    UsageError,
+    add_command,
+    at_least,
+    at_most,
+    emit,
+    output_folder,
+)
 from search_planner.model.scenario import load_scenario
 
 
@@ -16,6 +25,7 @@ def run(args: argparse.Namespace) -> None:
     from search_planner.parallel import ClusterError
 
     at_least(args.trials, 2, "--trials", TWO_TRIALS)
+    at_most(args.trials, MAX_TRIALS, "--trials")
     at_least(args.jobs, 1, "--jobs")
     at_least(args.seed, 0, "--seed")
     figures = output_folder(args.figures, "--figures")

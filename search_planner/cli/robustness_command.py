@@ -4,7 +4,17 @@ from __future__ import annotations
 
 import argparse
 
-from search_planner.cli.common import TWO_TRIALS, UsageError, add_command, at_least, emit, output_folder
+from search_planner.cli.common import (
+    MAX_LAYOUTS,
+    MAX_TRIALS,
+    TWO_TRIALS,
+    UsageError,
+    add_command,
+    at_least,
+    at_most,
+    emit,
+    output_folder,
+)
 from search_planner.cli.sweep_command import add_parallel_arguments, chunk_mapper, scenario_mapping
 
 
@@ -16,7 +26,9 @@ def run(args: argparse.Namespace) -> int:
     from search_planner.model.scenario import parse_scenario
 
     at_least(args.layouts, 1, "--layouts")
+    at_most(args.layouts, MAX_LAYOUTS, "--layouts")
     at_least(args.trials, 2, "--trials", TWO_TRIALS)
+    at_most(args.trials, MAX_TRIALS, "--trials")
     at_least(args.jobs, 1, "--jobs")
     at_least(args.seed, 0, "--seed")
     document, name, base_dir = scenario_mapping(args.scenario)

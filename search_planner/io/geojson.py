@@ -10,11 +10,13 @@ from typing import Any
 
 import numpy as np
 
-from search_planner.io.geo import crs_name, to_lonlat
+from search_planner.io.geo import crs_name, from_lonlat, to_lonlat
 from search_planner.model.cell_evidence import CellEvidence
 from search_planner.model.scenario import Scenario
 from search_planner.model.sensor_model import SensorModel
 from search_planner.planning.planner import PlanResult
+
+ROUND_TRIP = 0.01  # metres: what a cell centre may move converted to lon/lat and back
 
 
 class GeoError(ValueError):
@@ -49,10 +51,14 @@ def cell_accuracy(scenario: Scenario, result: PlanResult, env_belief: np.ndarray
 
 
 def _lonlat(scenario: Scenario, x: np.ndarray, y: np.ndarray) -> list[list[float]]:
-    lon, lat = to_lonlat(scenario.crs, *crs_points(scenario, x, y))
-    if not (np.all(np.isfinite(lon)) and np.all(np.isfinite(lat))):
+    east, north = crs_points(scenario, x, y)
+    lon, lat = to_lonlat(scenario.crs, east, north)
+    # outside the CRS's domain pyproj gives inf, or a point that does not come back: check the round trip
+    back_e, back_n = from_lonlat(scenario.crs, lon, lat) if np.all(np.isfinite([lon, lat])) else (np.inf, np.inf)
+    if not np.all(np.hypot(np.asarray(back_e) - east, np.asarray(back_n) - north) <= ROUND_TRIP):
         raise GeoError(f"grid.origin = {list(scenario.crs_origin)}: the grid's cells cannot be converted from "
-                       f"grid.crs ({crs_name(scenario.crs)}) to longitude/latitude (outside the CRS's area of use?)")
+                       f"grid.crs ({crs_name(scenario.crs)}) to longitude/latitude and back within 1 cm "
+                       "(outside the CRS's area of use?)")
     return [[float(a), float(b)] for a, b in zip(np.atleast_1d(lon), np.atleast_1d(lat), strict=True)]
 
 
