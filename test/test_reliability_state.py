@@ -179,6 +179,22 @@ def test_other_versions_and_formats_are_refused(tmp_path, monkeypatch):
     filled_state().save(path)
     monkeypatch.setattr(belief_file, "VERSION", 2)
     assert "format version 3" in refused(path)
+    for bad in (np.array("abc"), np.array([2, 2]), np.array(2.7)):  # a version that is not one integer
+        np.savez(path, format=np.array(belief_file.FORMAT), version=bad, fingerprint=np.array("f"),
+                 checksum=np.array("c"))
+        assert "not a belief state file (version" in refused(path)
+
+
+def test_only_this_files_cut_short_writes_are_leftovers(tmp_path):
+    """The temporary files a crashed write of s[1].npz leaves (mkstemp's 8 characters) are found;
+    those of s1.npz, of s[1].npz.x, a directory of that shape and another suffix are not."""
+    ours = tmp_path / ".s[1].npz.ab_d12z9.tmp"
+    others = [tmp_path / ".s1.npz.ab_d12z9.tmp", tmp_path / ".s[1].npz.x.ab_d12z9.tmp",
+              tmp_path / ".s[1].npz.ab_d12z9.tmpx", tmp_path / ".s[1].npz.abc.tmp"]
+    for f in (ours, *others):
+        f.write_bytes(b"")
+    (tmp_path / ".s[1].npz.zzzzzzzz.tmp").mkdir()
+    assert belief_file.leftover_writes(tmp_path / "s[1].npz") == [ours]
 
 
 def test_a_state_of_the_wrong_shape_is_refused(tmp_path):

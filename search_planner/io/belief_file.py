@@ -14,6 +14,7 @@ from __future__ import annotations
 import fcntl
 import hashlib
 import os
+import re
 import tempfile
 import threading
 import time
@@ -106,7 +107,10 @@ def read_state(path: str | Path, fingerprint: str) -> dict[str, np.ndarray]:
         raise fail(f"not a belief state file (format {contents.get('format', 'missing')!s:.60})")
     if "version" in missing:
         raise fail(f"format version 1 (unversioned); this release reads version {VERSION}")
-    version = int(contents["version"])
+    entry = contents["version"]
+    if entry.shape != () or not np.issubdtype(entry.dtype, np.integer):
+        raise fail(f"not a belief state file (version {entry!s:.40})")
+    version = int(entry)
     if version != VERSION:
         raise fail(f"format version {version}; this release reads version {VERSION}")
     if missing:
@@ -118,6 +122,15 @@ def read_state(path: str | Path, fingerprint: str) -> dict[str, np.ndarray]:
         raise fail(f"written for another scenario model (fingerprint {str(contents['fingerprint'])[:12]}…, "
                    f"this scenario's is {fingerprint[:12]}…)")
     return body
+
+
+def leftover_writes(path: str | Path) -> list[Path]:
+    """Temporary files of writes of ``path`` cut short by a crash: regular files named exactly as
+    :func:`write_state` names them (``.<name>.<8 mkstemp characters>.tmp``), so another state file's
+    (``<name>.x``, ``s[1]`` against ``s1``) never matches."""
+    path = Path(path)
+    shape = re.compile(rf"\.{re.escape(path.name)}\.[A-Za-z0-9_]{{8}}\.tmp")
+    return [p for p in path.parent.iterdir() if shape.fullmatch(p.name) and p.is_file() and not p.is_symlink()]
 
 
 def back_up(path: str | Path) -> Path | None:

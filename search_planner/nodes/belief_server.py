@@ -28,7 +28,7 @@ from msg_adapters.arrays import to_multiarray
 from msg_adapters.diagnostics import counters_status
 from msg_adapters.evidence import evidence_to_multiarray
 from msg_adapters.grids import probability_grid
-from search_planner.io.belief_file import BackgroundWriter, StateFileError, StateLock, back_up
+from search_planner.io.belief_file import BackgroundWriter, StateFileError, StateLock, back_up, leftover_writes
 from search_planner.model.belief import ENVIRONMENT, SEARCH, BeliefState, DetectionError
 from search_planner.model.detection_window import DEFAULT_CAPACITY, DUPLICATE, NEW
 
@@ -85,9 +85,9 @@ class BeliefServer(ValidatedNode):
         """Lock the state file, then restore it, or back it up on ``reset_state``; a file that cannot
         be used stops the node (StateFileError) and stays untouched."""
         self._state_lock = StateLock(path)
-        for leftover in path.parent.glob(f".{path.name}.*.tmp"):  # a write cut short by a crash; ours (locked)
-            leftover.unlink(missing_ok=True)
         try:
+            for leftover in leftover_writes(path):  # a write of ours cut short by a crash (we hold the lock)
+                leftover.unlink(missing_ok=True)
             if reset:
                 backup = back_up(path)
                 if backup:
