@@ -253,3 +253,13 @@ def test_environment_names_become_valid_topic_tokens(name, token):
 
     assert topic_token(name) == token
     assert validate_topic_name(f"belief/environment/{topic_token(name)}")
+
+
+def test_environments_whose_topics_would_clash_stop_the_belief_server():
+    """Two names with one topic token would share belief/environment/<token>: refused at start."""
+    from search_planner.nodes.belief_server import _distinct_topics
+
+    _distinct_topics(["mud", "sand", "sand_2"])
+    with pytest.raises(ValueError, match="'sand-bank' and 'sand bank' would both publish on "
+                                         "belief/environment/sand_bank"):
+        _distinct_topics(["mud", "sand-bank", "sand bank"])

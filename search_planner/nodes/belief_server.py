@@ -40,6 +40,17 @@ INBOX_QOS = QoSProfile(depth=20_000, history=DETECTION_QOS.history, reliability=
                        durability=DETECTION_QOS.durability)
 
 
+def _distinct_topics(names: Sequence[str]) -> None:
+    """A ValueError naming two environments whose ``belief/environment/<name>`` topics would be one."""
+    seen: dict[str, str] = {}
+    for name in names:
+        token = topic_token(name)
+        if token in seen:
+            raise ValueError(f"environments {seen[token]!r} and {name!r} would both publish on "
+                             f"belief/environment/{token}: rename one (docs/ros.md \"Nodes\")")
+        seen[token] = name
+
+
 class BeliefServer(ValidatedNode):
     def __init__(self, name: str = "belief_server", **kwargs) -> None:
         # set before anything can fail: rclpy destroys a node that failed to start (destroy_node below)
@@ -47,6 +58,7 @@ class BeliefServer(ValidatedNode):
         self._state_lock: StateLock | None = None
         super().__init__(name, **kwargs)
         self.scenario = self.declare_scenario()
+        _distinct_topics(self.scenario.env_names)
         self.state_file = self.declare("state_file", "", "where the belief is persisted (atomically, after each "
                                        "batch) and restored from at start; empty: not persisted", read_only=True)
         period = self.declare("publish_period", 0.02, "seconds between publications of a batch of detections",
