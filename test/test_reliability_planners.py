@@ -207,6 +207,42 @@ def test_evidence_above_the_visit_cap_uses_the_cell_up(ros):
     assert first.measured == again.measured and all(r != 0 for r, _ in first.measured)
 
 
+@pytest.mark.parametrize("node", [SearchPlanner, CharacterizationPlanner])
+def test_a_plan_overtaken_by_the_vehicle_is_made_again_from_where_it_is(ros, node):
+    """The vehicle flies on along its lawnmower path while a new method's plan is computed, to a
+    cell that plan does not pass: the plan is made again from the vehicle's new state, so the
+    published path starts where the vehicle is (it used to start behind it)."""
+    from msg_adapters.paths import path_cells, pose_msg
+
+    planner = ros.add(node(context=ros.context, parameter_overrides=[
+        Parameter("scenario", value="small"), Parameter("method", value="lawnmower")]))
+    published = []
+    publish = planner.pub_path.publish
+    planner.pub_path.publish = lambda msg: (published.append(msg), publish(msg))
+    planner.plan_and_publish()
+    flown = list(planner.flight.tracker.cells)
+    planner._on_pose(pose_msg(SMALL, *flown[1], 0.0))
+    planner.set_parameters([Parameter("method", value="proposed")])
+    belief = np.full((SMALL.rows, SMALL.cols, 2), 0.5)
+    belief[:2] = [1.0, 0.0]
+    planner._on_belief(belief_msg(belief))
+    plan, calls = planner.planner.plan, []
+
+    def plan_while_flying(*args, **kwargs):
+        result = plan(*args, **kwargs)
+        if not calls:  # during the first plan only, the vehicle flies six more moves
+            for cell in flown[2:8]:
+                planner._on_pose(pose_msg(SMALL, *cell, 0.0))
+        calls.append(kwargs["state"])
+        return result
+
+    planner.planner.plan = plan_while_flying
+    planner.plan_and_publish()
+    assert path_cells(published[-1], SMALL)[0] == flown[7]
+    assert len(calls) == 2 and calls[-1].used == 7 and planner.replans[-1].used == 7
+    assert planner.ignored["poses_off_path"] == 0
+
+
 class WarningLines:
     """The planner's logger, recording each warning it is asked to emit."""
 

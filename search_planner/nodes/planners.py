@@ -67,6 +67,9 @@ class Replan:
                 f"cost {self.cost}")
 
 
+REPLAN_TRIES = 3  # plans made for one request when the vehicle keeps moving past them
+
+
 class PlannerNode(ValidatedNode):
     """Shared shell: belief and pose in, path out, plan on trigger or on update."""
 
@@ -260,32 +263,41 @@ class PlannerNode(ValidatedNode):
         return replace(initial_state(lanes), visits=np.minimum(visits, lanes.max_visits))
 
     def plan_and_publish(self) -> PlanResult:
+        """Plan from the vehicle's state and publish the path from where the vehicle is. If the
+        vehicle flew on along its path while this was planned, to a cell the new path does not
+        pass, the plan no longer starts at the vehicle: it is made again from the new state (at
+        most ``REPLAN_TRIES`` times; docs/ros.md "Planning while taking in data")."""
         with self._planning:
-            with self._lock:
-                belief = self.belief.copy()
-                evidence, flight, passes = self.evidence, self.flight, self.passes
-                moves = flight.tracker.reached if flight else 0
-            try:
-                state = self._state(flight, moves, evidence) if flight else self._start(evidence)
-                # with evidence the values are conditioned on it, from the prior (docs/replanning.md)
-                result = self.planner.plan(self.vehicle(), self.param("method"),
-                                           env_belief=belief if evidence is None else None, state=state,
-                                           evidence=evidence, **self._options())
-            except (PlanError, MethodError) as exc:
-                self.get_logger().error(f"planning failed: {exc}")
-                raise
-            waypoints = result.lanes.waypoints(result.plan, self.scenario)
-            cells = [self.scenario.cell_of(x, y) for x, y, _ in waypoints]
-            used = state.used if state is not None else 0
-            record = Replan(result.vehicle, result.method, passes, used, result.lanes.budget - used, result.cost,
-                            result.objective, result.seconds * 1e3, cells[0])
-            with self._lock:
-                tracker = PathTracker(cells, self.scenario.cols)
-                if self.pose_cell is not None and tracker.locate(self.pose_cell) is not None:
-                    tracker.advance(self.pose_cell)  # the vehicle moved on along it while this was planned
-                self.previous, self.flight, self.last = self.flight, Flight(result, tracker), result
-                self.replans.append(record)
-                ahead = tracker.reached
+            for attempt in range(1, REPLAN_TRIES + 1):
+                with self._lock:
+                    belief = self.belief.copy()
+                    evidence, flight, passes = self.evidence, self.flight, self.passes
+                    moves = flight.tracker.reached if flight else 0
+                try:
+                    state = self._state(flight, moves, evidence) if flight else self._start(evidence)
+                    # with evidence the values are conditioned on it, from the prior (docs/replanning.md)
+                    result = self.planner.plan(self.vehicle(), self.param("method"),
+                                               env_belief=belief if evidence is None else None, state=state,
+                                               evidence=evidence, **self._options())
+                except (PlanError, MethodError) as exc:
+                    self.get_logger().error(f"planning failed: {exc}")
+                    raise
+                waypoints = result.lanes.waypoints(result.plan, self.scenario)
+                cells = [self.scenario.cell_of(x, y) for x, y, _ in waypoints]
+                used = state.used if state is not None else 0
+                record = Replan(result.vehicle, result.method, passes, used, result.lanes.budget - used,
+                                result.cost, result.objective, result.seconds * 1e3, cells[0])
+                with self._lock:
+                    tracker = PathTracker(cells, self.scenario.cols)
+                    moved_on = flight is not None and self.flight is flight and flight.tracker.reached > moves
+                    if self.pose_cell is not None and tracker.locate(self.pose_cell) is not None:
+                        tracker.advance(self.pose_cell)  # the vehicle moved on along it while this was planned
+                    elif moved_on and attempt < REPLAN_TRIES:
+                        continue  # the vehicle is past the new path's start, off it: plan from where it is
+                    self.previous, self.flight, self.last = self.flight, Flight(result, tracker), result
+                    self.replans.append(record)
+                    ahead = tracker.reached
+                break
             stamp = self.get_clock().now().to_msg()
             # published from the vehicle's latest pose: the moves it has already flown are left out
             self.pub_path.publish(waypoints_to_path(waypoints[ahead:], self.scenario.frame_id, stamp))
