@@ -17,10 +17,10 @@ if TYPE_CHECKING:
 def replay(args: argparse.Namespace) -> tuple[dict[str, Any], str]:
     from search_planner.io.bags import replay_bag
 
+    figures = output_folder(args.figures, "--figures")
     if not Path(args.bag).exists():  # before looking for the scenario recorded in it
         raise UsageError(f"bag {args.bag}: does not exist")
     scenario = load_scenario(args.scenario) if args.scenario else None
-    figures = output_folder(args.figures, "--figures")
     result = replay_bag(args.bag, scenario)
     if figures:
         from search_planner.evaluation.figures import plot_mission
