@@ -32,6 +32,14 @@ def output_folder(path: str | None, flag: str) -> Path | None:
     return folder
 
 
+def check_study_counts(args: argparse.Namespace) -> None:
+    """``--trials``, ``--jobs`` and ``--seed`` of a Monte Carlo study (evaluate, sweep, robustness)."""
+    at_least(args.trials, 2, "--trials", TWO_TRIALS)
+    at_most(args.trials, MAX_TRIALS, "--trials")
+    at_least(args.jobs, 1, "--jobs")
+    at_least(args.seed, 0, "--seed")
+
+
 def emit(args: argparse.Namespace, payload: dict[str, Any], text: Callable[[], str]) -> None:
     """Exactly one JSON object on stdout with ``--json``, else the readable text."""
     if args.json:

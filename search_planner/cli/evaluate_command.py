@@ -5,16 +5,7 @@ from __future__ import annotations
 import argparse
 import time
 
-from search_planner.cli.common import (
-    MAX_TRIALS,
-    TWO_TRIALS,
-    UsageError,
-    add_command,
-    at_least,
-    at_most,
-    emit,
-    output_folder,
-)
+from search_planner.cli.common import UsageError, add_command, check_study_counts, emit, output_folder
 from search_planner.model.scenario import load_scenario
 
 
@@ -24,10 +15,7 @@ def run(args: argparse.Namespace) -> None:
     from search_planner.evaluation.report import format_evaluation
     from search_planner.parallel import ClusterError
 
-    at_least(args.trials, 2, "--trials", TWO_TRIALS)
-    at_most(args.trials, MAX_TRIALS, "--trials")
-    at_least(args.jobs, 1, "--jobs")
-    at_least(args.seed, 0, "--seed")
+    check_study_counts(args)
     figures = output_folder(args.figures, "--figures")
     start = time.perf_counter()
     scenario = load_scenario(args.scenario)

@@ -6,12 +6,11 @@ import argparse
 
 from search_planner.cli.common import (
     MAX_LAYOUTS,
-    MAX_TRIALS,
-    TWO_TRIALS,
     UsageError,
     add_command,
     at_least,
     at_most,
+    check_study_counts,
     emit,
     output_folder,
 )
@@ -27,10 +26,7 @@ def run(args: argparse.Namespace) -> int:
 
     at_least(args.layouts, 1, "--layouts")
     at_most(args.layouts, MAX_LAYOUTS, "--layouts")
-    at_least(args.trials, 2, "--trials", TWO_TRIALS)
-    at_most(args.trials, MAX_TRIALS, "--trials")
-    at_least(args.jobs, 1, "--jobs")
-    at_least(args.seed, 0, "--seed")
+    check_study_counts(args)
     document, name, base_dir = scenario_mapping(args.scenario)
     scenario = parse_scenario(document, name, base_dir)  # a bad base scenario: exit 2 before any layout
     for mode in MODES:

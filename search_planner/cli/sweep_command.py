@@ -8,16 +8,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from search_planner.cli.common import (
-    MAX_TRIALS,
-    TWO_TRIALS,
-    UsageError,
-    add_command,
-    at_least,
-    at_most,
-    emit,
-    output_folder,
-)
+from search_planner.cli.common import UsageError, add_command, check_study_counts, emit, output_folder
 from search_planner.model.scenario import ScenarioError, scenario_document
 
 
@@ -54,10 +45,7 @@ def run(args: argparse.Namespace) -> int:
     from search_planner.evaluation.sweep import SweepError, parse_axis, run_sweep, unflown_keys
     from search_planner.evaluation.trade_report import format_sweep, write_sweep
 
-    at_least(args.trials, 2, "--trials", TWO_TRIALS)
-    at_most(args.trials, MAX_TRIALS, "--trials")
-    at_least(args.jobs, 1, "--jobs")
-    at_least(args.seed, 0, "--seed")
+    check_study_counts(args)
     document, name, base_dir = scenario_mapping(args.scenario)
     out = output_folder(args.out, "--out")
     try:
