@@ -138,3 +138,22 @@ def test_a_large_count_moves_the_belief_instead_of_resetting_it():
         want += s.env_prior[cell, j] * np.array([float(w / sum(weights)) for w in weights])
     assert state.objects()[cell] == pytest.approx(want, rel=1e-9)
     assert not np.allclose(state.objects()[cell], s.object_prior)
+
+
+@pytest.mark.parametrize("name", ["small", "paper"])
+def test_the_object_belief_does_not_depend_on_a_large_count(name):
+    """For z >= L the likelihood factorises and P(x | z, w) does not depend on z: one detection of
+    z = L, 1,000 or 10^6 (the largest accepted) gives the same object belief, within the rounding
+    of a log-likelihood of size |z log F| <= 3e6 (one ulp, 4.7e-10, in the log odds)."""
+    from search_planner.model.belief import MAX_SEARCH_COUNT, SEARCH, BeliefState
+    from search_planner.model.scenario import load_scenario
+
+    s = load_scenario(name)
+    beliefs = []
+    for z in (s.max_count, 1000, MAX_SEARCH_COUNT):
+        state = BeliefState(s)
+        state.apply(SEARCH, 4, z)
+        beliefs.append(state.objects()[4])
+    assert MAX_SEARCH_COUNT == 10**6
+    for other in beliefs[1:]:
+        assert other == pytest.approx(beliefs[0], abs=1e-9)

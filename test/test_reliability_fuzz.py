@@ -84,7 +84,7 @@ def expected(stream):
         r = np.floor((y - s.origin[1]) / s.resolution)
         valid = ((frame == s.frame_id) & np.isfinite(x) & np.isfinite(y) & np.isfinite(z)
                  & (c >= 0) & (c < s.cols) & (r >= 0) & (r < s.rows) & (z == np.round(z))
-                 & np.where(kind == "search", (z >= 0) & (z <= 2**53), (z >= 0) & (z < s.n_env)))
+                 & np.where(kind == "search", (z >= 0) & (z <= 10**6), (z >= 0) & (z < s.n_env)))
     seen, first = set(), np.zeros(len(stream), dtype=bool)
     for i in np.flatnonzero(valid):
         key = (kind[i], int(sec[i]) * 10**9 + int(nsec[i]), frame[i], x[i] + 0.0, y[i] + 0.0, z[i] + 0.0)

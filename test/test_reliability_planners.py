@@ -243,6 +243,44 @@ def test_a_plan_overtaken_by_the_vehicle_is_made_again_from_where_it_is(ros, nod
     assert planner.ignored["poses_off_path"] == 0
 
 
+def test_a_plan_made_while_the_vehicle_went_back_to_its_previous_path_is_made_again(ros):
+    """The vehicle never took the last path: while a plan is made from that path's start, its poses
+    on the path before arrive and the node takes that path back. The plan is made again from there,
+    so the published path starts where the vehicle is."""
+    from msg_adapters.paths import path_cells, pose_msg
+
+    planner = ros.add(SearchPlanner(context=ros.context, parameter_overrides=[
+        Parameter("scenario", value="small"), Parameter("method", value="lawnmower")]))
+    published = []
+    publish = planner.pub_path.publish
+    planner.pub_path.publish = lambda msg: (published.append(msg), publish(msg))
+    planner.plan_and_publish()
+    first = list(planner.flight.tracker.cells)
+    planner._on_pose(pose_msg(SMALL, *first[1], 0.0))
+    planner.set_parameters([Parameter("method", value="proposed")])
+    belief = np.full((SMALL.rows, SMALL.cols, 2), 0.5)
+    belief[:2] = [1.0, 0.0]
+    planner._on_belief(belief_msg(belief))
+    planner.plan_and_publish()  # the second path, from first[1]; the vehicle keeps flying the first
+    second = list(planner.flight.tracker.cells)
+    assert first[7] not in second
+    plan, calls = planner.planner.plan, []
+
+    def plan_while_flying(*args, **kwargs):
+        result = plan(*args, **kwargs)
+        if not calls:
+            for cell in first[2:8]:
+                planner._on_pose(pose_msg(SMALL, *cell, 0.0))
+        calls.append(kwargs["state"])
+        return result
+
+    planner.planner.plan = plan_while_flying
+    planner.set_parameters([Parameter("method", value="entropy")])
+    planner.plan_and_publish()
+    assert path_cells(published[-1], SMALL)[0] == first[7]
+    assert len(calls) == 2 and calls[-1].used == 7
+
+
 class WarningLines:
     """The planner's logger, recording each warning it is asked to emit."""
 

@@ -24,7 +24,9 @@ from search_planner.model.posterior import environment_posterior
 from search_planner.model.scenario import Scenario
 
 SEARCH, ENVIRONMENT = "search", "environment"
-MAX_SEARCH_COUNT = 2**53  # above: not an integer a float holds exactly, so not a count
+# above: no sonar count of one visit; beyond it the log-likelihoods of a cell (sums of terms of
+# order z log F) would lose the precision that tells the object counts apart (docs/model.md)
+MAX_SEARCH_COUNT = 10**6
 
 
 class DetectionError(ValueError):
@@ -100,7 +102,7 @@ class BeliefState:
             if v < 0:
                 raise DetectionError(f"search count {v} is negative")
             if v > MAX_SEARCH_COUNT:
-                raise DetectionError(f"search count {value:g} is out of range (> 2**53)")
+                raise DetectionError(f"search count {value:g} is out of range (> {MAX_SEARCH_COUNT:,})")
         elif kind == ENVIRONMENT:
             if not 0 <= v < s.n_env:
                 raise DetectionError(f"environment index {v} outside 0..{s.n_env - 1}")

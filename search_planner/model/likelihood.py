@@ -34,18 +34,18 @@ def search_likelihood(z: np.ndarray | int, detection: np.ndarray, false_alarm: n
     return out.reshape(out.shape[:2] + z.shape)
 
 
-def _xlogy(n: np.ndarray, p: np.ndarray) -> np.ndarray:
-    """``n log p`` with ``0 log 0 = 0`` (a factor ``p^0 = 1``)."""
-    with np.errstate(divide="ignore", invalid="ignore"):
-        return np.where(n == 0, 0.0, n * np.log(p))
-
-
 def search_log_likelihood(z: np.ndarray | int, detection: np.ndarray, false_alarm: np.ndarray,
                           max_count: int) -> np.ndarray:
     """``log P(z | x, w_j)`` (eq. likelihood_search) as ``[j, x, ...z]``: the log of
     :func:`search_likelihood`, with every entry that underflows to 0 there (a large count ``z``:
-    ``F^z`` is below the smallest double near ``z = 250`` for ``F = 0.05``) summed in log space
-    instead, so only impossible evidence (``F = 0``, ``z > x``) is ``-inf``."""
+    ``F^z`` is below the smallest double near ``z = 250`` for ``F = 0.05``) computed in log space
+    instead, so only impossible evidence (``F = 0``, ``z > x``) is ``-inf``.
+
+    Such an entry has ``z >= L >= x``, where the sum factorises:
+    ``P(z | x, w) = (1-F) F^z ((D + F(1-D)) / F)^x``. Its log is taken as
+    ``log(1-F) + z log F + x (log(D + F(1-D)) - log F)``: the large term ``z log F`` is the same
+    float for every ``x``, so its rounding cancels in ``P(x | z, w)`` (which does not depend on ``z``
+    once ``z >= L``)."""
     z = np.asarray(z, dtype=np.int64)
     lik = search_likelihood(z, detection, false_alarm, max_count)
     with np.errstate(divide="ignore"):
@@ -54,22 +54,14 @@ def search_log_likelihood(z: np.ndarray | int, detection: np.ndarray, false_alar
         return out
     d = np.asarray(detection, dtype=float)[:, None, None]
     f = np.asarray(false_alarm, dtype=float)[:, None, None]
-    zz = z.reshape(1, 1, -1)
-    x = np.arange(max_count + 1)[None, :, None]
-    terms = []
-    for k in range(max_count + 1):  # the k true detections among z counts, k <= min(x, z)
-        with np.errstate(divide="ignore"):
-            log_comb = np.log(np.array([comb(int(n), k) for n in range(max_count + 1)], float))[None, :, None]
-        term = (log_comb + _xlogy(np.array(k), d) + _xlogy(np.maximum(x - k, 0), 1.0 - d)
-                + _xlogy(np.array(1), 1.0 - f) + _xlogy(np.maximum(zz - k, 0), f))
-        terms.append(np.where((x >= k) & (zz >= k), term, -np.inf))
-    stacked = np.stack(np.broadcast_arrays(*terms))
-    top = stacked.max(axis=0)
-    with np.errstate(invalid="ignore", divide="ignore"):
-        log_sum = top + np.log(np.sum(np.exp(stacked - np.where(np.isfinite(top), top, 0.0)), axis=0))
-    log_sum = np.where(np.isfinite(top), log_sum, -np.inf)
-    flat = out.reshape(log_sum.shape)
-    flat = np.where(lik.reshape(log_sum.shape) > 0, flat, log_sum)
+    zz = z.reshape(1, 1, -1).astype(float)
+    x = np.arange(max_count + 1, dtype=float)[None, :, None]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        log_f = np.log(f)
+        factorised = np.log1p(-f) + zz * log_f + x * (np.log(d + f * (1.0 - d)) - log_f)
+    # an entry can only underflow with F > 0 and z >= L (with F = 0 the table is 0 only where z > x)
+    underflow = (lik.reshape(factorised.shape) == 0) & (f > 0) & (zz >= max_count)
+    flat = np.where(underflow, factorised, out.reshape(factorised.shape))
     return flat.reshape(out.shape)
 
 

@@ -289,7 +289,8 @@ class PlannerNode(ValidatedNode):
                                 result.cost, result.objective, result.seconds * 1e3, cells[0])
                 with self._lock:
                     tracker = PathTracker(cells, self.scenario.cols)
-                    moved_on = flight is not None and self.flight is flight and flight.tracker.reached > moves
+                    # the vehicle flew on along the path planned from, or went back to the one before it
+                    moved_on = flight is not None and (self.flight is not flight or flight.tracker.reached > moves)
                     if self.pose_cell is not None and tracker.locate(self.pose_cell) is not None:
                         tracker.advance(self.pose_cell)  # the vehicle moved on along it while this was planned
                     elif moved_on and attempt < REPLAN_TRIES:
