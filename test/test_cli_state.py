@@ -139,3 +139,13 @@ def test_missing_or_broken_file_is_one_line(tmp_path):
                               capture_output=True, text=True)
         assert done.returncode == 2
         assert done.stdout == "" and done.stderr.count("\n") == 1 and "Traceback" not in done.stderr
+
+
+def test_a_count_beyond_what_belief_server_accepts_is_refused(capsys, tmp_path):
+    """A search count above 10^6 (beyond int64 too) is refused naming the detection, before it can
+    wrap round or overflow in the tables."""
+    data = copy.deepcopy(GOOD)
+    for value in (10**6 + 1, 2**63, 10**20):
+        data["detections"][0]["value"] = value
+        code, _, err = _plan(capsys, tmp_path, data)
+        assert code == 2 and f"detections[0].value = {value}: must be <= 1000000" in err and "Traceback" not in err

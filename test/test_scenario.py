@@ -1,6 +1,8 @@
 """Scenario loading and every validation error of docs/scenario-file.md."""
 
 import copy
+import json
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -9,7 +11,13 @@ import numpy as np
 import pytest
 import yaml
 
-from search_planner.model.scenario import ScenarioError, load_scenario, packaged_scenarios, parse_scenario
+from search_planner.model.scenario import (
+    ScenarioError,
+    load_scenario,
+    packaged_scenarios,
+    parse_scenario,
+    scenario_text,
+)
 
 PAPER_YAML = Path(__file__).resolve().parents[1] / "search_planner" / "scenarios" / "paper.yaml"
 
@@ -177,7 +185,7 @@ def test_grid_crs_refused(doc, crs, shown):
     (("environments", 1, "false_alarm"), 1.0, "environments[1].false_alarm = 1.0: must be in [0, 1)"),
     (("loss", "unsearched_weight"), -0.5, "loss.unsearched_weight = -0.5: must be in [0, 1)"),
     (("regions", "A3", 2), 1.5, "regions.A3[2] = 1.5: must be in [0, 1]"),
-    (("missions", "search", "budget"), -1, "missions.search.budget = -1: must be >= 0"),
+    (("missions", "search", "budget"), -1, "missions.search.budget = -1: must be in [0, 100000]"),
     (("loss", "over"), 0, "loss.over = 0: must be > 0"),
 ])
 def test_range_messages_state_the_documented_range(doc, path, value, message):
@@ -199,3 +207,29 @@ def test_files_that_are_not_scenarios_are_refused(tmp_path, capsys):
         assert main(argv) == 2
         err = capsys.readouterr().err
         assert shown in err and "Traceback" not in err
+
+
+def test_mission_bounds_and_a_cap_above_the_budget(doc, capsys, tmp_path):
+    """Budgets, caps and N-bar have upper bounds (so no table outgrows memory: exit 2, not a
+    traceback); a visit cap above the budget is the budget, which changes no plan."""
+    from search_planner.cli.main import main
+
+    for path, value, shown in ((("missions", "search", "budget"), 10**10, "must be in [0, 100000]"),
+                               (("missions", "search", "max_visits"), 101, "must be in [1, 100]"),
+                               (("characterization_trials",), 10**9, "must be in [0, 1000000]")):
+        with pytest.raises(ScenarioError, match=re.escape(shown)):
+            parse_scenario(_set(copy.deepcopy(doc), path, value))
+    small = yaml.safe_load(scenario_text("small"))  # budget 14: a cap of 14 still plans in a second
+    capped = _set(copy.deepcopy(small), ("missions", "search", "max_visits"), 100)
+    s = parse_scenario(capped)
+    assert s.mission("search").max_visits == s.mission("search").budget
+    (tmp_path / "capped.yaml").write_text(yaml.safe_dump(capped))
+    (tmp_path / "exact.yaml").write_text(yaml.safe_dump(
+        _set(copy.deepcopy(small), ("missions", "search", "max_visits"), s.mission("search").budget)))
+    plans = []
+    for name in ("capped.yaml", "exact.yaml"):
+        assert main(["plan", str(tmp_path / name), "--json"]) == 0
+        plan = json.loads(capsys.readouterr().out)
+        plan.pop("seconds")
+        plans.append(plan)
+    assert plans[0] == plans[1]

@@ -278,3 +278,19 @@ def test_cells_outside_the_crs_area_are_refused_for_geojson(tmp_path, origin):
     assert run.returncode == 2 and "Traceback" not in run.stderr
     assert f"grid.origin = {[float(v) for v in origin]}" in run.stderr and "within 1 cm" in run.stderr
     assert not (tmp_path / "far.geojson").exists()
+
+
+def test_geotiff_names_that_would_collide_are_refused(tmp_path):
+    """Two environments whose names give one file name ("a/b", "a b" -> environment_a_b.tif) would
+    lose one belief: refused before anything is written, naming both."""
+    from search_planner.io.geojson import GeoError
+    from search_planner.io.geotiff import write_belief_geotiffs
+
+    doc = yaml.safe_load((SCENARIOS / "small.yaml").read_text())
+    doc["grid"].update(crs="EPSG:32619", origin=list(ORIGIN))
+    doc["environments"][0]["name"], doc["environments"][1]["name"] = "a/b", "a b"
+    (tmp_path / "coll.yaml").write_text(yaml.safe_dump(doc))
+    s = load_scenario(tmp_path / "coll.yaml")
+    with pytest.raises(GeoError, match="'a/b' and 'a b' would both be written to environment_a_b.tif"):
+        write_belief_geotiffs(tmp_path / "out", s, np.full((s.n_cells, 2), 0.5), np.full((s.n_cells, 2), 0.5))
+    assert not (tmp_path / "out").exists()

@@ -251,3 +251,12 @@ def test_a_mission_the_mode_flies_with_no_budget_is_refused_before_any_trial(cap
         err = capsys.readouterr().err
         assert key in err and "measures no cell" in err and "Traceback" not in err
     assert main(["evaluate", str(path), "--mode", "combined", "--trials", "5", "--json"]) == 0  # not flown there
+
+
+@pytest.mark.parametrize("argv", [["plan", "small", "--state", ""], ["plan", "small", "--geojson", ""],
+                                  ["evaluate", "small", "--mode", "combined", "--trials", "3", "--figures", ""],
+                                  ["schema", "state", "--output", ""], ["inspect", ""]])
+def test_an_empty_path_is_refused_not_read_as_no_option(capsys, argv):
+    """A script's empty "$STATE" must not silently plan from scratch or write nothing: exit 2."""
+    assert main(argv) == 2
+    assert "= '': an empty path" in capsys.readouterr().err

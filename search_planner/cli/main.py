@@ -34,13 +34,23 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+PATH_OPTIONS = ("state", "geojson", "geotiff", "figures", "out", "output", "scenario")
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     try:
+        for option in PATH_OPTIONS:  # an empty "$VAR" must not read as "option not given"
+            if getattr(args, option, None) == "":
+                raise UsageError(f"{option} = '': an empty path")
         status = args.func(args)
     except (ScenarioError, UsageError) as exc:
         print(f"search-planner: error: {exc}", file=sys.stderr)
+        return 2
+    except MemoryError:  # numpy's _ArrayMemoryError too: the tables of a very large mission
+        print("search-planner: error: not enough memory for this scenario's tables: lower the budget, max_visits, "
+              "characterization_trials or --trials", file=sys.stderr)
         return 2
     except BrokenPipeError:  # e.g. piped into head
         sys.stderr.close()

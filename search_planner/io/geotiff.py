@@ -42,6 +42,12 @@ def write_belief_geotiffs(folder: str | Path, scenario: Scenario, environment: n
     ``object_certainty.tif`` (``max_x P(x)``) from beliefs ``[K, m]`` and ``[K, L+1]``."""
     if scenario.crs is None:
         raise GeoError(f"scenario {scenario.name!r} has no grid.crs: GeoTIFF output needs one (docs/survey-data.md)")
+    files: dict[str, str] = {}
+    for name in scenario.env_names:  # before anything is written
+        other = files.setdefault(_file_name(name), name)
+        if other != name:
+            raise GeoError(f"environments {other!r} and {name!r} would both be written to "
+                           f"environment_{_file_name(name)}.tif: rename one")
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)
     written = []

@@ -49,7 +49,8 @@ class Detection(_Strict):
     row: StrictInt
     col: StrictInt
     sensor: Literal["search", "environment"]
-    value: StrictInt = Field(ge=0)  # z >= 0; an environment index, checked against the scenario's m
+    # z: 0..10^6 as belief_server accepts (docs/model.md "Large counts"); an index: checked against m
+    value: StrictInt = Field(ge=0, le=10**6)
 
 
 class MissionStateFile(_Strict):
@@ -127,7 +128,8 @@ def parse_mission_state(data: Any) -> MissionStateFile:
         loc = error["loc"]
         value = error.get("input")
         shown = "" if error["type"] == "missing" else f" = {value!r}"
-        reason = f"must be >= {error['ctx']['ge']}" if error["type"] == "greater_than_equal" else error["msg"]
+        reason = {"greater_than_equal": f"must be >= {error.get('ctx', {}).get('ge')}",
+                  "less_than_equal": f"must be <= {error.get('ctx', {}).get('le')}"}.get(error["type"], error["msg"])
         raise StateError(f"{_location(loc)}{shown}: {reason}") from None
 
 

@@ -150,9 +150,10 @@ class Start(_Model):
 
 
 class MissionSpec(_Model):
-    budget: int = Field(ge=0, description="moves the vehicle may make")
+    budget: int = Field(ge=0, le=100_000, description="moves the vehicle may make")
     start: Start = Field(default_factory=Start)
-    max_visits: int | None = Field(None, ge=1, description="visit cap per cell (default 3; characterization 1)")
+    max_visits: int | None = Field(None, ge=1, le=100, description="visit cap per cell (default 3; "
+                                   "characterization 1); a cap above the budget is the budget")
 
 
 class Missions(_Model):
@@ -178,7 +179,8 @@ class ScenarioFile(_Model):
     environment_prior: EnvironmentPrior | None = Field(None, description="per-cell prior from a raster or array")
     loss: Loss = Field(default_factory=Loss)
     missions: Missions
-    characterization_trials: int = Field(20, ge=0, description="N-bar samples; 0 = exact enumeration")
+    characterization_trials: int = Field(20, ge=0, le=1_000_000, description="N-bar samples; 0 = exact "
+                                         "enumeration")
     entropy_beta: float = Field(0.5, gt=0.0, description="beta of the entropy objective")
     seed: int = Field(0, ge=0, le=2**63 - 1, description="seed of sampled values and simulations (a ROS 2 "
                       "integer parameter: at most 2^63 - 1)")
@@ -244,7 +246,10 @@ def _range(model: type[BaseModel], loc: tuple[Any, ...]) -> str | None:
     high = (")", node["exclusiveMaximum"]) if "exclusiveMaximum" in node else ("]", node.get("maximum"))
     if low[1] is None or high[1] is None:
         return None
-    return f"must be in {low[0]}{low[1]:g}, {high[1]:g}{high[0]}"
+    def shown(bound: float) -> str:  # integers in full (100000, not 1e+05)
+        return str(int(bound)) if float(bound).is_integer() and abs(bound) < 2**63 else f"{bound:g}"
+
+    return f"must be in {low[0]}{shown(low[1])}, {shown(high[1])}{high[0]}"
 
 
 _BOUNDS = {"greater_than", "greater_than_equal", "less_than", "less_than_equal"}
