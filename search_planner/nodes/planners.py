@@ -289,12 +289,15 @@ class PlannerNode(ValidatedNode):
                                 result.cost, result.objective, result.seconds * 1e3, cells[0])
                 with self._lock:
                     tracker = PathTracker(cells, self.scenario.cols)
-                    # the vehicle flew on along the path planned from, or went back to the one before it
-                    moved_on = flight is not None and (self.flight is not flight or flight.tracker.reached > moves)
-                    if self.pose_cell is not None and tracker.locate(self.pose_cell) is not None:
-                        tracker.advance(self.pose_cell)  # the vehicle moved on along it while this was planned
-                    elif moved_on and attempt < REPLAN_TRIES:
-                        continue  # the vehicle is past the new path's start, off it: plan from where it is
+                    retry = attempt < REPLAN_TRIES
+                    if flight is not None and self.flight is not flight and retry:
+                        continue  # it went back to the path before the one planned from: plan from there
+                    if flight is not None and self.flight is flight:
+                        since = flight.tracker.cells[moves: flight.tracker.reached + 1]  # flown while planning
+                        if cells[: len(since)] == since:
+                            tracker.reached = len(since) - 1  # the new path's first moves: installed from there
+                        elif retry:
+                            continue  # it flew on another way than the new path: plan from where it is
                     self.previous, self.flight, self.last = self.flight, Flight(result, tracker), result
                     self.replans.append(record)
                     ahead = tracker.reached
