@@ -36,13 +36,7 @@ def path_cells(path: Path, scenario: Scenario) -> list[tuple[int, int]]:
         raise ValueError(f"path in frame {path.header.frame_id!r}, not the grid's frame {scenario.frame_id!r}")
     cells = []
     for i, pose in enumerate(path.poses):
-        x, y = pose.pose.position.x, pose.pose.position.y
-        if not (math.isfinite(x) and math.isfinite(y)):
-            raise ValueError(f"pose {i} ({x}, {y}) is not finite")
-        try:
-            cell = scenario.cell_of(x, y)
-        except OverflowError:
-            raise ValueError(f"pose {i} ({x}, {y}) is far off the grid") from None
+        cell = _point_cell(pose.pose.position, scenario, f"pose {i}")
         if not scenario.on_lanes(*cell):
             raise ValueError(f"pose {i} at cell {cell} is off the grid and its outside lane cells")
         cells.append(cell)
@@ -64,12 +58,17 @@ def pose_msg(scenario: Scenario, row: int, col: int, yaw: float, stamp: Time | N
 def pose_cell(msg: PoseStamped, scenario: Scenario) -> tuple[int, int]:
     """Cell ``(row, col)`` of a pose (outside lane cells give col -1 or cols); ``ValueError`` if it is
     in another frame or not finite."""
-    p = msg.pose.position
     if msg.header.frame_id != scenario.frame_id:
         raise ValueError(f"pose in frame {msg.header.frame_id!r}, not the grid's frame {scenario.frame_id!r}")
+    return _point_cell(msg.pose.position, scenario, "pose")
+
+
+def _point_cell(p: Point, scenario: Scenario, what: str) -> tuple[int, int]:
+    """The cell of a map-frame point; ``ValueError`` naming ``what`` if it is not finite or too far
+    out for a cell index."""
     if not (math.isfinite(p.x) and math.isfinite(p.y)):
-        raise ValueError(f"pose ({p.x}, {p.y}) is not finite")
+        raise ValueError(f"{what} ({p.x}, {p.y}) is not finite")
     try:
         return scenario.cell_of(p.x, p.y)
     except OverflowError:  # finite, but too far out for a cell index
-        raise ValueError(f"pose ({p.x}, {p.y}) is far off the grid") from None
+        raise ValueError(f"{what} ({p.x}, {p.y}) is far off the grid") from None

@@ -207,12 +207,10 @@ def test_evidence_above_the_visit_cap_uses_the_cell_up(ros):
     assert first.measured == again.measured and all(r != 0 for r, _ in first.measured)
 
 
-@pytest.mark.parametrize("node", [SearchPlanner, CharacterizationPlanner])
-def test_a_plan_overtaken_by_the_vehicle_is_made_again_from_where_it_is(ros, node):
-    """The vehicle flies on along its lawnmower path while a new method's plan is computed, to a
-    cell that plan does not pass: the plan is made again from the vehicle's new state, so the
-    published path starts where the vehicle is (it used to start behind it)."""
-    from msg_adapters.paths import path_cells, pose_msg
+def _lawnmower_then_proposed(ros, node):
+    """A planner that published a lawnmower path, heard the vehicle at its waypoint 1, and was then
+    switched to ``proposed`` with a new belief; its published paths and the first path's cells."""
+    from msg_adapters.paths import pose_msg
 
     planner = ros.add(node(context=ros.context, parameter_overrides=[
         Parameter("scenario", value="small"), Parameter("method", value="lawnmower")]))
@@ -226,17 +224,37 @@ def test_a_plan_overtaken_by_the_vehicle_is_made_again_from_where_it_is(ros, nod
     belief = np.full((SMALL.rows, SMALL.cols, 2), 0.5)
     belief[:2] = [1.0, 0.0]
     planner._on_belief(belief_msg(belief))
+    return planner, published, flown
+
+
+def _fly_during_the_next_plan(planner, cells) -> list:
+    """During the planner's next plan only, the vehicle reports poses at ``cells``; the states every
+    plan is made from are recorded in the list returned."""
+    from msg_adapters.paths import pose_msg
+
     plan, calls = planner.planner.plan, []
 
     def plan_while_flying(*args, **kwargs):
         result = plan(*args, **kwargs)
-        if not calls:  # during the first plan only, the vehicle flies six more moves
-            for cell in flown[2:8]:
+        if not calls:
+            for cell in cells:
                 planner._on_pose(pose_msg(SMALL, *cell, 0.0))
         calls.append(kwargs["state"])
         return result
 
     planner.planner.plan = plan_while_flying
+    return calls
+
+
+@pytest.mark.parametrize("node", [SearchPlanner, CharacterizationPlanner])
+def test_a_plan_overtaken_by_the_vehicle_is_made_again_from_where_it_is(ros, node):
+    """The vehicle flies on along its lawnmower path while a new method's plan is computed, to a
+    cell that plan does not pass: the plan is made again from the vehicle's new state, so the
+    published path starts where the vehicle is (it used to start behind it)."""
+    from msg_adapters.paths import path_cells
+
+    planner, published, flown = _lawnmower_then_proposed(ros, node)
+    calls = _fly_during_the_next_plan(planner, flown[2:8])  # six more moves
     planner.plan_and_publish()
     assert path_cells(published[-1], SMALL)[0] == flown[7]
     assert len(calls) == 2 and calls[-1].used == 7 and planner.replans[-1].used == 7
@@ -247,34 +265,13 @@ def test_a_plan_made_while_the_vehicle_went_back_to_its_previous_path_is_made_ag
     """The vehicle never took the last path: while a plan is made from that path's start, its poses
     on the path before arrive and the node takes that path back. The plan is made again from there,
     so the published path starts where the vehicle is."""
-    from msg_adapters.paths import path_cells, pose_msg
+    from msg_adapters.paths import path_cells
 
-    planner = ros.add(SearchPlanner(context=ros.context, parameter_overrides=[
-        Parameter("scenario", value="small"), Parameter("method", value="lawnmower")]))
-    published = []
-    publish = planner.pub_path.publish
-    planner.pub_path.publish = lambda msg: (published.append(msg), publish(msg))
-    planner.plan_and_publish()
-    first = list(planner.flight.tracker.cells)
-    planner._on_pose(pose_msg(SMALL, *first[1], 0.0))
-    planner.set_parameters([Parameter("method", value="proposed")])
-    belief = np.full((SMALL.rows, SMALL.cols, 2), 0.5)
-    belief[:2] = [1.0, 0.0]
-    planner._on_belief(belief_msg(belief))
+    planner, published, first = _lawnmower_then_proposed(ros, SearchPlanner)
     planner.plan_and_publish()  # the second path, from first[1]; the vehicle keeps flying the first
     second = list(planner.flight.tracker.cells)
     assert first[7] not in second
-    plan, calls = planner.planner.plan, []
-
-    def plan_while_flying(*args, **kwargs):
-        result = plan(*args, **kwargs)
-        if not calls:
-            for cell in first[2:8]:
-                planner._on_pose(pose_msg(SMALL, *cell, 0.0))
-        calls.append(kwargs["state"])
-        return result
-
-    planner.planner.plan = plan_while_flying
+    calls = _fly_during_the_next_plan(planner, first[2:8])
     planner.set_parameters([Parameter("method", value="entropy")])
     planner.plan_and_publish()
     assert path_cells(published[-1], SMALL)[0] == first[7]

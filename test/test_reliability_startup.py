@@ -5,9 +5,7 @@ the old file as a backup; one server per state file."""
 from __future__ import annotations
 
 import copy
-import os
 import subprocess
-from pathlib import Path
 
 import pytest
 import yaml
@@ -22,7 +20,7 @@ from search_planner.model.fingerprint import model_fingerprint  # noqa: E402
 from search_planner.model.scenario import load_scenario, parse_scenario, scenario_text  # noqa: E402
 from search_planner.nodes.common import wait_until  # noqa: E402
 from test.processes import BIN, start, stop  # noqa: E402
-from test.test_reliability_state import write_earlier_release_file  # noqa: E402
+from test.test_reliability_state import unlockable_state_file, write_earlier_release_file  # noqa: E402
 
 SMALL = load_scenario("small")
 
@@ -71,11 +69,7 @@ def test_unusable_state_file_stops_the_node_and_stays_untouched(tmp_path, case):
 
 @pytest.mark.parametrize("where", ["parent is a file", "procfs"])
 def test_a_lock_that_cannot_be_created_stops_the_node(tmp_path, where):
-    if where == "parent is a file":
-        (tmp_path / "plain.npz").write_bytes(b"not a directory")
-        path = tmp_path / "plain.npz" / "belief.npz"
-    else:
-        path = Path("/proc") / f"search_planner_{os.getpid()}.npz"
+    path = unlockable_state_file(tmp_path, where)
     line = one_line_error(run_server(f"state_file:={path}"))
     assert f"state file {path}: cannot create its lock {path}.lock" in line
     if where == "parent is a file":

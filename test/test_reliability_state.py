@@ -245,13 +245,18 @@ def test_backup_keeps_every_old_file(tmp_path):
     assert (first.read_bytes(), second.read_bytes()) == (b"one", b"two")
 
 
+def unlockable_state_file(tmp_path: Path, where: str) -> Path:
+    """A state-file path whose lock cannot be created: under a plain file (``plain.npz``, holding
+    b"not a directory"), or in /proc (no new files there, even as root)."""
+    if where == "parent is a file":
+        (tmp_path / "plain.npz").write_bytes(b"not a directory")
+        return tmp_path / "plain.npz" / "belief.npz"
+    return Path("/proc") / f"search_planner_{os.getpid()}.npz"
+
+
 @pytest.mark.parametrize("where", ["parent is a file", "procfs"])
 def test_a_lock_that_cannot_be_created_is_a_state_file_error(tmp_path, where):
-    if where == "parent is a file":
-        (tmp_path / "plain").write_bytes(b"")
-        path = tmp_path / "plain" / "s.npz"
-    else:
-        path = Path("/proc") / f"search_planner_{os.getpid()}.npz"  # no new files there, even as root
+    path = unlockable_state_file(tmp_path, where)
     with pytest.raises(StateFileError) as err:
         belief_file.StateLock(path)
     assert f"state file {path}: cannot create its lock {path}.lock" in str(err.value)

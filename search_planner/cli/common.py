@@ -5,10 +5,11 @@ from __future__ import annotations
 import argparse
 import json
 import sys
-import tempfile
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
+
+from search_planner.io.writable import check_writable
 
 SCENARIO_HELP = "a scenario YAML file or a packaged scenario's name (e.g. 'paper')"
 
@@ -24,9 +25,7 @@ def output_folder(path: str | None, flag: str) -> Path | None:
         return None
     folder = Path(path)
     try:
-        folder.mkdir(parents=True, exist_ok=True)
-        probe = tempfile.NamedTemporaryFile(dir=folder, prefix=".write-check-")
-        probe.close()
+        check_writable(folder)
     except OSError as exc:
         raise UsageError(f"{flag} {path}: cannot write there ({exc.strerror or exc})") from None
     return folder

@@ -14,7 +14,6 @@ compares the open-loop plan with the flown path and the anticipated accuracy wit
 from __future__ import annotations
 
 import sys
-import tempfile
 import threading
 import time
 from collections.abc import Sequence
@@ -28,6 +27,7 @@ from rclpy.parameter import Parameter
 from std_srvs.srv import Trigger
 
 from search_planner.evaluation.monte_carlo import ACCURACY_FLOOR
+from search_planner.io.writable import check_writable
 from search_planner.planning.planner import PlanResult
 
 from .belief_server import BeliefServer
@@ -215,8 +215,7 @@ def _writable(name: str, value: str, suffix: str = "") -> Path | None:
     path = Path(value)
     path = path.with_suffix(suffix) if suffix and not path.suffix else path
     try:
-        path.parent.mkdir(parents=True, exist_ok=True)
-        tempfile.NamedTemporaryFile(dir=path.parent, prefix=".write-check-").close()
+        check_writable(path.parent)
     except OSError as exc:
         raise ValueError(f"{name} = {value!r}: cannot write there ({exc.strerror or exc})") from None
     return path

@@ -92,7 +92,6 @@ class PlannerNode(ValidatedNode):
         self.flight: Flight | None = None  # the last published path
         self.previous: Flight | None = None  # the one before: the vehicle may not have taken the last yet
         self.passes = 0  # passes the vehicle has completed
-        self.pose_cell: tuple[int, int] | None = None
         # malformed inputs ignored (docs/reliability.md "Diagnostics"), reported on diagnostics once there
         # is one (nothing is published while all is well: belief_server's status stays the only one)
         self.ignored = {"beliefs_ignored": 0, "evidence_ignored": 0, "poses_ignored": 0, "poses_off_path": 0}
@@ -136,6 +135,14 @@ class PlannerNode(ValidatedNode):
     def _publish_extra(self, result: PlanResult) -> None: ...
 
     # ------------------------------------------------------------------ callbacks
+
+    @property
+    def pose_cell(self) -> tuple[int, int] | None:
+        """The vehicle's cell as far as this planner knows (its progress on the path it flies), or
+        None before the first path."""
+        with self._lock:
+            flight = self.flight
+        return None if flight is None else flight.tracker.cells[flight.tracker.reached]
 
     def _warn(self, what: str, counter: str) -> None:
         """One more on ``counter`` (diagnostics) and a warning, at most one a second per counter; the
@@ -198,11 +205,9 @@ class PlannerNode(ValidatedNode):
             if completed is None:  # neither the pose nor anything else of it is taken
                 self._warn(f"{self.prefix}/pose at cell {cell} is not on the rest of the last path: kept the last "
                            "known progress", "poses_off_path")
-            else:
-                self.pose_cell = cell  # where the next path is published from (plan_and_publish)
-                if completed:
-                    self.passes += completed
-                    replan = True
+            elif completed:
+                self.passes += completed
+                replan = True
         if replan and self.param("replan_on_update"):
             self._replan.set()
 
