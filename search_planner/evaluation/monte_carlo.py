@@ -31,6 +31,9 @@ from search_planner.planning.planner import Planner, PlanResult
 MODES = {"separate": ("proposed", "entropy", "none"), "combined": ("proposed", "entropy", "lawnmower", "no-env")}
 REPLAN = ("never", "pass")
 BASELINE = {"separate": "none", "combined": "no-env"}
+ACCURACY_FLOOR = 1e-12
+CHUNK = 200
+
 # The missions each mode flies: separate, the characterization vehicle then the search vehicle;
 # combined, the one vehicle with both sensors.
 FLOWN = {"separate": ("characterization", "search"), "combined": ("combined",)}
@@ -44,8 +47,6 @@ def check_flown_missions(scenario: Scenario, mode: str) -> None:
         if budget < 1:
             raise ScenarioError(f"missions.{vehicle}.budget = {budget}: the {mode} mode flies this mission, "
                                 "and a budget of 0 measures no cell")
-ACCURACY_FLOOR = 1e-12
-CHUNK = 200
 
 
 @dataclass
