@@ -222,7 +222,10 @@ def test_mission_bounds_and_a_cap_above_the_budget(doc, capsys, tmp_path):
     small = yaml.safe_load(scenario_text("small"))  # budget 14: a cap of 14 still plans in a second
     capped = _set(copy.deepcopy(small), ("missions", "search", "max_visits"), 100)
     s = parse_scenario(capped)
-    assert s.mission("search").max_visits == s.mission("search").budget
+    from search_planner.planning.planner import Planner
+
+    assert s.mission("search").max_visits == 100  # as written (inspect's kmax)
+    assert Planner(s).lanes("search").max_visits == s.mission("search").budget  # what the optimiser uses
     (tmp_path / "capped.yaml").write_text(yaml.safe_dump(capped))
     (tmp_path / "exact.yaml").write_text(yaml.safe_dump(
         _set(copy.deepcopy(small), ("missions", "search", "max_visits"), s.mission("search").budget)))

@@ -163,10 +163,8 @@ def parse_scenario(data: Any, default_name: str = "scenario", base_dir: str | Pa
         spec = getattr(doc.missions, vehicle)
         if spec.start.row >= grid.rows:
             _fail(f"missions.{vehicle}.start.row", spec.start.row, f"must be < grid.rows = {grid.rows}")
-        cap = spec.max_visits or DEFAULT_MAX_VISITS[vehicle]
-        # a path of `budget` moves visits a cell at most `budget` times: a larger cap changes no plan
         missions[vehicle] = Mission(budget=spec.budget, start_row=spec.start.row, start_side=spec.start.side,
-                                    max_visits=min(cap, max(spec.budget, 1)))
+                                    max_visits=spec.max_visits or DEFAULT_MAX_VISITS[vehicle])
 
     return Scenario(
         name=doc.name or default_name, rows=grid.rows, cols=grid.cols, resolution=grid.resolution,

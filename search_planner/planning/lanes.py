@@ -72,8 +72,10 @@ class LanesModel:
 
     @classmethod
     def for_mission(cls, scenario: Scenario, mission: Mission) -> LanesModel:
+        """The mission's lanes; a visit cap above the budget is the budget (a path of ``budget`` moves
+        visits a cell at most that often, so no plan changes, and the DP's visit axis stays small)."""
         return cls(scenario.rows, scenario.cols, mission.start_row, SIDE_INDEX[mission.start_side],
-                   mission.budget, mission.max_visits)
+                   mission.budget, min(mission.max_visits, max(mission.budget, 1)))
 
     def continuation(self, state: LaneState) -> LanesModel:
         """The same mission, continued from ``state``."""

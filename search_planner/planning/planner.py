@@ -115,7 +115,7 @@ class Planner:
         if method not in METHODS_OF.get(vehicle, ()):
             raise MethodError(f"method {method!r} is not defined for the {vehicle!r} vehicle "
                               f"(choose from {', '.join(METHODS_OF.get(vehicle, METHODS))})")
-        max_visits = self.scenario.mission(vehicle).max_visits
+        max_visits = self.lanes(vehicle).max_visits  # the cap the optimiser uses
         if method == "no-env":
             return search_values(self.model, self.scenario.env_prior, max_visits,
                                  None if evidence is None else evidence.search_only())
