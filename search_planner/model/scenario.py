@@ -17,6 +17,7 @@ import yaml
 from pydantic import ValidationError
 
 from search_planner.io.rasters import PriorRaster, RasterError, read_classes_prior, read_geotiff_prior, read_npy_prior
+from search_planner.model.lane_geometry import LaneGeometry
 from search_planner.model.likelihood import environment_sensor_from_accuracy
 from search_planner.model.scenario_file import (
     ROW_SUM_TOLERANCE,
@@ -39,12 +40,14 @@ class ScenarioError(ValueError):
 
 @dataclass(frozen=True)
 class Mission:
-    """One vehicle's mission: budget (moves), start outside cell, visit cap per cell."""
+    """One vehicle's mission: budget (moves), start edge cell, visit cap per cell, and the recovery
+    cell ``end`` (``(row, col)``, col in -1..cols; None: the path ends at its last measured cell)."""
 
     budget: int
     start_row: int = 0
     start_side: str = "west"
     max_visits: int = 3
+    end: tuple[int, int] | None = None
 
 
 @dataclass(frozen=True)
@@ -73,6 +76,8 @@ class Scenario:
     seed: int = 0
     crs: str | None = None  # projected CRS of the survey (docs/survey-data.md); None: a local map frame
     crs_origin: tuple[float, float] | None = None  # the grid origin in that CRS; map (0, 0) is there
+    rotation: float = 0.0  # degrees, counter-clockwise from the map's x axis to the grid's column axis
+    lanes: LaneGeometry | None = None  # the survey area's runs and blocked cells; None: the whole grid
 
     @property
     def max_count(self) -> int:
@@ -89,9 +94,23 @@ class Scenario:
     def mission(self, vehicle: str) -> Mission:
         return self.missions[vehicle]
 
+    @property
+    def geometry(self) -> LaneGeometry:
+        """Where the lanes run (docs/survey-areas.md); the whole rectangle without an area."""
+        return LaneGeometry.full(self.rows, self.cols) if self.lanes is None else self.lanes
+
+    def _grid_xy(self, x: float, y: float) -> tuple[float, float]:
+        """Map-frame point in grid coordinates (metres along the columns and rows from the origin)."""
+        dx, dy = x - self.origin[0], y - self.origin[1]
+        if self.rotation == 0.0:
+            return dx, dy
+        t = math.radians(self.rotation)
+        return math.cos(t) * dx + math.sin(t) * dy, -math.sin(t) * dx + math.cos(t) * dy
+
     def cell_of(self, x: float, y: float) -> tuple[int, int]:
         """``(row, col)`` of the cell holding map-frame point ``(x, y)`` (may lie outside the grid)."""
-        return (math.floor((y - self.origin[1]) / self.resolution), math.floor((x - self.origin[0]) / self.resolution))
+        u, v = self._grid_xy(x, y)
+        return math.floor(v / self.resolution), math.floor(u / self.resolution)
 
     def contains(self, row: int, col: int) -> bool:
         """Whether ``(row, col)`` is a grid cell (outside lane cells are not)."""
@@ -106,11 +125,14 @@ class Scenario:
         return [cell for cell in (self.cell_of(x, y) for x, y in points[1:]) if self.contains(*cell)]
 
     def cell_centre(self, row: int, col: int) -> tuple[float, float]:
-        """Map-frame position of the centre of cell (row, col) (docs/model.md §World); col may be -1 or cols."""
-        return (
-            self.origin[0] + (col + 0.5) * self.resolution,
-            self.origin[1] + (row + 0.5) * self.resolution,
-        )
+        """Map-frame position of the centre of cell (row, col) (docs/model.md §World), rotated with the
+        grid (docs/survey-areas.md); col may be -1 or cols."""
+        u, v = (col + 0.5) * self.resolution, (row + 0.5) * self.resolution
+        if self.rotation == 0.0:
+            return self.origin[0] + u, self.origin[1] + v
+        t = math.radians(self.rotation)
+        return (self.origin[0] + math.cos(t) * u - math.sin(t) * v,
+                self.origin[1] + math.sin(t) * u + math.cos(t) * v)
 
 
 # ----------------------------------------------------------------------------- building
