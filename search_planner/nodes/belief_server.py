@@ -32,7 +32,7 @@ from search_planner.io.belief_file import BackgroundWriter, StateFileError, Stat
 from search_planner.model.belief import ENVIRONMENT, SEARCH, BeliefState, DetectionError
 from search_planner.model.detection_window import DEFAULT_CAPACITY, DUPLICATE, NEW
 
-from .common import DETECTION_QOS, LATCHED_QOS, Throttle, ValidatedNode, at_least, run, topic_token
+from .common import DETECTION_QOS, LATCHED_QOS, ManagedNode, Throttle, at_least, run, topic_token
 
 # Detections as senders publish them, with a deep queue on this side: a burst (a resend after a fault,
 # `search-planner play`) waits here instead of overwriting detections not yet taken (docs/reliability.md).
@@ -51,12 +51,14 @@ def _distinct_topics(names: Sequence[str]) -> None:
         seen[token] = name
 
 
-class BeliefServer(ValidatedNode):
+class BeliefServer(ManagedNode):
     def __init__(self, name: str = "belief_server", **kwargs) -> None:
-        # set before anything can fail: rclpy destroys a node that failed to start (destroy_node below)
+        # set before anything can fail: rclpy destroys a node that failed to start (_release below)
         self._writer: BackgroundWriter | None = None
         self._state_lock: StateLock | None = None
         super().__init__(name, **kwargs)
+
+    def _configure(self) -> None:
         self.scenario = self.declare_scenario()
         _distinct_topics(self.scenario.env_names)
         self.state_file = self.declare("state_file", "", "where the belief is persisted (atomically, after each "
@@ -91,7 +93,9 @@ class BeliefServer(ValidatedNode):
         self.create_service(Trigger, "belief/reset", self._on_reset, callback_group=services)
         self.create_service(GetMap, "belief/get_object_certainty", self._on_get_map, callback_group=services)
         self.create_timer(period, self._publish_if_changed, callback_group=MutuallyExclusiveCallbackGroup())
-        self._publish()  # the prior (or the restored belief), at once
+
+    def _activate(self) -> None:
+        self._publish()  # the prior (or the restored belief, or what arrived while inactive), at once
 
     def _open_state(self, path: Path, reset: bool) -> None:
         """Lock the state file, then restore it, or back it up on ``reset_state``; a file that cannot
@@ -120,7 +124,7 @@ class BeliefServer(ValidatedNode):
         self.get_logger().error(f"could not save the belief to {self.state_file}: {exc}",
                                 throttle_duration_sec=5.0)
 
-    def destroy_node(self) -> None:
+    def _release(self) -> None:
         if self._writer:  # the final state reaches the disk before the lock is released
             self._writer.flush()
             with self.lock:
@@ -129,7 +133,7 @@ class BeliefServer(ValidatedNode):
             self._writer.close()
         if self._state_lock:
             self._state_lock.release()
-        super().destroy_node()
+        self._writer = self._state_lock = None
 
     # ------------------------------------------------------------------ callbacks
 

@@ -19,10 +19,16 @@ import time
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray
+from lifecycle_msgs.msg import Transition
+from lifecycle_msgs.srv import ChangeState
+from rclpy.client import Client
+from rclpy.executors import Executor
+from rclpy.node import Node
 from rclpy.parameter import Parameter
 from std_srvs.srv import Trigger
 
@@ -31,7 +37,7 @@ from search_planner.io.writable import check_writable
 from search_planner.planning.planner import PlanResult
 
 from .belief_server import BeliefServer
-from .common import STARTUP_ERRORS, ValidatedNode, at_least, init_ros, make_executor, one_of, wait_until
+from .common import STARTUP_ERRORS, ManagedNode, ValidatedNode, at_least, init_ros, make_executor, one_of, wait_until
 from .planners import CharacterizationPlanner, PlannerNode, SearchPlanner
 from .simulated_sensor import SimulatedSensor
 
@@ -113,17 +119,32 @@ class Mission(ValidatedNode):
                 if not self._changed.wait(timeout=max(0.0, deadline - time.monotonic())):
                     raise TimeoutError(f"only {self.applied + self.dropped} of {count} detections arrived")
 
-    def trigger(self, prefix: str) -> str:
-        client = self.clients_[prefix]
+    def call(self, client: Client, request: Any) -> Any:
+        """The response of a service (the node spins on another thread); TimeoutError if none comes."""
         if not client.wait_for_service(timeout_sec=self.param("timeout")):
-            raise TimeoutError(f"{prefix}/plan is not available")
-        future = client.call_async(Trigger.Request())
+            raise TimeoutError(f"{client.srv_name} is not available")
+        future = client.call_async(request)
         deadline = time.monotonic() + self.param("timeout")
         while not future.done():
             if time.monotonic() > deadline:
-                raise TimeoutError(f"{prefix}/plan did not answer")
+                raise TimeoutError(f"{client.srv_name} did not answer")
             time.sleep(0.005)
-        result = future.result()
+        return future.result()
+
+    def manage(self, nodes: Sequence[ManagedNode], transition: int) -> None:
+        """Take each node in turn through ``transition`` with its ``change_state`` service, as a
+        lifecycle manager does; the reason a node gives (e.g. a bad scenario) if one fails."""
+        for node in nodes:
+            client = self.create_client(ChangeState, f"{node.get_name()}/change_state")
+            try:
+                if not self.call(client, ChangeState.Request(transition=Transition(id=transition))).success:
+                    failure, node.failure = node.failure, None
+                    raise failure or RuntimeError(f"{node.get_name()}: transition {transition} failed")
+            finally:
+                self.destroy_client(client)
+
+    def trigger(self, prefix: str) -> str:
+        result = self.call(self.clients_[prefix], Trigger.Request())
         if not result.success:
             raise RuntimeError(f"{prefix}/plan failed: {result.message}")
         return result.message
@@ -221,6 +242,15 @@ def _writable(name: str, value: str, suffix: str = "") -> Path | None:
     return path
 
 
+def _spin(node: Node, threads: int, executors: list[Executor], spinning: list[threading.Thread]) -> None:
+    """Spin ``node`` on an executor of its own, in a thread."""
+    executor = make_executor(threads)
+    executor.add_node(node)
+    executors.append(executor)
+    spinning.append(threading.Thread(target=executor.spin, name=f"{node.get_name()}_spin", daemon=True))
+    spinning[-1].start()
+
+
 def main(args: Sequence[str] | None = None) -> int:
     if not init_ros(args):
         return 2
@@ -232,11 +262,17 @@ def main(args: Sequence[str] | None = None) -> int:
         _writable("record", mission.param("record"))
         mode = mission.param("mode")
         overrides = [Parameter("mode", value=mode)]
-        server = BeliefServer()
-        characterization = CharacterizationPlanner()
-        search = SearchPlanner(parameter_overrides=overrides)
-        sensor = SimulatedSensor(parameter_overrides=overrides + [Parameter("speed", value=mission.param("speed"))])
-        nodes = [mission, server, characterization, search, sensor]
+        manual = [Parameter("autostart", value=False)]  # bringup drives them (docs/ros.md "Managed nodes")
+        server = BeliefServer(parameter_overrides=manual)
+        characterization = CharacterizationPlanner(parameter_overrides=manual)
+        search = SearchPlanner(parameter_overrides=overrides + manual)
+        sensor = SimulatedSensor(parameter_overrides=overrides + manual +
+                                 [Parameter("speed", value=mission.param("speed"))])
+        managed = [server, characterization, search, sensor]
+        nodes = [mission, *managed]
+        for node, count in zip(nodes, (1, 1, 2, 2, 1), strict=True):  # one executor per node
+            _spin(node, count, executors, threads)
+        mission.manage(managed, Transition.TRANSITION_CONFIGURE)
         recorder = None
         if mission.param("record"):
             from search_planner.model.scenario import scenario_text
@@ -246,16 +282,11 @@ def main(args: Sequence[str] | None = None) -> int:
             text = scenario_text(server.get_parameter("scenario").value)
             recorder = BagRecorder(mission.param("record"), mission.param("storage"), text, mode)
             nodes.append(recorder)
-        started = True
-        for node, count in zip(nodes, (1, 1, 2, 2, 1, 1), strict=False):  # one executor per node
-            executor = make_executor(count)
-            executor.add_node(node)
-            executors.append(executor)
-            threads.append(threading.Thread(target=executor.spin, name=f"{node.get_name()}_spin", daemon=True))
-            threads[-1].start()
-        if recorder:
+            _spin(recorder, 1, executors, threads)
             _wait(lambda: all(recorder.count_publishers(t) for t in ("detections/search", "belief/objects")),
                   mission.param("timeout"), "the recorder did not discover the mission topics")
+        started = True
+        mission.manage(managed, Transition.TRANSITION_ACTIVATE)  # in order: the vehicles fly last
         summary, open_loop = fly_mission(mission, server, characterization, search, sensor)
         if recorder:
             expected = summary.characterization_cells + summary.search_cells * (2 if mode == "combined" else 1)

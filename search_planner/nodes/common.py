@@ -12,9 +12,11 @@ from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescri
 from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
 from rclpy.executors import Executor, ExternalShutdownException, MultiThreadedExecutor, SingleThreadedExecutor
 from rclpy.impl.implementation_singleton import rclpy_implementation
+from rclpy.lifecycle import LifecycleNode, LifecycleState, TransitionCallbackReturn
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.task import Future
 
 from search_planner.model.scenario import Scenario, ScenarioError, load_scenario
 
@@ -51,6 +53,8 @@ class ValidatedNode(Node):
 
     def declare(self, name: str, default: Any, description: str, validator: Validator | None = None,
                 read_only: bool = False, low: float | None = None, high: float | None = None) -> Any:
+        if self.has_parameter(name):  # a managed node configured again: the value it has
+            return self.param(name)
         descriptor = ParameterDescriptor(description=description, read_only=read_only)
         if low is not None and isinstance(default, int) and not isinstance(default, bool):
             descriptor.integer_range = [IntegerRange(from_value=int(low), to_value=int(high or 2**31 - 1), step=1)]
@@ -84,9 +88,170 @@ class ValidatedNode(Node):
                 return message.removeprefix(named)
             return None
 
+        if self.has_parameter("scenario"):  # a managed node configured again: loaded afresh
+            return load_scenario(self.param("scenario"))
         name = self.declare("scenario", "paper", "path to a scenario YAML file or a packaged scenario's name",
                             valid, read_only=True)
         return loaded[name]
+
+
+class _StartsWhenBuilt(type):
+    """Metaclass of ManagedNode: once a node is fully built (subclass constructors included), it
+    configures and activates itself if its ``autostart`` parameter says so."""
+
+    def __call__(cls, *args: Any, **kwargs: Any) -> Any:
+        node = super().__call__(*args, **kwargs)
+        if node.param("autostart"):
+            try:
+                node.start()
+            except BaseException:
+                node.destroy_node()
+                raise
+        return node
+
+
+class ManagedNode(ValidatedNode, LifecycleNode, metaclass=_StartsWhenBuilt):
+    """A lifecycle node (docs/ros.md "Managed nodes") whose transitions call per-node hooks.
+
+    ``_configure`` declares the parameters, loads the scenario and state and makes the node's
+    publishers, subscriptions, services and timers; everything it makes is destroyed again on
+    cleanup and shutdown, after ``_release`` has given back what else it took (files, threads).
+    Publishers made in ``_configure`` are lifecycle publishers: they publish only while the node
+    is active. Services made there answer only while active (else ``success: false`` where the
+    response has it). ``_activate`` and ``_deactivate`` run after the node became active and
+    before it stops being active. ``autostart`` (default true) configures and activates at once.
+    """
+
+    _configuring = False  # a class attribute: Node.__init__ creates publishers before ours are set
+    _active = False
+
+    def __init__(self, name: str, **kwargs: Any) -> None:
+        self._made: list | None = None  # what _configure made; None while unconfigured
+        self.failure: Exception | None = None
+        self.finalized = Future()  # done once shut down: the executable exits (``run``)
+        super().__init__(name, **kwargs)
+        self.declare("autostart", True, "configure and activate at start; false: wait for a lifecycle manager "
+                     "(<node>/change_state, docs/ros.md \"Managed nodes\")", read_only=True)
+
+    # ------------------------------------------------------------------ per-node hooks
+
+    def _configure(self) -> None: ...
+
+    def _activate(self) -> None: ...
+
+    def _deactivate(self) -> None: ...
+
+    def _release(self) -> None: ...
+
+    @property
+    def active(self) -> bool:
+        return self._active
+
+    def start(self) -> None:
+        """Configure and activate; what made configuring fail is raised (e.g. a bad scenario)."""
+        for step in (self.trigger_configure, self.trigger_activate):
+            if step() != TransitionCallbackReturn.SUCCESS:
+                failure, self.failure = self.failure, None
+                raise failure or RuntimeError(f"{self.get_name()}: {step.__name__} failed")
+
+    # ------------------------------------------------------------------ entities
+
+    def create_publisher(self, *args: Any, **kwargs: Any) -> Any:
+        if self._configuring:
+            return self.create_lifecycle_publisher(*args, **kwargs)
+        return super().create_publisher(*args, **kwargs)
+
+    def create_service(self, srv_type: Any, name: str, callback: Callable, **kwargs: Any) -> Any:
+        if self._configuring:
+            callback = self._when_active(callback)
+        return super().create_service(srv_type, name, callback, **kwargs)
+
+    def _when_active(self, callback: Callable) -> Callable:
+        def answer(request: Any, response: Any) -> Any:
+            if self._active:
+                return callback(request, response)
+            if hasattr(response, "success"):
+                label = self._state_machine.current_state[1]
+                response.success, response.message = False, f"{self.get_name()} is {label}: not active"
+            return response
+        return answer
+
+    def _entities(self) -> list:
+        return [*self._publishers, *self._subscriptions, *self._services, *self._timers, *self._clients]
+
+    def _destroy_made(self) -> None:
+        kinds = ((self._publishers, self.destroy_lifecycle_publisher), (self._subscriptions, self.destroy_subscription),
+                 (self._services, self.destroy_service), (self._timers, self.destroy_timer),
+                 (self._clients, self.destroy_client))
+        for entity in self._made or []:
+            destroy = next((destroy for entities, destroy in kinds if entity in entities), None)
+            if destroy:
+                destroy(entity)
+        self._made = None
+
+    def _let_go(self) -> None:
+        """``_release`` and destroy what ``_configure`` made (cleanup, shutdown, a failed configure)."""
+        try:
+            self._release()
+        finally:
+            self._destroy_made()
+
+    # ------------------------------------------------------------------ transitions
+
+    def on_configure(self, state: LifecycleState) -> TransitionCallbackReturn:
+        before = {id(e) for e in self._entities()}
+        self._configuring = True
+        try:
+            self._configure()
+        except Exception as exc:  # a bad scenario or parameter: back to unconfigured, the reason logged
+            self._configuring = False
+            self._made = [e for e in self._entities() if id(e) not in before]
+            self._let_go()
+            self.failure = exc
+            self.get_logger().error(f"configure failed: {exc}")
+            return TransitionCallbackReturn.FAILURE
+        finally:
+            self._configuring = False
+        self._made = [e for e in self._entities() if id(e) not in before]
+        return super().on_configure(state)
+
+    def on_activate(self, state: LifecycleState) -> TransitionCallbackReturn:
+        result = super().on_activate(state)  # enables the lifecycle publishers
+        self._active = True
+        self._activate()
+        return result
+
+    def on_deactivate(self, state: LifecycleState) -> TransitionCallbackReturn:
+        self._deactivate()
+        self._active = False
+        return super().on_deactivate(state)
+
+    def on_cleanup(self, state: LifecycleState) -> TransitionCallbackReturn:
+        self._let_go()
+        return super().on_cleanup(state)
+
+    def on_shutdown(self, state: LifecycleState) -> TransitionCallbackReturn:
+        if self._active:
+            self.on_deactivate(state)
+        if self._made is not None:
+            self._let_go()
+        self.finalized.set_result(True)
+        return super().on_shutdown(state)
+
+    def on_error(self, state: LifecycleState) -> TransitionCallbackReturn:
+        """A transition raised: back to unconfigured with everything released."""
+        self._active = False
+        if self._made is not None:
+            self._let_go()
+        return super().on_error(state)
+
+    def destroy_node(self) -> None:
+        if self._made is not None:
+            self._active = False
+            self._let_go()
+        if not self.finalized.done():
+            self.finalized.set_result(True)
+        super().destroy_node()
 
 
 def wait_until(condition: Callable[[], bool], timeout: float, poll: float = 0.005) -> bool:
@@ -160,7 +325,10 @@ def run(node_factory: Callable[[], Node], args: Sequence[str] | None = None, thr
             return 2
         executor = make_executor(threads)
         executor.add_node(nodes[0])
-        executor.spin()
+        if isinstance(nodes[0], ManagedNode):  # until SIGINT/SIGTERM or the shutdown transition
+            executor.spin_until_future_complete(nodes[0].finalized)
+        else:
+            executor.spin()
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except Exception:

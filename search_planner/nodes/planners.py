@@ -34,7 +34,7 @@ from search_planner.planning.lanes import LaneState, PlanError
 from search_planner.planning.path_tracking import PathTracker
 from search_planner.planning.planner import METHODS_OF, MethodError, Planner, PlanResult, load_kernels
 
-from .common import LATCHED_QOS, POSE_QOS, Throttle, ValidatedNode, at_least, one_of, run
+from .common import LATCHED_QOS, POSE_QOS, ManagedNode, Throttle, at_least, one_of, run
 
 
 @dataclass
@@ -70,13 +70,17 @@ class Replan:
 REPLAN_TRIES = 3  # plans made for one request when the vehicle keeps moving past them
 
 
-class PlannerNode(ValidatedNode):
+class PlannerNode(ManagedNode):
     """Shared shell: belief and pose in, path out, plan on trigger or on update."""
 
     prefix = ""
+    _missed = False  # a re-plan asked for while inactive: made on activation
 
     def __init__(self, name: str, **kwargs) -> None:
         super().__init__(name, **kwargs)
+
+    def _configure(self) -> None:
+        name = self.get_name()
         self.scenario = self.declare_scenario()
         self.planner = Planner(self.scenario)
         # before any input arrives: the first plan answers as fast as the next ones
@@ -221,16 +225,25 @@ class PlannerNode(ValidatedNode):
             if self._closing:
                 return
             self._replan.clear()
+            if not self.active:  # inputs are taken in while inactive, plans are made once active
+                self._missed = True
+                continue
             try:
                 self.plan_and_publish()
             except (PlanError, MethodError):
                 pass  # logged; the node keeps running
 
-    def destroy_node(self) -> None:
-        self._closing = True
-        if hasattr(self, "_replan"):  # absent when construction failed
+    def _activate(self) -> None:
+        if self._missed:
+            self._missed = False
             self._replan.set()
-        super().destroy_node()
+
+    def _release(self) -> None:
+        self._closing = True
+        if hasattr(self, "_replan"):  # absent when configuring failed
+            self._replan.set()
+        if getattr(self, "_worker", None):
+            self._worker.join(timeout=5.0)
 
     def _on_trigger(self, _request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
         try:
@@ -338,6 +351,9 @@ class SearchPlanner(PlannerNode):
 
     def __init__(self, name: str = "search_planner", **kwargs) -> None:
         super().__init__(name, **kwargs)
+
+    def _configure(self) -> None:
+        super()._configure()
         self.pub_accuracy = self.create_publisher(Float64, "search/anticipated_accuracy", LATCHED_QOS)
 
     def _declare_own(self) -> None:

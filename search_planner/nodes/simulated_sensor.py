@@ -29,7 +29,7 @@ from msg_adapters.paths import path_cells
 from search_planner.evaluation.simulation import draw_environment, draw_search, draw_truth
 from search_planner.planning.path_tracking import resume_index
 
-from .common import DETECTION_QOS, LATCHED_QOS, POSE_QOS, ValidatedNode, at_least, one_of, run
+from .common import DETECTION_QOS, LATCHED_QOS, POSE_QOS, ManagedNode, at_least, one_of, run
 
 VEHICLES = ("characterization", "search")
 
@@ -49,9 +49,11 @@ class Vehicle:
         return self.index == len(self.cells) - 1
 
 
-class SimulatedSensor(ValidatedNode):
+class SimulatedSensor(ManagedNode):
     def __init__(self, name: str = "simulated_sensor", **kwargs) -> None:
         super().__init__(name, **kwargs)
+
+    def _configure(self) -> None:
         self.scenario = self.declare_scenario()
         seed = self.declare("seed", self.scenario.seed, "seed of the ground truth and of every detection",
                             at_least(0), read_only=True, low=0, high=2**63 - 1)
@@ -73,16 +75,22 @@ class SimulatedSensor(ValidatedNode):
         self.pub = {"search": self.create_publisher(PointStamped, "detections/search", DETECTION_QOS),
                     "environment": self.create_publisher(PointStamped, "detections/environment", DETECTION_QOS)}
         self.pub_pose = {v: self.create_publisher(PoseStamped, f"{v}/pose", POSE_QOS) for v in VEHICLES}
-        truth_grid = probability_grid(self.scenario, self.truth.environment / 100.0)
-        self.create_publisher(OccupancyGrid, "ground_truth/environment", LATCHED_QOS).publish(truth_grid)
-        group = MutuallyExclusiveCallbackGroup()
-        for kind in VEHICLES:
-            self.create_subscription(Path, f"{kind}/path", lambda m, kind=kind: self._on_path(kind, m),
-                                     LATCHED_QOS, callback_group=group)
+        self.pub_truth = self.create_publisher(OccupancyGrid, "ground_truth/environment", LATCHED_QOS)
+        self._group = group = MutuallyExclusiveCallbackGroup()
         if self.speed > 0:
             self.create_timer(1.0 / self.speed, self._fly, callback_group=group)
         elif rate > 0:
             self.create_timer(1.0 / rate, self._emit, callback_group=group)
+
+    def _activate(self) -> None:
+        self.pub_truth.publish(probability_grid(self.scenario, self.truth.environment / 100.0))
+        # paths are taken up only while active: subscribed now, so the latest one (latched) arrives
+        self._path_subs = [self.create_subscription(Path, f"{kind}/path", lambda m, kind=kind: self._on_path(kind, m),
+                                                    LATCHED_QOS, callback_group=self._group) for kind in VEHICLES]
+
+    def _deactivate(self) -> None:
+        for subscription in self._path_subs:
+            self.destroy_subscription(subscription)
 
     # ------------------------------------------------------------------ paths
 
@@ -127,6 +135,8 @@ class SimulatedSensor(ValidatedNode):
     # ------------------------------------------------------------------ flying
 
     def _fly(self) -> None:
+        if not self.active:  # an inactive vehicle holds its position
+            return
         with self._lock:
             for kind, vehicle in self.vehicles.items():
                 if not vehicle.finished:
@@ -158,6 +168,8 @@ class SimulatedSensor(ValidatedNode):
         self.pub_pose[kind].publish(PoseStamped(header=header, pose=pose.pose))
 
     def _emit(self) -> None:
+        if not self.active:  # detections wait in the queue until the node is active again
+            return
         with self._lock:
             batch = len(self.queue) if self.speed > 0 or self.param("rate") == 0 else min(1, len(self.queue))
             for _ in range(batch):
