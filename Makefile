@@ -13,7 +13,7 @@ $(BIN)/python:
 
 # ROS 2 from PyPI wheels (no apt ROS): docs/ros.md, "Installing ROS 2 from PyPI"
 ROS_WHEELS := ros-rclpy ros-rmw-fastrtps-cpp ros-std-msgs ros-geometry-msgs ros-nav-msgs ros-std-srvs \
-              ros-diagnostic-msgs
+              ros-diagnostic-msgs ros-lifecycle-msgs ros-visualization-msgs
 # Isolated, quickly discovering DDS for the demo: localhost only, its own domain.
 ROS_ENV := ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST ROS_DOMAIN_ID=$${ROS_DOMAIN_ID:-77} \
            FASTDDS_DEFAULT_PROFILES_FILE=$(CURDIR)/config/fastdds_fast_discovery.xml

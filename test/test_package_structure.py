@@ -120,7 +120,7 @@ def test_the_core_imports_without_ros():
                   and not n.endswith("__main__"))
     blocker = ("import sys\nclass Block:\n    def find_spec(self, name, path=None, target=None):\n"
                "        if name.split('.')[0] in {'rclpy', 'std_msgs', 'geometry_msgs', 'nav_msgs', 'std_srvs',"
-               " 'diagnostic_msgs', 'builtin_interfaces', 'rcl_interfaces'}:\n"
+               " 'diagnostic_msgs', 'builtin_interfaces', 'rcl_interfaces', 'lifecycle_msgs', 'visualization_msgs'}:\n"
                "            raise ImportError('blocked: ' + name)\nsys.meta_path.insert(0, Block())\n")
     code = blocker + "import importlib\n" + "".join(f"importlib.import_module({n!r})\n" for n in core)
     done = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True)
