@@ -23,10 +23,12 @@ from nav_msgs.msg import Path
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
 from std_msgs.msg import Float64, Float64MultiArray
 from std_srvs.srv import Trigger
+from visualization_msgs.msg import MarkerArray
 
 from msg_adapters.beliefs import environment_belief_from_multiarray
 from msg_adapters.diagnostics import counters_status
 from msg_adapters.evidence import evidence_from_multiarray
+from msg_adapters.markers import path_markers
 from msg_adapters.paths import pose_cell, waypoints_to_path
 from search_planner.model.cell_evidence import CellEvidence
 from search_planner.planning.flight_state import initial_state, past_visits
@@ -107,6 +109,7 @@ class PlannerNode(ManagedNode):
         self._replan = threading.Event()
         self._closing = False
         self.pub_path = self.create_publisher(Path, f"{self.prefix}/path", LATCHED_QOS)
+        self.pub_markers = self.create_publisher(MarkerArray, f"{self.prefix}/markers", LATCHED_QOS)
         self.pub_diag = self.create_publisher(DiagnosticArray, "diagnostics", 10)
         self.create_timer(1.0, self._report, callback_group=MutuallyExclusiveCallbackGroup())
         inputs = MutuallyExclusiveCallbackGroup()
@@ -322,7 +325,9 @@ class PlannerNode(ManagedNode):
                 break
             stamp = self.get_clock().now().to_msg()
             # published from the vehicle's latest pose: the moves it has already flown are left out
-            self.pub_path.publish(waypoints_to_path(waypoints[ahead:], self.scenario.frame_id, stamp))
+            path = waypoints_to_path(waypoints[ahead:], self.scenario.frame_id, stamp)
+            self.pub_path.publish(path)
+            self.pub_markers.publish(path_markers(path, self.scenario, self.prefix))
             self._publish_extra(result)
         self.get_logger().info(record.line(self.prefix))
         return result
