@@ -32,8 +32,9 @@ QUIET = 1.0  # seconds in which an inactive node must publish nothing
 
 
 def change(probe: Probe, node: str, transition: int) -> bool:
+    """``transition`` by ``node``'s change_state service (a planner's configure may compile its kernels)."""
     return probe.call(ChangeState, f"{node}/change_state",
-                      ChangeState.Request(transition=Transition(id=transition)), timeout=20).success
+                      ChangeState.Request(transition=Transition(id=transition)), timeout=60).success
 
 
 def state(probe: Probe, node: str) -> int:

@@ -9,7 +9,8 @@ of length ``cols`` (docs/scaling.md, "Complexity"). One fused loop per slice kee
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
+
+from search_planner.planning.kernels import njit
 
 FAST = {"nnan"}  # no NaN ever reaches the kernels (capped values are -inf, never -inf - -inf)
 
@@ -21,6 +22,14 @@ def _add_max(dst: np.ndarray, src: np.ndarray, value: float) -> None:
         v = src[c] + value
         if v > dst[c]:
             dst[c] = v
+
+
+def _add_max_numpy(dst: np.ndarray, src: np.ndarray, value: float) -> None:
+    """:func:`_add_max` for the interpreted kernels (kernels.py): the same maxima, vectorised."""
+    np.maximum(dst, src + value, out=dst)
+
+
+_add_max.python_version = _add_max_numpy
 
 
 @njit(cache=True, nogil=True, fastmath=FAST)

@@ -10,7 +10,8 @@ estimator, which counts what it needs draw by draw without materialising the dra
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
+
+from search_planner.planning.kernels import njit
 
 
 @njit(cache=True, nogil=True)

@@ -19,6 +19,7 @@ from search_planner.planning.characterization_gain import (
     measurement_predictive,
 )
 from search_planner.planning.flight_state import past_visits, state_on_path
+from search_planner.planning.kernels import forced
 from search_planner.planning.lane_optimizer import decompose_rows, optimise_lanes
 from search_planner.planning.lanes import LanePlan, LanesModel, LaneState
 from search_planner.planning.lawnmower import lawnmower_plan, lawnmower_rest
@@ -174,11 +175,14 @@ class Planner:
 
 def load_kernels(characterization: bool = False) -> None:
     """Run the compiled kernels a planner uses once on a tiny problem, so that a node's first real
-    plan does not pay for loading them from numba's cache (a few hundred ms in a fresh process);
-    ``characterization`` adds those of the characterization gains."""
+    plan does not pay for loading them from numba's cache (a few hundred ms in a fresh process),
+    and every later plan runs compiled (kernels.py); ``characterization`` adds those of the
+    characterization gains."""
     model = LanesModel(2, 2, 0, 0, 3, 1)
     values = np.arange(8.0).reshape(2, 2, 2)
-    optimise_lanes(model, values)
+    with forced("compiled"):
+        optimise_lanes(model, values)
     if characterization:
         row = decompose_rows(model, values)[0]
-        pooled_counts(np.zeros((2, 2, 1, 2), np.int64), np.zeros((2, 2, 2)), row.rest_full, row.rest_partial)
+        with forced("compiled"):
+            pooled_counts(np.zeros((2, 2, 1, 2), np.int64), np.zeros((2, 2, 2)), row.rest_full, row.rest_partial)

@@ -1,0 +1,137 @@
+"""Targets (issue 21): start-up and whole-process speed, side by side with 4bc3659 in the same run.
+
+Whole processes (``python -m search_planner ...``, a fresh interpreter each, median of ``RUNS``,
+the two trees alternating so both see the same load): ``plan paper`` and ``inspect paper`` within
+1.5x of 4bc3659; ``plan`` at 100x100 / budget 2,000 at least 5x faster than 4bc3659; at 200x200 /
+4,000 at most 3 s and 300 MiB peak, with CPU and wall time (its two DP threads pay off when wall <=
+0.7 x CPU). And a planner node's first plan after start (trigger to path) at most 0.3 s on
+``paper``. ``python -m benchmarks startup``.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import statistics
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+from .baseline import COMMIT, ROOT, _env, run_python, tree
+from .timing import table
+
+RUNS = 7
+SCENARIOS = ROOT / "search_planner" / "scenarios"
+
+
+def _measured(argv: list[str], baseline: bool) -> dict:
+    """Wall and CPU seconds, peak RSS (MiB, the child's own rusage from ``os.wait4``) and the JSON
+    output of one ``python -m search_planner ARGV`` run from one tree."""
+    source = tree(baseline)
+    start = time.perf_counter()
+    proc = subprocess.Popen([sys.executable, "-m", "search_planner", *argv], cwd=source, env=_env(source),
+                            stdout=subprocess.PIPE, stderr=subprocess.DEVNULL)
+    out = proc.stdout.read()
+    _, status, usage = os.wait4(proc.pid, 0)
+    wall = time.perf_counter() - start
+    proc.returncode = os.waitstatus_to_exitcode(status)
+    if proc.returncode != 0:
+        raise RuntimeError(f"{' '.join(argv)} failed on {'baseline' if baseline else 'current'}")
+    return {"wall": wall, "cpu": usage.ru_utime + usage.ru_stime, "rss": usage.ru_maxrss / 1024,
+            "out": json.loads(out)}
+
+
+def side_by_side(argv: list[str], runs: int = RUNS) -> tuple[list[dict], list[dict]]:
+    """``runs`` whole processes of each tree, alternating (one warm-up each first: numba's cache)."""
+    _measured(argv, True), _measured(argv, False)
+    old, new = [], []
+    for _ in range(runs):
+        old.append(_measured(argv, True))
+        new.append(_measured(argv, False))
+    return old, new
+
+
+def median(rows: list[dict], key: str) -> float:
+    return statistics.median(r[key] for r in rows)
+
+
+def first_plan_after_start(runs: int = 5) -> list[float]:
+    """Seconds from the first ``search/plan`` call of a freshly started ``search_planner`` process
+    (paper) to its response, the path published; one process per run."""
+    import rclpy
+    from nav_msgs.msg import Path as PathMsg
+    from std_srvs.srv import Trigger
+
+    from search_planner.nodes.common import LATCHED_QOS
+
+    os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    os.environ.setdefault("FASTDDS_DEFAULT_PROFILES_FILE", str(ROOT / "config" / "fastdds_fast_discovery.xml"))
+    rclpy.init()
+    node = rclpy.create_node("bench_startup")
+    paths: list = []
+    node.create_subscription(PathMsg, "search/path", paths.append, LATCHED_QOS)
+    client = node.create_client(Trigger, "search/plan")
+    times = []
+    try:
+        for _ in range(runs):
+            paths.clear()
+            proc = subprocess.Popen([str(Path(sys.executable).parent / "search_planner"), "--ros-args", "-p",
+                                     "scenario:=paper"], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+            try:
+                if not client.wait_for_service(timeout_sec=60):
+                    raise RuntimeError("search/plan did not come up")
+                start = time.perf_counter()
+                future = client.call_async(Trigger.Request())
+                while not (future.done() and paths):
+                    rclpy.spin_once(node, timeout_sec=0.001)
+                times.append(time.perf_counter() - start)
+                assert future.result().success
+            finally:
+                proc.send_signal(2)
+                proc.wait(timeout=20)
+            while client.service_is_ready():  # the next process must be the one that answers
+                rclpy.spin_once(node, timeout_sec=0.05)
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown()
+    return times
+
+
+def main() -> None:
+    package = run_python("pass")["package"]
+    assert Path(package).is_relative_to(tree(True)), package  # the baseline really is 4bc3659's package
+    rows = []
+    small = [(["plan", "paper", "--vehicle", "search", "--method", "proposed", "--json"], "plan paper (search)", 1.5),
+             (["inspect", "paper", "--json"], "inspect paper", 1.5)]
+    for argv, name, limit in small:
+        old, new = side_by_side(argv)
+        ratio = median(new, "wall") / median(old, "wall")
+        rows.append([name, f"{median(new, 'wall'):.3f} s", f"{median(old, 'wall'):.3f} s", f"{ratio:.2f}x",
+                     f"<= {limit}x", "yes" if ratio <= limit else "NO",
+                     f"{min(r['wall'] for r in new):.3f}-{max(r['wall'] for r in new):.3f} s"])
+    p100 = ["plan", str(SCENARIOS / "paper100.yaml"), "--json"]
+    old, new = side_by_side(p100, runs=3)
+    same = all(abs(n["out"]["objective"] - old[0]["out"]["objective"]) < 1e-9 for n in new)
+    speedup = median(old, "wall") / median(new, "wall")
+    rows.append(["plan paper100 (budget 2000)", f"{median(new, 'wall'):.3f} s", f"{median(old, 'wall'):.3f} s",
+                 f"{speedup:.2f}x faster", ">= 5x faster", "yes" if speedup >= 5 else "NO",
+                 f"same objective: {same}"])
+    big = [_measured(["plan", str(SCENARIOS / "paper200.yaml"), "--json"], False) for _ in range(3)]
+    wall, cpu, rss = median(big, "wall"), median(big, "cpu"), max(r["rss"] for r in big)
+    rows.append(["plan paper200 (budget 4000)", f"{wall:.3f} s", "", "", "<= 3 s", "yes" if wall <= 3 else "NO",
+                 f"cpu {cpu:.3f} s, wall/cpu {wall / cpu:.2f} (<= 0.7: {'yes' if wall <= 0.7 * cpu else 'NO'})"])
+    rows.append(["  peak RSS", f"{rss:.0f} MiB", "", "", "<= 300 MiB", "yes" if rss <= 300 else "NO", ""])
+    try:
+        firsts = first_plan_after_start()
+        rows.append(["search_planner node: first plan after start (paper)", f"{statistics.median(firsts):.3f} s",
+                     "", "", "<= 0.3 s", "yes" if max(firsts) <= 0.3 else "NO",
+                     f"max {max(firsts):.3f} s of {len(firsts)}"])
+    except ImportError:
+        rows.append(["search_planner node: first plan after start", "rclpy missing", "", "", "", "", ""])
+    print(table(f"benchmark: start-up and whole processes vs {COMMIT} (median of {RUNS}; 3 for the large plans)",
+                ["case", "current", COMMIT, "ratio", "target", "met", "notes"], rows))
+
+
+if __name__ == "__main__":
+    main()
