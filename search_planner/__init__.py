@@ -8,8 +8,7 @@ are re-exported here, lazily, so ``import search_planner`` stays cheap.
 
 from __future__ import annotations
 
-from importlib import import_module
-from typing import Any
+from search_planner.lazy_exports import lazy_exports
 
 __version__ = "0.1.0"
 
@@ -22,9 +21,4 @@ _EXPORTS = {
     "EvaluationResult": "search_planner.evaluation",
 }
 __all__ = sorted(_EXPORTS)
-
-
-def __getattr__(name: str) -> Any:
-    if name in _EXPORTS:
-        return getattr(import_module(_EXPORTS[name]), name)
-    raise AttributeError(f"module 'search_planner' has no attribute {name!r}")
+__getattr__ = lazy_exports(__name__, _EXPORTS)

@@ -371,7 +371,7 @@ def scenario_document(source: str | Path) -> tuple[Any, str, Path]:
     is_file = Path(source).is_file()
     default_name = Path(source).stem if is_file else str(source)
     try:
-        data = yaml.safe_load(text)
+        data = yaml.load(text, Loader=getattr(yaml, "CSafeLoader", yaml.SafeLoader))  # libyaml's: 15x faster
     except yaml.YAMLError as exc:
         raise ScenarioError(f"scenario = {str(source)!r}: not valid YAML: {exc}") from None
     base_dir = Path(source).resolve().parent if is_file else Path(str(resources.files("search_planner") / "scenarios"))
