@@ -12,13 +12,7 @@ from search_planner.lazy_exports import lazy_exports
 
 __version__ = "0.1.0"
 
-_EXPORTS = {
-    "Scenario": "search_planner.model", "ScenarioError": "search_planner.model",
-    "load_scenario": "search_planner.model", "SensorModel": "search_planner.model",
-    "BeliefState": "search_planner.model", "CellEvidence": "search_planner.model",
-    "Planner": "search_planner.planning", "PlanResult": "search_planner.planning",
-    "LanesModel": "search_planner.planning", "Evaluation": "search_planner.evaluation",
-    "EvaluationResult": "search_planner.evaluation",
-}
-__all__ = sorted(_EXPORTS)
-__getattr__ = lazy_exports(__name__, _EXPORTS)
+__getattr__, __all__ = lazy_exports(__name__, {
+    "model": ("Scenario", "ScenarioError", "load_scenario", "SensorModel", "BeliefState", "CellEvidence"),
+    "planning": ("Planner", "PlanResult", "LanesModel"), "evaluation": ("Evaluation", "EvaluationResult"),
+})

@@ -8,12 +8,14 @@ from importlib import import_module
 from typing import Any
 
 
-def lazy_exports(package: str, exports: dict[str, str]) -> Callable[[str], Any]:
-    """A module ``__getattr__`` for ``package`` giving each name of ``exports`` (name -> module)."""
+def lazy_exports(package: str, modules: dict[str, tuple[str, ...]]) -> tuple[Callable[[str], Any], list[str]]:
+    """A module ``__getattr__`` for ``package`` giving the names each of its ``modules`` (a name
+    relative to ``package`` -> the names it defines) exports, and the package's ``__all__``."""
+    exports = {name: f"{package}.{module}" for module, names in modules.items() for name in names}
 
     def attribute(name: str) -> Any:
         if name in exports:
             return getattr(import_module(exports[name]), name)
         raise AttributeError(f"module {package!r} has no attribute {name!r}")
 
-    return attribute
+    return attribute, sorted(exports)

@@ -4,6 +4,8 @@ answer ``success: false``, cleanup removes the node's topics and services, shutd
 (docs/ros.md "Managed nodes")."""
 
 import time
+from collections.abc import Iterator
+from contextlib import contextmanager
 
 import numpy as np
 
@@ -41,10 +43,20 @@ def state(probe: Probe, node: str) -> int:
     return probe.call(GetState, f"{node}/get_state", timeout=20).current_state.id
 
 
-def test_belief_server_through_every_transition(ros):
-    process = start(BIN / "belief_server", "scenario:=small", "autostart:=false")
+@contextmanager
+def managed(ros, node: str) -> Iterator[Probe]:
+    """``node`` started as a process with ``autostart:=false`` and a probe to drive it; the process
+    must have ended by itself (exit 0) after the block's shutdown transition."""
+    process = start(BIN / node, "scenario:=small", "autostart:=false")
     try:
-        probe = ros.add(Probe(ros.context))
+        yield ros.add(Probe(ros.context))
+        assert process.wait(timeout=10) == 0  # finalized: the executable ends by itself
+    finally:
+        stop([process])
+
+
+def test_belief_server_through_every_transition(ros):
+    with managed(ros, "belief_server") as probe:
         beliefs = probe.listen(Float64MultiArray, "belief/objects")
         assert state(probe, "belief_server") == State.PRIMARY_STATE_UNCONFIGURED
         assert probe.count_publishers("belief/objects") == 0  # configure makes the publishers
@@ -87,15 +99,10 @@ def test_belief_server_through_every_transition(ros):
         wait_for(lambda: probe.count_services("belief/reset") == 0, what="cleanup to remove the services")
 
         assert change(probe, "belief_server", Transition.TRANSITION_UNCONFIGURED_SHUTDOWN)
-        assert process.wait(timeout=10) == 0  # finalized: the executable ends by itself
-    finally:
-        stop([process])
 
 
 def test_planner_plans_and_publishes_only_while_active(ros):
-    process = start(BIN / "search_planner", "scenario:=small", "autostart:=false")
-    try:
-        probe = ros.add(Probe(ros.context))
+    with managed(ros, "search_planner") as probe:
         paths = probe.listen(PathMsg, "search/path")
         assert change(probe, "search_planner", Transition.TRANSITION_CONFIGURE)
         answer = probe.call(Trigger, "search/plan", timeout=20)
@@ -113,15 +120,10 @@ def test_planner_plans_and_publishes_only_while_active(ros):
         assert len(paths) == seen
 
         assert change(probe, "search_planner", Transition.TRANSITION_INACTIVE_SHUTDOWN)
-        assert process.wait(timeout=10) == 0
-    finally:
-        stop([process])
 
 
 def test_simulated_sensor_flies_only_while_active(ros):
-    process = start(BIN / "simulated_sensor", "scenario:=small", "autostart:=false")
-    try:
-        probe = ros.add(Probe(ros.context))
+    with managed(ros, "simulated_sensor") as probe:
         heard = probe.listen(PointStamped, "detections/search", latched=False)
         plan = Planner(SMALL).plan("search", "proposed")
         path = waypoints_to_path(plan.lanes.waypoints(plan.plan, SMALL), SMALL.frame_id)
@@ -136,6 +138,3 @@ def test_simulated_sensor_flies_only_while_active(ros):
         wait_for(lambda: len(heard) == len(plan.measured), what="one detection per measured cell")
 
         assert change(probe, "simulated_sensor", Transition.TRANSITION_ACTIVE_SHUTDOWN)
-        assert process.wait(timeout=10) == 0
-    finally:
-        stop([process])
