@@ -39,8 +39,8 @@ def change(probe: Probe, node: str, transition: int) -> bool:
                       ChangeState.Request(transition=Transition(id=transition)), timeout=60).success
 
 
-def state(probe: Probe, node: str) -> int:
-    return probe.call(GetState, f"{node}/get_state", timeout=20).current_state.id
+def state(probe: Probe, node: str, timeout: float = 20.0) -> int:
+    return probe.call(GetState, f"{node}/get_state", timeout=timeout).current_state.id
 
 
 @contextmanager
@@ -49,7 +49,15 @@ def managed(ros, node: str) -> Iterator[Probe]:
     must have ended by itself (exit 0) after the block's shutdown transition."""
     process = start(BIN / node, "scenario:=small", "autostart:=false")
     try:
-        yield ros.add(Probe(ros.context))
+        probe = ros.add(Probe(ros.context))
+        for attempt in range(6):  # until discovery is complete both ways: a reply sent before is lost
+            try:
+                assert state(probe, node, timeout=5.0) == State.PRIMARY_STATE_UNCONFIGURED
+                break
+            except AssertionError:
+                if attempt == 5:
+                    raise
+        yield probe
         assert process.wait(timeout=10) == 0  # finalized: the executable ends by itself
     finally:
         stop([process])
