@@ -200,19 +200,18 @@ class ManagedNode(ValidatedNode, LifecycleNode, metaclass=_StartsWhenBuilt):
 
     def on_configure(self, state: LifecycleState) -> TransitionCallbackReturn:
         before = {id(e) for e in self._entities()}
-        self._configuring = True
+        self._configuring, self.failure = True, None
         try:
             self._configure()
-        except Exception as exc:  # a bad scenario or parameter: back to unconfigured, the reason logged
-            self._configuring = False
-            self._made = [e for e in self._entities() if id(e) not in before]
-            self._let_go()
+        except Exception as exc:  # e.g. a bad scenario or parameter: back to unconfigured, the reason logged
             self.failure = exc
-            self.get_logger().error(f"configure failed: {exc}")
-            return TransitionCallbackReturn.FAILURE
         finally:
             self._configuring = False
-        self._made = [e for e in self._entities() if id(e) not in before]
+            self._made = [e for e in self._entities() if id(e) not in before]
+        if self.failure is not None:
+            self._let_go()
+            self.get_logger().error(f"configure failed: {self.failure}")
+            return TransitionCallbackReturn.FAILURE
         return super().on_configure(state)
 
     def on_activate(self, state: LifecycleState) -> TransitionCallbackReturn:
