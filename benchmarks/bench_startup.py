@@ -117,16 +117,19 @@ def main() -> None:
     for argv, name, limit in small:
         old, new = side_by_side(argv)
         ratio = median(new, "wall") / median(old, "wall")
+        cpu = median(new, "cpu") / median(old, "cpu")
         rows.append([name, f"{median(new, 'wall'):.3f} s", f"{median(old, 'wall'):.3f} s", f"{ratio:.2f}x",
                      f"<= {limit}x", "yes" if ratio <= limit else "NO",
-                     f"{min(r['wall'] for r in new):.3f}-{max(r['wall'] for r in new):.3f} s"])
+                     f"cpu {median(new, 'cpu'):.3f} / {median(old, 'cpu'):.3f} s = {cpu:.2f}x; "
+                     f"wall {min(r['wall'] for r in new):.3f}-{max(r['wall'] for r in new):.3f} s"])
     p100 = ["plan", str(SCENARIOS / "paper100.yaml"), "--json"]
     old, new = side_by_side(p100, runs=3)
     same = all(abs(n["out"]["objective"] - old[0]["out"]["objective"]) < 1e-9 for n in new)
     speedup = median(old, "wall") / median(new, "wall")
     rows.append(["plan paper100 (budget 2000)", f"{median(new, 'wall'):.3f} s", f"{median(old, 'wall'):.3f} s",
                  f"{speedup:.2f}x faster", ">= 5x faster", "yes" if speedup >= 5 else "NO",
-                 f"same objective: {same}"])
+                 f"cpu {median(new, 'cpu'):.3f} / {median(old, 'cpu'):.3f} s = "
+                 f"{median(old, 'cpu') / median(new, 'cpu'):.2f}x faster; same objective: {same}"])
     big = [_measured(["plan", str(SCENARIOS / "paper200.yaml"), "--json"], False) for _ in range(3)]
     wall, cpu, rss = median(big, "wall"), median(big, "cpu"), max(r["rss"] for r in big)
     rows.append(["plan paper200 (budget 4000)", f"{wall:.3f} s", "", "", "<= 3 s", "yes" if wall <= 3 else "NO",
