@@ -124,6 +124,7 @@ class ManagedNode(ValidatedNode, LifecycleNode, metaclass=_StartsWhenBuilt):
 
     _configuring = False  # a class attribute: Node.__init__ creates publishers before ours are set
     _active = False
+    _starting = False  # in start(): a failed configure is raised, not logged
 
     def __init__(self, name: str, **kwargs: Any) -> None:
         self._made: list | None = None  # what _configure made; None while unconfigured
@@ -148,11 +149,16 @@ class ManagedNode(ValidatedNode, LifecycleNode, metaclass=_StartsWhenBuilt):
         return self._active
 
     def start(self) -> None:
-        """Configure and activate; what made configuring fail is raised (e.g. a bad scenario)."""
-        for step in (self.trigger_configure, self.trigger_activate):
-            if step() != TransitionCallbackReturn.SUCCESS:
-                failure, self.failure = self.failure, None
-                raise failure or RuntimeError(f"{self.get_name()}: {step.__name__} failed")
+        """Configure and activate; what made configuring fail is raised (e.g. a bad scenario), not
+        logged: the caller reports it (``run``: one line, exit code 2)."""
+        self._starting = True
+        try:
+            for step in (self.trigger_configure, self.trigger_activate):
+                if step() != TransitionCallbackReturn.SUCCESS:
+                    failure, self.failure = self.failure, None
+                    raise failure or RuntimeError(f"{self.get_name()}: {step.__name__} failed")
+        finally:
+            self._starting = False
 
     # ------------------------------------------------------------------ entities
 
@@ -210,7 +216,8 @@ class ManagedNode(ValidatedNode, LifecycleNode, metaclass=_StartsWhenBuilt):
             self._made = [e for e in self._entities() if id(e) not in before]
         if self.failure is not None:
             self._let_go()
-            self.get_logger().error(f"configure failed: {self.failure}")
+            if not self._starting:  # a manager's request: the node's log says why
+                self.get_logger().error(f"configure failed: {self.failure}")
             return TransitionCallbackReturn.FAILURE
         return super().on_configure(state)
 
