@@ -23,6 +23,7 @@ from std_srvs.srv import Trigger  # noqa: E402
 from msg_adapters.arrays import from_multiarray  # noqa: E402
 from msg_adapters.detections import detection_msg  # noqa: E402
 from msg_adapters.paths import measured_cells, waypoints_to_path  # noqa: E402
+from search_planner.io.belief_file import StateFileError, StateLock  # noqa: E402
 from search_planner.model.belief import BeliefState  # noqa: E402
 from search_planner.model.scenario import load_scenario  # noqa: E402
 from search_planner.planning.planner import Planner  # noqa: E402
@@ -44,10 +45,10 @@ def state(probe: Probe, node: str, timeout: float = 20.0) -> int:
 
 
 @contextmanager
-def managed(ros, node: str) -> Iterator[Probe]:
+def managed(ros, node: str, *params: str) -> Iterator[Probe]:
     """``node`` started as a process with ``autostart:=false`` and a probe to drive it; the process
     must have ended by itself (exit 0) after the block's shutdown transition."""
-    process = start(BIN / node, "scenario:=small", "autostart:=false")
+    process = start(BIN / node, "scenario:=small", "autostart:=false", *params)
     try:
         probe = ros.add(Probe(ros.context))
         for attempt in range(6):  # until discovery is complete both ways: a reply sent before is lost
@@ -63,14 +64,25 @@ def managed(ros, node: str) -> Iterator[Probe]:
         stop([process])
 
 
-def test_belief_server_through_every_transition(ros):
-    with managed(ros, "belief_server") as probe:
+def held(state_file) -> bool:
+    """Whether another process holds ``state_file``'s lock."""
+    try:
+        StateLock(state_file).release()
+    except StateFileError:
+        return True
+    return False
+
+
+def test_belief_server_through_every_transition(ros, tmp_path):
+    state_file = tmp_path / "belief.npz"
+    with managed(ros, "belief_server", f"state_file:={state_file}") as probe:
         beliefs = probe.listen(Float64MultiArray, "belief/objects")
         assert state(probe, "belief_server") == State.PRIMARY_STATE_UNCONFIGURED
         assert probe.count_publishers("belief/objects") == 0  # configure makes the publishers
 
         assert change(probe, "belief_server", Transition.TRANSITION_CONFIGURE)
         assert state(probe, "belief_server") == State.PRIMARY_STATE_INACTIVE
+        assert held(state_file)  # configure took the state file
         wait_for(lambda: probe.count_publishers("belief/objects") == 1 and probe.count_services("belief/reset") == 1,
                  what="belief_server's publishers and services")
         reset = probe.call(Trigger, "belief/reset")
@@ -105,6 +117,11 @@ def test_belief_server_through_every_transition(ros):
         wait_for(lambda: probe.count_publishers("belief/objects") == 0
                  and probe.count_subscribers("detections/search") == 0, what="cleanup to remove the topics")
         wait_for(lambda: probe.count_services("belief/reset") == 0, what="cleanup to remove the services")
+        assert not held(state_file)  # released, with the final state written: the one detection
+        saved = BeliefState(SMALL)
+        saved.load(state_file)
+        assert saved.counters.applied == 1
+        np.testing.assert_allclose(saved.objects(), core.objects(), atol=1e-12)
 
         assert change(probe, "belief_server", Transition.TRANSITION_UNCONFIGURED_SHUTDOWN)
 
