@@ -176,8 +176,6 @@ def _bad_cases():
     values[0, 1, 0], values[1, 1, 0] = 1.2, -0.2 + 1 / 3  # sums still 1, one value > 1
     sums = THREE.copy()
     sums[2, 0, 1] += 1e-5
-    nodata = THREE.copy()
-    nodata[:, 1, 1] = -9999.0
     nan = THREE.copy()
     nan[1, 0, 0] = np.nan
     return [
@@ -185,7 +183,6 @@ def _bad_cases():
         ("band count", np.ones((2, 2, 2)) / 2, {}, "environment_prior.geotiff", "has 2 bands"),
         ("value outside [0, 1]", values, {}, "environment_prior.geotiff", "outside [0, 1]"),
         ("bands not summing to 1", sums, {}, "environment_prior.geotiff", "normalise: true"),
-        ("nodata", nodata, {"nodata": -9999.0}, "environment_prior.geotiff", "1 nodata cells"),
         ("nan", nan, {}, "environment_prior.geotiff", "not a finite number"),
         ("non-square pixels", THREE, {"transform": from_origin(WEST, NORTH, 10.0, 5.0)},
          "environment_prior.geotiff", "non-square pixels"),

@@ -17,16 +17,27 @@ import yaml
 from pydantic import ValidationError
 
 from search_planner.io.rasters import PriorRaster, RasterError, read_classes_prior, read_geotiff_prior, read_npy_prior
-from search_planner.model.lane_geometry import LaneGeometry
+from search_planner.model.lane_geometry import EAST, WEST, GeometryError, LaneGeometry
 from search_planner.model.likelihood import environment_sensor_from_accuracy
 from search_planner.model.scenario_file import (
     ROW_SUM_TOLERANCE,
     ClassesPrior,
     EnvironmentSensor,
+    GeoJsonPolygon,
     GeoTiffPrior,
     Grid,
     ScenarioFile,
     error_message,
+)
+from search_planner.model.survey_area import (
+    Polygon,
+    SurveyArea,
+    blocked_mask,
+    cell_centres,
+    centres_inside,
+    grid_centres,
+    grid_units,
+    polygon_problem,
 )
 
 SIDES = ("west", "east")
@@ -78,6 +89,7 @@ class Scenario:
     crs_origin: tuple[float, float] | None = None  # the grid origin in that CRS; map (0, 0) is there
     rotation: float = 0.0  # degrees, counter-clockwise from the map's x axis to the grid's column axis
     lanes: LaneGeometry | None = None  # the survey area's runs and blocked cells; None: the whole grid
+    survey_area: SurveyArea | None = None  # the area and no-go polygons (map frame) the lanes came from
 
     @property
     def max_count(self) -> int:
@@ -165,8 +177,12 @@ def parse_scenario(data: Any, default_name: str = "scenario", base_dir: str | Pa
             _fail(f"environments[{j}].name", env_name, "duplicate environment name")
     env_sensor = _env_sensor(doc.environment_sensor, m)
 
-    raster = _raster_prior(doc, m, Path(base_dir) if base_dir is not None else Path.cwd())
-    grid = _grid(doc.grid, raster)
+    base = Path(base_dir) if base_dir is not None else Path.cwd()
+    raster = _raster_prior(doc, m, base)
+    rotated = doc.grid.rotation != 0.0 and raster is not None and raster.resolution is not None
+    grid = _grid(doc.grid, raster, rotated)
+    if rotated:
+        raster = _sampled_raster(raster, grid, doc.grid.rotation)
     if raster is None:
         env_prior, labels = _layout_prior(doc, grid.rows, grid.cols, m)
     else:
@@ -180,13 +196,17 @@ def parse_scenario(data: Any, default_name: str = "scenario", base_dir: str | Pa
     else:
         object_prior = np.array(doc.objects.prior)
 
+    area = _survey_area(doc, grid, base)
+    lanes = _lanes(doc, grid, area, None if raster is None else raster.valid)
+    geometry = LaneGeometry.full(grid.rows, grid.cols) if lanes is None else lanes
     missions = {}
     for vehicle in VEHICLES:
         spec = getattr(doc.missions, vehicle)
         if spec.start.row >= grid.rows:
             _fail(f"missions.{vehicle}.start.row", spec.start.row, f"must be < grid.rows = {grid.rows}")
+        end = _mission_end(vehicle, spec, geometry)
         missions[vehicle] = Mission(budget=spec.budget, start_row=spec.start.row, start_side=spec.start.side,
-                                    max_visits=spec.max_visits or DEFAULT_MAX_VISITS[vehicle])
+                                    max_visits=spec.max_visits or DEFAULT_MAX_VISITS[vehicle], end=end)
 
     return Scenario(
         name=doc.name or default_name, rows=grid.rows, cols=grid.cols, resolution=grid.resolution,
@@ -197,7 +217,8 @@ def parse_scenario(data: Any, default_name: str = "scenario", base_dir: str | Pa
         env_sensor=_readonly(env_sensor), env_prior=_readonly(env_prior), region_names=tuple(labels),
         over=doc.loss.over, under=doc.loss.under, unsearched_weight=doc.loss.unsearched_weight, missions=missions,
         characterization_trials=doc.characterization_trials, entropy_beta=doc.entropy_beta, seed=doc.seed,
-        crs=grid.crs, crs_origin=grid.crs_origin,
+        crs=grid.crs, crs_origin=grid.crs_origin, rotation=float(doc.grid.rotation), lanes=lanes,
+        survey_area=area,
     )
 
 
@@ -286,11 +307,17 @@ class _GridGeometry:
     crs_origin: tuple[float, float] | None
 
 
-def _grid(grid: Grid, raster: PriorRaster | None) -> _GridGeometry:
-    """Rows, cols, resolution, origin and CRS: from the scenario, from the raster, agreeing where both give them."""
+def _grid(grid: Grid, raster: PriorRaster | None, rotated: bool = False) -> _GridGeometry:
+    """Rows, cols, resolution, origin and CRS: from the scenario, from the raster, agreeing where both give them
+    (a rotated grid over a georeferenced raster is given in full and samples the raster, docs/survey-areas.md)."""
     given = {"rows": grid.rows, "cols": grid.cols, "resolution": grid.resolution,
              "origin": None if grid.origin is None else tuple(grid.origin)}
-    if raster is not None:
+    if rotated:
+        for key, value in given.items():
+            if value is None:
+                raise ScenarioError(f"grid.{key}: required key is missing (a rotated grid over a raster prior is "
+                                    "given in full: rows, cols, resolution, origin, rotation)")
+    if raster is not None and not rotated:
         source = f"the environment_prior raster {raster.path.name!r}"
         found = {"rows": raster.prior.shape[0], "cols": raster.prior.shape[1],
                  "resolution": raster.resolution, "origin": raster.origin}
@@ -332,6 +359,113 @@ def _resolution_origin(given: dict[str, Any]) -> tuple[float, tuple[float, float
     resolution = 1.0 if given["resolution"] is None else float(given["resolution"])
     origin = (0.0, 0.0) if given["origin"] is None else (float(given["origin"][0]), float(given["origin"][1]))
     return resolution, origin
+
+
+def _sampled_raster(raster: PriorRaster, grid: _GridGeometry, rotation: float) -> PriorRaster:
+    """The raster sampled at the rotated grid's cell centres (docs/survey-areas.md "Raster priors")."""
+    origin = grid.origin if grid.crs_origin is None else grid.crs_origin  # the raster's coordinates
+    centres = cell_centres(grid.rows, grid.cols, origin, grid.resolution, rotation)
+    return raster.sampled(centres[:, 0], centres[:, 1], (grid.rows, grid.cols))
+
+
+def _geojson_polygon(key: str, file: str, grid: _GridGeometry, base_dir: Path) -> Polygon:
+    """A GeoJSON polygon (longitude/latitude) in map coordinates: to grid.crs, less the grid origin."""
+    from search_planner.io.geo import from_lonlat
+    from search_planner.io.geojson_area import AreaFileError, read_polygon_lonlat
+
+    if grid.crs is None:
+        _fail(key, file, "a GeoJSON polygon is in longitude/latitude: it needs grid.crs to reach the map frame")
+    try:
+        exterior, holes = read_polygon_lonlat(Path(file) if Path(file).is_absolute() else base_dir / file)
+    except AreaFileError as exc:
+        _fail(key, file, str(exc))
+
+    def to_map(ring: np.ndarray) -> np.ndarray:
+        x, y = from_lonlat(grid.crs, ring[:, 0], ring[:, 1])
+        return np.column_stack([x - grid.crs_origin[0], y - grid.crs_origin[1]])
+
+    polygon = Polygon.from_points(to_map(exterior), [to_map(h) for h in holes])
+    if not all(np.isfinite(ring).all() for ring in polygon.rings):
+        _fail(key, file, f"its points cannot be converted to grid.crs ({grid.crs})")
+    return polygon
+
+
+def _polygon(key: str, spec: Any, grid: _GridGeometry, base_dir: Path) -> Polygon:
+    """One ``area`` / ``no_go`` polygon in map coordinates, checked (docs/survey-areas.md)."""
+    if isinstance(spec, GeoJsonPolygon):
+        polygon = _geojson_polygon(f"{key}.geojson", spec.geojson, grid, base_dir)
+        problem = polygon_problem(polygon)
+        if problem is not None:
+            _fail(f"{key}.geojson", spec.geojson, f"{problem[0]} {problem[1]}")
+        return polygon
+    polygon = Polygon.from_points(spec.exterior, spec.holes)
+    problem = polygon_problem(polygon)
+    if problem is not None:
+        ring = spec.exterior if problem[0] == "exterior" else spec.holes[int(problem[0][6:-1])]
+        _fail(f"{key}.{problem[0]}", f"<{len(ring)} points>", problem[1])
+    return polygon
+
+
+def _survey_area(doc: ScenarioFile, grid: _GridGeometry, base_dir: Path) -> SurveyArea | None:
+    """The ``area`` and ``no_go`` polygons, None without either."""
+    if doc.area is None and not doc.no_go:
+        return None
+    area = None if doc.area is None else _polygon("area", doc.area, grid, base_dir)
+    return SurveyArea(area, tuple(_polygon(f"no_go[{k}]", z, grid, base_dir) for k, z in enumerate(doc.no_go)))
+
+
+def _lanes(doc: ScenarioFile, grid: _GridGeometry, area: SurveyArea | None,
+           valid: np.ndarray | None) -> LaneGeometry | None:
+    """The survey area's runs (docs/survey-areas.md "Lanes"), None for the whole grid. The inputs are
+    applied in turn (area, raster data, each no-go zone); an error names the first that breaks the lanes."""
+    if area is None and valid is None:
+        return None
+    rows, cols = grid.rows, grid.cols
+
+    def units(polygon: Polygon) -> Polygon:
+        return polygon.mapped(lambda p: grid_units(p, grid.origin, grid.resolution, doc.grid.rotation))
+
+    steps: list[tuple[str, Any]] = []
+    if area is not None and area.area is not None:
+        steps.append(("area", lambda s, b: (s & centres_inside(units(area.area), grid_centres(rows, cols))
+                                            .reshape(rows, cols), b)))
+    if valid is not None:
+        steps.append(("environment_prior", lambda s, b: (s & valid, b)))
+    for k, zone in enumerate(() if area is None else area.no_go):
+        steps.append((f"no_go[{k}]", lambda s, b, zone=zone: (s, b | blocked_mask(units(zone), rows, cols))))
+    survey, blocked = np.ones((rows, cols), dtype=bool), np.zeros((rows, cols + 2), dtype=bool)
+    geometry = LaneGeometry.full(rows, cols)
+    for key, step in steps:
+        survey, blocked = step(survey, blocked)
+        try:
+            geometry = LaneGeometry.from_masks(survey, blocked)
+        except GeometryError as exc:
+            raise ScenarioError(f"{key}: {exc}") from None
+    return None if geometry.is_full else geometry
+
+
+def _mission_end(vehicle: str, spec: Any, geometry: LaneGeometry) -> tuple[int, int] | None:
+    """Check the start row has a run and ``end`` is a reachable unblocked cell; the end cell or None."""
+    key = f"missions.{vehicle}"
+    if not geometry.has_run(spec.start.row):
+        first, last = geometry.run_rows
+        _fail(f"{key}.start.row", spec.start.row, f"row {spec.start.row} has no survey cell (the rows with "
+              f"survey cells are {first}..{last})")
+    if spec.end is None:
+        return None
+    end = (spec.end.row, spec.end.col)
+    if end[0] >= geometry.rows:
+        _fail(f"{key}.end.row", end[0], f"must be < grid.rows = {geometry.rows}")
+    if end[1] > geometry.cols:
+        _fail(f"{key}.end.col", end[1], f"must be <= grid.cols = {geometry.cols} (the east outside column)")
+    shown = spec.end.model_dump()
+    if geometry.is_blocked(*end):
+        _fail(f"{key}.end", shown, "the recovery cell is blocked (it shares interior with a no_go zone)")
+    side = WEST if spec.start.side == "west" else EAST
+    start = (spec.start.row, geometry.edge_col(spec.start.row, side))
+    if geometry.recovery_cost(start, end) < 0:
+        _fail(f"{key}.end", shown, f"unreachable from the start edge cell {start} over unblocked cells")
+    return end
 
 
 # ----------------------------------------------------------------------------- loading

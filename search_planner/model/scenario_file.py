@@ -84,6 +84,8 @@ class Grid(_Model):
                                        description="[x, y] of the grid's south-west corner (default [0, 0])")
     frame_id: str = Field("map", min_length=1, description="ROS frame of paths, grids and detections")
     crs: Crs | None = Field(None, description="projected CRS the origin is given in (enables GeoJSON/GeoTIFF)")
+    rotation: float = Field(0.0, ge=-360.0, le=360.0, description="degrees counter-clockwise from the map's x "
+                            "axis to the grid's column axis (the lanes' direction), about the origin")
 
 
 class Objects(_Model):
@@ -138,6 +140,37 @@ EnvironmentPrior = Annotated[
 ]
 
 
+MapPoint = Annotated[list[float], Field(min_length=2, max_length=2)]
+Ring = Annotated[list[MapPoint], Field(min_length=3)]
+
+
+class InlinePolygon(_Model):
+    exterior: Ring = Field(description="[[x, y], ...] in map coordinates (closing the ring is optional)")
+    holes: list[Ring] = Field(default_factory=list, description="rings cut out of the polygon")
+
+
+class GeoJsonPolygon(_Model):
+    geojson: str = Field(min_length=1, description="GeoJSON Feature (a Polygon or a one-polygon MultiPolygon) "
+                         "in longitude/latitude, converted with grid.crs; relative to the scenario file")
+
+
+POLYGON_TAGS = {"exterior": "inline polygon", "geojson": "geojson polygon"}  # tags, never keys
+
+
+def _polygon_form(value: Any) -> str | None:
+    if isinstance(value, dict):
+        forms = [tag for key, tag in POLYGON_TAGS.items() if key in value]
+        return forms[0] if len(forms) == 1 else None
+    return None
+
+
+SurveyPolygon = Annotated[
+    Annotated[InlinePolygon, Tag("inline polygon")] | Annotated[GeoJsonPolygon, Tag("geojson polygon")],
+    Discriminator(_polygon_form, custom_error_type="polygon_form",
+                  custom_error_message="must be a mapping with exactly one of 'exterior' (and 'holes') or 'geojson'"),
+]
+
+
 class Loss(_Model):
     over: float = Field(3.0, gt=0.0, description="loss of over-estimating an object count")
     under: float = Field(1.0, gt=0.0, description="loss of under-estimating an object count")
@@ -145,13 +178,20 @@ class Loss(_Model):
 
 
 class Start(_Model):
-    row: int = Field(0, ge=0, description="row of the outside start cell")
-    side: Literal["west", "east"] = Field("west", description="side of the grid the vehicle starts on")
+    row: int = Field(0, ge=0, description="row of the start edge cell (a row with survey cells)")
+    side: Literal["west", "east"] = Field("west", description="side of the row's run the vehicle starts on")
+
+
+class End(_Model):
+    row: int = Field(ge=0, description="row of the recovery cell")
+    col: int = Field(ge=-1, description="column of the recovery cell, -1 .. cols (the outside columns included)")
 
 
 class MissionSpec(_Model):
     budget: int = Field(ge=0, le=100_000, description="moves the vehicle may make")
     start: Start = Field(default_factory=Start)
+    end: End | None = Field(None, description="recovery cell: after its last measured cell the vehicle flies a "
+                            "shortest route over unblocked cells to it (default: none)")
     max_visits: int | None = Field(None, ge=1, le=100, description="visit cap per cell (default 3; "
                                    "characterization 1); a cap above the budget is the budget")
 
@@ -177,6 +217,10 @@ class ScenarioFile(_Model):
                                                     description="name -> P(E) of the region's cells")
     layout: list[str] | None = Field(None, description="one string of region names per row, row 0 first")
     environment_prior: EnvironmentPrior | None = Field(None, description="per-cell prior from a raster or array")
+    area: SurveyPolygon | None = Field(None, description="the survey area (default: the whole grid): cells whose "
+                                       "centre lies inside it are surveyed")
+    no_go: list[SurveyPolygon] = Field(default_factory=list, description="zones the vehicle must not enter: a cell "
+                                       "whose square shares interior with one is blocked")
     loss: Loss = Field(default_factory=Loss)
     missions: Missions
     characterization_trials: int = Field(20, ge=0, le=1_000_000, description="N-bar samples; 0 = exact "
@@ -203,7 +247,7 @@ def key_path(loc: tuple[Any, ...]) -> str:
     """``('environments', 0, 'detection')`` -> ``environments[0].detection`` (discriminator tags dropped)."""
     text = ""
     for i, part in enumerate(loc):
-        if i and loc[i - 1] == "environment_prior" and part in PRIOR_FORMS:
+        if (i and loc[i - 1] == "environment_prior" and part in PRIOR_FORMS) or part in POLYGON_TAGS.values():
             continue  # the tag of the tagged union, not a key
         text += f"[{part}]" if isinstance(part, int) else (f".{part}" if text else str(part))
     return text
