@@ -2,18 +2,22 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from builtin_interfaces.msg import Time
-from geometry_msgs.msg import Point, Pose, Quaternion
+from geometry_msgs.msg import Point, Pose
 from nav_msgs.msg import MapMetaData, OccupancyGrid
 from std_msgs.msg import Header
 
+from msg_adapters.paths import yaw_quaternion
 from search_planner.model.scenario import Scenario
 
 
 def map_metadata(scenario: Scenario, stamp: Time | None = None) -> MapMetaData:
+    """The grid's metadata: ``origin`` is the grid origin with the rotation as its yaw (docs/survey-areas.md)."""
     origin = Pose(position=Point(x=scenario.origin[0], y=scenario.origin[1], z=0.0),
-                  orientation=Quaternion(x=0.0, y=0.0, z=0.0, w=1.0))
+                  orientation=yaw_quaternion(math.radians(scenario.rotation)))
     return MapMetaData(map_load_time=stamp or Time(), resolution=float(scenario.resolution),
                        width=scenario.cols, height=scenario.rows, origin=origin)
 

@@ -23,13 +23,22 @@ def inspect_scenario(scenario: Scenario) -> dict[str, Any]:
         "reduction": model.uncertainty_reduction(prior).tolist(),
         "entropy_gain": model.environment_entropy_gain(prior).tolist(),
         "bayes_estimate": [int(v) for v in model.bayes_estimate(prior)],
+        **survey_masks(scenario),
     }
+
+
+def survey_masks(scenario: Scenario) -> dict[str, list[list[bool]]]:
+    """``survey`` (the cells passes measure) and ``blocked`` (no-go) ``[rows][cols]`` (docs/survey-areas.md)."""
+    geometry = scenario.geometry
+    return {"survey": geometry.survey.tolist(), "blocked": geometry.blocked_grid().tolist()}
 
 
 def format_inspection(scenario: Scenario, report: dict[str, Any]) -> str:
     """A readable summary: per environment V_k, per region A/C/R/J and delta*."""
     lines = [f"scenario {scenario.name}: {scenario.rows}x{scenario.cols} cells, "
              f"{scenario.n_env} environments, objects 0..{scenario.max_count}"]
+    if scenario.lanes is not None:
+        lines += survey_summary(scenario)
     v = np.array(report["V"])
     lines.append("")
     lines.append("environment  D     F     " + "  ".join(f"V_{k:<5d}" for k in range(v.shape[1])))
@@ -53,3 +62,17 @@ def format_inspection(scenario: Scenario, report: dict[str, Any]) -> str:
     lines.append("")
     lines.append(f"likelihood table: z = 0..{z_max} (dropped mass <= 1e-12 for every (x, w))")
     return "\n".join(lines)
+
+
+def survey_summary(scenario: Scenario) -> list[str]:
+    """The survey area's lanes: per row with a run its columns and edge cells (docs/survey-areas.md)."""
+    from search_planner.model.lane_geometry import EAST, WEST
+
+    g = scenario.lanes
+    first, last = g.run_rows
+    lines = [f"survey area: {int(g.survey.sum())} survey cells, {int(g.blocked_grid().sum())} blocked cells, "
+             f"runs on rows {first}..{last}, grid rotated {scenario.rotation:g} degrees"]
+    for r in range(first, last + 1):
+        lines.append(f"  row {r:>3d}: columns {g.run_start[r]}..{g.run_end[r]}, "
+                     f"edge cells ({r}, {g.edge_col(r, WEST)}) west, ({r}, {g.edge_col(r, EAST)}) east")
+    return lines

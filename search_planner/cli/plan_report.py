@@ -7,6 +7,8 @@ from search_planner.planning.flight_state import describe
 from search_planner.planning.lanes import WEST
 from search_planner.planning.planner import PlanResult
 
+NON_SURVEY, BLOCKED = "-", "#"  # map marks of an unmeasured cell off the survey area (docs/survey-areas.md)
+
 
 def format_plan(scenario: Scenario, result: PlanResult) -> str:
     lanes = result.lanes
@@ -23,19 +25,30 @@ def format_plan(scenario: Scenario, result: PlanResult) -> str:
             lines.append(f"  first: {result.plan.lead} more cells of the current pass")
     for index, (p, side) in enumerate(zip(result.plan.passes, lanes.entering_sides(result.plan), strict=True), 1):
         heading = "west -> east" if side == WEST else "east -> west"
-        kind = "full" if p.cells == lanes.cols else f"partial, {p.cells} cells"
+        kind = "full" if p.cells == scenario.geometry.run_length(p.row) else f"partial, {p.cells} cells"
         lines.append(f"  pass {index}: row {p.row}, {heading} ({kind})")
     if not result.plan.passes:
         lines.append("  (no passes)")
     counts = result.visit_counts()
     lines.append("")
     lines.append("map (region:visits, '.' = not measured; row 0 at the bottom, as in the map frame):")
+    marks = cell_marks(scenario)
+    if scenario.lanes is not None:
+        lines[-1] = lines[-1][:-1] + f"; '{NON_SURVEY}' = not a survey cell, '{BLOCKED}' = blocked (no-go)):"
     width = max(len(name) for name in scenario.region_names) + 2
     for r in range(scenario.rows - 1, -1, -1):
         cells = []
         for c in range(scenario.cols):
             label = scenario.region_names[r * scenario.cols + c]
-            visits = str(counts[r, c]) if counts[r, c] else "."
+            visits = str(counts[r, c]) if counts[r, c] else marks[r][c]
             cells.append(f"{label}:{visits}".ljust(width))
         lines.append(f"{r:>3d} " + " ".join(cells))
     return "\n".join(lines)
+
+
+def cell_marks(scenario: Scenario) -> list[list[str]]:
+    """Per cell what an unmeasured cell shows on the map: ``.``, or ``-`` / ``#`` off the survey area."""
+    geometry = scenario.geometry
+    survey, blocked = geometry.survey, geometry.blocked_grid()
+    return [[BLOCKED if blocked[r, c] else "." if survey[r, c] else NON_SURVEY for c in range(scenario.cols)]
+            for r in range(scenario.rows)]

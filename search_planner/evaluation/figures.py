@@ -36,6 +36,30 @@ def _draw_grid(ax, scenario: Scenario, image: np.ndarray, title: str) -> None:
     for i, label in enumerate(scenario.region_names):
         r, c = divmod(i, scenario.cols)
         ax.text(c, r, label, ha="center", va="center", fontsize=5, color="black", alpha=0.6)
+    draw_survey_area(ax, scenario)
+
+
+def draw_survey_area(ax, scenario: Scenario) -> None:
+    """The survey area's outline (holes dashed) and its no-go zones (hatched) over a grid drawing whose
+    cell ``(r, c)`` is centred at ``x = c, y = r`` (docs/survey-areas.md); nothing without an area."""
+    from matplotlib.patches import Polygon as Patch
+
+    from search_planner.model.survey_area import grid_units
+
+    if scenario.survey_area is None:
+        return
+
+    def drawn(ring: np.ndarray) -> np.ndarray:  # map frame -> grid units -> the drawing's cell axes
+        return grid_units(ring, scenario.origin, scenario.resolution, scenario.rotation) - 0.5
+
+    area = scenario.survey_area.area
+    if area is not None:
+        for k, ring in enumerate(area.rings):
+            ax.add_patch(Patch(drawn(ring), closed=True, fill=False, edgecolor="black", lw=1.0,
+                               ls="-" if k == 0 else "--", label="survey area" if k == 0 else None))
+    for k, zone in enumerate(scenario.survey_area.no_go):
+        ax.add_patch(Patch(drawn(zone.exterior), closed=True, facecolor="none", edgecolor="red", hatch="////",
+                           lw=1.0, label="no-go" if k == 0 else None))
 
 
 def _draw_path(ax, result: PlanResult, colour: str = "black", offset: float = 0.0, style: str = "-") -> None:

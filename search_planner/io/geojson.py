@@ -63,13 +63,10 @@ def _lonlat(scenario: Scenario, x: np.ndarray, y: np.ndarray) -> list[list[float
 
 
 def cell_polygon(scenario: Scenario, row: int, col: int) -> list[list[list[float]]]:
-    """The cell's outline, counter-clockwise from its south-west corner (RFC 7946 exterior ring)."""
-    x0 = scenario.origin[0] + col * scenario.resolution
-    y0 = scenario.origin[1] + row * scenario.resolution
-    res = scenario.resolution
-    xs = np.array([x0, x0 + res, x0 + res, x0, x0])
-    ys = np.array([y0, y0, y0 + res, y0 + res, y0])
-    return [_lonlat(scenario, xs, ys)]
+    """The cell's outline, counter-clockwise from its south-west corner (RFC 7946 exterior ring), rotated
+    with the grid: the corner ``(row + i, col + j)`` is the centre formula at ``row + i - ½, col + j - ½``."""
+    corners = [scenario.cell_centre(row + i - 0.5, col + j - 0.5) for i, j in ((0, 0), (0, 1), (1, 1), (1, 0), (0, 0))]
+    return [_lonlat(scenario, np.array([x for x, _ in corners]), np.array([y for _, y in corners]))]
 
 
 def plan_geojson(scenario: Scenario, result: PlanResult, accuracy: np.ndarray | None = None) -> dict[str, Any]:

@@ -3,6 +3,7 @@ open on top of the survey in a GIS."""
 
 from __future__ import annotations
 
+import math
 import re
 from pathlib import Path
 
@@ -13,12 +14,17 @@ from search_planner.model.scenario import Scenario
 
 
 def grid_transform(scenario: Scenario):
-    """The north-up affine transform of the grid in its CRS (raster row 0 = grid row rows-1)."""
+    """The affine transform of the grid in its CRS (raster row 0 = grid row rows-1): north-up, or turned
+    by the grid's rotation (pixel ``(i, j)`` at ``origin + Rot · (i·res, (rows − j)·res)``)."""
     from rasterio.transform import Affine
 
-    west, south = crs_points(scenario, scenario.origin[0], scenario.origin[1])
-    north = float(south) + scenario.rows * scenario.resolution
-    return Affine(scenario.resolution, 0.0, float(west), 0.0, -scenario.resolution, north)
+    x0, y0 = crs_points(scenario, scenario.origin[0], scenario.origin[1])
+    res, height = scenario.resolution, scenario.rows * scenario.resolution
+    if scenario.rotation == 0.0:
+        return Affine(res, 0.0, float(x0), 0.0, -res, float(y0) + height)
+    t = math.radians(scenario.rotation)
+    cos, sin = math.cos(t), math.sin(t)
+    return Affine(res * cos, res * sin, float(x0) - sin * height, res * sin, -res * cos, float(y0) + cos * height)
 
 
 def _file_name(label: str) -> str:

@@ -47,6 +47,9 @@ def locate_detection(scenario: Scenario, frame_id: str, x: float, y: float, z: f
         raise DetectionError(f"({x}, {y}) is outside the grid") from None
     if not scenario.contains(row, col):
         raise DetectionError(f"({x:.3f}, {y:.3f}) is outside the grid (cell row {row}, col {col})")
+    if scenario.lanes is not None and not scenario.lanes.survey[row, col]:
+        raise DetectionError(f"({x:.3f}, {y:.3f}) is outside the survey area (cell row {row}, col {col} is not "
+                             "a survey cell: it is never measured)")
     return row * scenario.cols + col, z
 
 

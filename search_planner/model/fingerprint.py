@@ -28,5 +28,11 @@ def model_arrays(scenario: Scenario) -> dict[str, np.ndarray]:
 
 
 def model_fingerprint(scenario: Scenario) -> str:
-    """The fingerprint (hex SHA-256) of ``scenario``'s model."""
-    return array_digest(model_arrays(scenario))
+    """The fingerprint (hex SHA-256) of ``scenario``'s model; a rotated grid and a survey area add their
+    rotation and survey mask (which detections are taken), a whole north-aligned grid keeps its digest."""
+    arrays = model_arrays(scenario)
+    if scenario.rotation != 0.0:
+        arrays["grid.rotation"] = np.array([scenario.rotation], dtype=np.float64)
+    if scenario.lanes is not None:
+        arrays["grid.survey"] = scenario.lanes.survey.astype(np.uint8)
+    return array_digest(arrays)
