@@ -402,7 +402,7 @@ def _polygon(key: str, spec: Any, grid: _GridGeometry, base_dir: Path) -> Polygo
     problem = polygon_problem(polygon)
     if problem is not None:
         ring = spec.exterior if problem[0] == "exterior" else spec.holes[int(problem[0][6:-1])]
-        _fail(f"{key}.{problem[0]}", f"<{len(ring)} points>", problem[1])
+        _fail(f"{key}.{problem[0]}", ring if len(ring) <= 6 else f"<{len(ring)} points>", problem[1])
     return polygon
 
 
