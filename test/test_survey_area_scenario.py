@@ -177,7 +177,7 @@ REFUSED = [
     ("two points", with_keys(base(), area={"exterior": [[0, 0], [1, 1]]}), "area.exterior = ",
      "must have at least 3 entries"),
     ("two distinct points", with_keys(base(), area={"exterior": [[0, 0], [1, 1], [0, 0]]}),
-     "area.exterior = [[0, 0], [1, 1], [0, 0]]: ", "fewer than 3 distinct points"),
+     "area.exterior = [[0.0, 0.0], [1.0, 1.0], [0.0, 0.0]]: ", "fewer than 3 distinct points"),
     ("self-intersecting", with_keys(base(), area={"exterior": [[0, 0], [2, 2], [2, 0], [0, 2]]}),
      "area.exterior = ", "self-intersecting"),
     ("empty", with_keys(base(), area={"exterior": [[0, 0], [1, 1], [2, 2]]}), "area.exterior = ", "zero area"),
