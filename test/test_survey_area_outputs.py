@@ -101,9 +101,9 @@ def test_geotiff_transform_follows_the_rotation():
 
     t = grid_transform(crs_scenario(90.0))
     # raster row 0 is grid row 1: its top-left corner is grid (u 0, v 20) -> map (-20, 0)
-    assert t * (0, 0) == pytest.approx((499980.0, 4700000.0))
-    assert t * (1, 0) == pytest.approx((499980.0, 4700010.0))  # one pixel along the columns: +u -> +y
-    assert t * (0, 1) == pytest.approx((499990.0, 4700000.0))  # one pixel down: -v -> +x
+    assert t @ (0, 0) == pytest.approx((499980.0, 4700000.0))
+    assert t @ (1, 0) == pytest.approx((499980.0, 4700010.0))  # one pixel along the columns: +u -> +y
+    assert t @ (0, 1) == pytest.approx((499990.0, 4700000.0))  # one pixel down: -v -> +x
     flat = grid_transform(crs_scenario(0.0))
     assert tuple(flat)[:6] == (10.0, 0.0, 500000.0, 0.0, -10.0, 4700020.0)
 
