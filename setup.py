@@ -31,11 +31,12 @@ setup(
     name=PACKAGE,
     version="0.1.0",
     packages=find_packages(exclude=["test", "test.*", "benchmarks"]),
-    package_data={PACKAGE: ["scenarios/*.yaml", "scenarios/*.json"]},
+    package_data={PACKAGE: ["scenarios/*.yaml", "scenarios/*.json", "scenarios/*.tif"]},
     data_files=[
         ("share/ament_index/resource_index/packages", [f"resource/{PACKAGE}"]),
         (f"share/{PACKAGE}", ["package.xml"]),
-        (f"share/{PACKAGE}/scenarios", glob(f"{PACKAGE}/scenarios/*.yaml") + glob(f"{PACKAGE}/scenarios/*.json")),
+        (f"share/{PACKAGE}/scenarios", glob(f"{PACKAGE}/scenarios/*.yaml") + glob(f"{PACKAGE}/scenarios/*.json")
+         + glob(f"{PACKAGE}/scenarios/*.tif")),
         (f"share/{PACKAGE}/config", glob("config/*")),
         (f"share/{PACKAGE}/launch", glob("launch/*.launch.py")),
     ],

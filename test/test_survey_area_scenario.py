@@ -30,7 +30,7 @@ def base(rows: int = 4, cols: int = 5, **grid) -> dict:
 
 def worked_example() -> dict:
     """docs/survey-areas.md "A worked example": 4 x 5 cells of 1 m rotated 90 degrees, a triangle area,
-    a no-go square over the west half of cell (1, 5), recovery at (3, 5)."""
+    a no-go square over the half of cell (1, 5) nearer row 2, recovery at (3, 5)."""
     doc = base(rotation=90)
     doc["area"] = {"exterior": [[0, 0], [0, 5], [-4, 5]]}
     doc["no_go"] = [{"exterior": [[-2, 5], [-1.5, 5], [-1.5, 6], [-2, 6]]}]
@@ -55,6 +55,10 @@ def test_worked_example_by_hand():
     assert g.step_route(0, 1, EAST) == [(0, 4), (1, 4)]
     assert g.step_route(1, 2, EAST) == [(2, 4), (2, 5)]
     assert g.step_route(0, 1, WEST) == [(1, 0), (1, 1)]
+    assert g.transit_route(0, 3, WEST) == [(1, 0), (1, 1), (2, 1), (2, 2), (3, 2), (3, 3)]
+    assert g.transit_route(0, 3, EAST) == [(0, 4), (1, 4), (2, 4), (2, 5), (3, 5)]
+    assert g.uturn_route(0, WEST) == [(1, 0), (1, 1), (1, 0), (0, 0)]
+    assert g.recovery_route((1, 2), (3, 5)) == [(2, 2), (3, 2), (3, 3), (3, 4), (3, 5)]
     assert s.mission("search").end == (3, 5) and s.rotation == 90.0
     assert np.allclose(s.cell_centre(0, 0), (-0.5, 0.5)) and s.cell_of(-3.2, 4.9) == (3, 4)
 

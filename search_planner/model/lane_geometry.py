@@ -248,7 +248,7 @@ class LaneGeometry:
 
     def recovery_route(self, cell: Cell, end: Cell) -> list[Cell]:
         """The cells entered on a shortest route from ``cell`` to ``end`` (deterministic: at each step
-        the first of north, south, west, east (rows -1, +1, cols -1, +1) that is one move nearer)."""
+        the first of row - 1, row + 1, col - 1, col + 1 that is one move nearer)."""
         dist = self.recovery_distance(end)
         if dist[cell[0], cell[1] + 1] < 0:
             raise GeometryError(f"no route over unblocked cells from {cell} to the recovery cell {end}")
