@@ -79,6 +79,9 @@ class MissionStateFile(_Strict):
             key = f"detections[{index}]"
             if not (0 <= d.row < scenario.rows and 0 <= d.col < scenario.cols):
                 raise StateError(f"{key}: cell ({d.row}, {d.col}) is off the {scenario.rows}x{scenario.cols} grid")
+            if not scenario.geometry.survey[d.row, d.col]:
+                raise StateError(f"{key}: cell ({d.row}, {d.col}) is not a survey cell (docs/survey-areas.md): "
+                                 "it is never measured")
             if d.sensor == "search" and d.value < 0:
                 raise StateError(f"{key}.value = {d.value}: a search count z must be >= 0")
             if d.sensor == "environment" and not 0 <= d.value < scenario.n_env:
