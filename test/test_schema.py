@@ -56,6 +56,12 @@ def test_packaged_scenarios_carry_the_schema_comment_and_validate(name):
     (("grid", "crs"), [32619]),
     (("grid", "crs"), -5),
     (("grid", "crs"), 0),
+    (("grid", "rotation"), 400.0),
+    (("area",), {"exterior": [[0.0, 0.0], [1.0, 1.0]]}),
+    (("area",), {"points": [[0.0, 0.0], [1.0, 0.0], [1.0, 1.0]]}),
+    (("no_go",), {"exterior": [[0.0, 0.0], [1.0, 0.0], [1.0, 1.0]]}),
+    (("missions", "search", "end"), {"row": 0, "col": -2}),
+    (("missions", "search", "end"), {"row": 0}),
 ])
 def test_schema_and_parser_both_refuse(path, value):
     doc = yaml.safe_load((SCENARIOS / "paper.yaml").read_text())
