@@ -154,6 +154,15 @@ def test_rotated_grid_over_a_raster_must_be_given_in_full(tmp_path):
         parse_scenario(doc, base_dir=tmp_path)
 
 
+def test_rotated_grid_over_a_raster_in_another_crs_is_refused(tmp_path):
+    write_tif(tmp_path / "p.tif", np.full((2, 2, 2), 0.5), 500000.0, 4700020.0)
+    doc = raster_doc("p.tif", rows=2, cols=2, resolution=10.0, origin=[500000.0, 4700000.0], rotation=30,
+                     crs="EPSG:32618")
+    with pytest.raises(ScenarioError, match=r"^grid.crs = 'EPSG:32618': disagrees with the CRS of the "
+                                            r"environment_prior raster 'p.tif'"):
+        parse_scenario(doc, base_dir=tmp_path)
+
+
 def cli(*argv):
     return subprocess.run([sys.executable, "-m", "search_planner", *argv], capture_output=True, text=True, timeout=120)
 

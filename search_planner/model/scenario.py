@@ -317,10 +317,10 @@ def _grid(grid: Grid, raster: PriorRaster | None, rotated: bool = False) -> _Gri
             if value is None:
                 raise ScenarioError(f"grid.{key}: required key is missing (a rotated grid over a raster prior is "
                                     "given in full: rows, cols, resolution, origin, rotation)")
-    if raster is not None and not rotated:
+    if raster is not None:
         source = f"the environment_prior raster {raster.path.name!r}"
-        found = {"rows": raster.prior.shape[0], "cols": raster.prior.shape[1],
-                 "resolution": raster.resolution, "origin": raster.origin}
+        found = {} if rotated else {"rows": raster.prior.shape[0], "cols": raster.prior.shape[1],
+                                    "resolution": raster.resolution, "origin": raster.origin}
         for key, value in found.items():
             if value is None:
                 continue
