@@ -1,5 +1,6 @@
-"""Writes the packaged ``survey_box`` scenario's prior, ``survey_box_prior.tif``, and prints its ``area``
-and ``no_go`` polygons in map coordinates (docs/scenarios.md "survey_box"). Run from anywhere:
+"""Writes the packaged ``survey_box`` scenario's prior, ``survey_box_prior.tif``, and its figure
+``docs/figures/survey_box.png``, and prints its ``area`` and ``no_go`` polygons in map coordinates
+(docs/scenarios.md "survey_box"). Run from anywhere:
 
     python search_planner/scenarios/make_survey_box.py
 
@@ -69,7 +70,48 @@ def write_prior(path: Path) -> None:
         dataset.write(np.moveaxis(bands, -1, 0))
 
 
+def write_figure(path: Path) -> None:
+    """The packaged scenario in grid axes: the prior (non-survey cells pale, blocked cells grey), the
+    area outline, the no-go zone, and the search mission's start and recovery cells."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from search_planner.evaluation.figures import draw_survey_area, environment_image
+    from search_planner.model.lane_geometry import EAST, WEST
+    from search_planner.model.scenario import load_scenario
+
+    s = load_scenario("survey_box")
+    g = s.geometry
+    image = environment_image(s, s.env_prior)
+    image[~g.survey] = 0.5 + 0.5 * image[~g.survey]
+    image[g.blocked_grid()] = 0.35
+    fig, ax = plt.subplots(figsize=(6.4, 6.0))
+    ax.imshow(image, origin="lower", extent=(-0.5, s.cols - 0.5, -0.5, s.rows - 0.5))
+    draw_survey_area(ax, s)
+    first, last = g.run_rows
+    for side, colour in ((WEST, "black"), (EAST, "dimgrey")):
+        edge = [g.edge_col(r, side) for r in range(first, last + 1)]
+        ax.plot(edge, range(first, last + 1), ".", ms=1.5, color=colour)
+    mission = s.mission("search")
+    ax.plot(g.edge_col(mission.start_row, WEST), mission.start_row, "o", color="blue", label="search start")
+    ax.plot(mission.end[1], mission.end[0], "s", color="blue", label="search recovery")
+    ax.set_xlim(-1.5, s.cols + 0.5)
+    ax.set_ylim(-0.5, s.rows - 0.5)
+    ax.set_xlabel("column (along the lanes, 30 degrees from east)")
+    ax.set_ylabel("row")
+    ax.legend(loc="lower right", fontsize=7)
+    ax.set_title(f"survey_box: {int(g.survey.sum())} survey cells, runs on rows {first}..{last}, "
+                 f"{int(g.blocked_grid().sum())} blocked\nprior colours mix w1, w2, w3; pale: not surveyed; "
+                 "dots: edge cells", fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
 if __name__ == "__main__":
     write_prior(HERE / "survey_box_prior.tif")
+    write_figure(HERE.parents[1] / "docs" / "figures" / "survey_box.png")
     print("area:", {"exterior": to_map(AREA_CELLS)})
     print("no_go:", [{"exterior": to_map(NO_GO_CELLS)}])
