@@ -235,3 +235,26 @@ def test_bad_geometry_is_refused_naming_the_key(tmp_path, case, doc, key, reason
     assert run.stderr.count("\n") == 1, run.stderr
     message = run.stderr.removeprefix("search-planner: error: ")
     assert message.startswith(key) and reason in message, message
+
+
+SQUARE_LONLAT = [[-69.0, 42.0], [-68.99, 42.0], [-68.99, 42.01], [-69.0, 42.0]]
+
+
+@pytest.mark.parametrize(("content", "reason"), [
+    ("{not json", "is not JSON"),
+    (json.dumps({"type": "Feature", "geometry": {"type": "LineString", "coordinates": SQUARE_LONLAT}}),
+     "has a LineString geometry: the area must be a Polygon"),
+    (json.dumps({"type": "MultiPolygon", "coordinates": [[SQUARE_LONLAT], [SQUARE_LONLAT]]}),
+     "is a MultiPolygon of 2 polygons"),
+    (json.dumps({"type": "FeatureCollection", "features": []}), "is a FeatureCollection of 0 features"),
+    (json.dumps({"type": "Polygon", "coordinates": [[["a", "b"], [1, 2], [3, 4]]]}), "not lists of [lon, lat] numbers"),
+    # on the zone's central meridian: a straight line in UTM 19N too
+    (json.dumps({"type": "Polygon", "coordinates": [[[-69.0, 42.0], [-69.0, 42.01], [-69.0, 42.02]]]}), "zero area"),
+])
+def test_bad_geojson_areas_are_refused(tmp_path, content, reason):
+    (tmp_path / "a.geojson").write_text(content)
+    doc = base(origin=[500000.0, 4700000.0], crs=UTM19N)
+    doc["no_go"] = [{"geojson": "a.geojson"}]
+    with pytest.raises(ScenarioError, match=r"^no_go\[0\]\.geojson = 'a.geojson': ") as error:
+        parse_scenario(doc, base_dir=tmp_path)
+    assert reason in str(error.value)
