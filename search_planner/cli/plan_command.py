@@ -45,7 +45,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     plan = add_command(sub, "plan", "plan a vehicle's path (the proven optimum of its objective)", run)
     plan.add_argument("--vehicle", choices=("search", "characterization", "combined"), default="search",
                       help="which mission to plan (default: search)")
-    plan.add_argument("--method", choices=("proposed", "entropy", "lawnmower", "no-env"), default="proposed",
+    plan.add_argument("--method", choices=("proposed", "entropy", "lawnmower", "no-env", "calibrated"),
+                      default="proposed",
                       help="planning objective (default: proposed)")
     plan.add_argument("--exact", action="store_true",
                       help="characterization gain with exact Pbar (enumeration) instead of sampling")

@@ -21,6 +21,7 @@ from search_planner.evaluation.simulation import MeasurementTables, Truth, draw_
 from search_planner.evaluation.visit_beliefs import VisitBeliefs, visit_evidence
 from search_planner.model.accuracy import estimated_accuracy_combined
 from search_planner.model.cell_evidence import CellEvidence
+from search_planner.model.forecast_error import ACCURACY_FLOOR
 from search_planner.model.posterior import mixture_object_posterior
 from search_planner.model.scenario import Scenario, ScenarioError
 from search_planner.parallel import map_chunks
@@ -28,10 +29,14 @@ from search_planner.planning.flight_state import past_visits, state_on_path
 from search_planner.planning.path_tracking import completes_pass
 from search_planner.planning.planner import Planner, PlanResult
 
-MODES = {"separate": ("proposed", "entropy", "none"), "combined": ("proposed", "entropy", "lawnmower", "no-env")}
+MODES = {"separate": ("proposed", "entropy", "none", "calibrated"),
+         "combined": ("proposed", "entropy", "lawnmower", "no-env", "calibrated")}
+# Separate mode: each method's (characterization method, search method); `none` flies no
+# characterization leg and searches with `proposed` on the prior.
+SEPARATE_LEGS = {"proposed": ("proposed", "proposed"), "entropy": ("entropy", "proposed"),
+                 "calibrated": ("proposed", "calibrated")}
 REPLAN = ("never", "pass")
 BASELINE = {"separate": "none", "combined": "no-env"}
-ACCURACY_FLOOR = 1e-12
 CHUNK = 200
 
 # The missions each mode flies: separate, the characterization vehicle then the search vehicle;
@@ -143,8 +148,9 @@ class Evaluation:
             for method in MODES[mode]:
                 self.paths[method] = self.planner.plan("combined", method)
         else:
-            for method in ("proposed", "entropy"):
-                self.paths[method] = self.planner.plan("characterization", method)
+            for method, (characterization, _) in SEPARATE_LEGS.items():
+                self.paths[method] = self.paths.get(characterization) or self.planner.plan("characterization",
+                                                                                           characterization)
             self.paths["none"] = self.planner.plan("search", "proposed")
         self.counts = {m: p.visit_counts().ravel() for m, p in self.paths.items()}
         self._log_prior_certainty = float(np.log(np.max(scenario.object_prior)))
@@ -187,7 +193,8 @@ class Evaluation:
         if method == "none":
             return self.counts["none"], none
         env_counts = self.counts[method]
-        replanned = self.planner.plan("search", "proposed", env_belief=beliefs.environment_belief(env_counts))
+        replanned = self.planner.plan("search", SEPARATE_LEGS[method][1],
+                                      env_belief=beliefs.environment_belief(env_counts))
         return replanned.visit_counts().ravel(), env_counts
 
     def _closed_loop(self, tables: MeasurementTables, method: str, key: list[int]
@@ -202,13 +209,14 @@ class Evaluation:
             fly_replanning(self.planner, self.paths[method], method, evidence, tables,
                            measure_y=method != "no-env", key=key)
         else:
-            if method == "none":
+            characterization, searcher = SEPARATE_LEGS.get(method, (None, "proposed"))
+            if characterization is None:
                 search = self.paths["none"]
             else:
-                fly_replanning(self.planner, self.paths[method], method, evidence, tables, measure_z=False,
-                               key=key)
-                search = self.planner.plan("search", "proposed", evidence=evidence)
-            fly_replanning(self.planner, search, "proposed", evidence, tables, measure_y=False, key=key)
+                fly_replanning(self.planner, self.paths[method], characterization, evidence, tables,
+                               measure_z=False, key=key)
+                search = self.planner.plan("search", searcher, evidence=evidence)
+            fly_replanning(self.planner, search, searcher, evidence, tables, measure_y=False, key=key)
         return evidence.search_visits.copy(), evidence
 
     def trial(self, index: int, seed: int, keep: bool = False) -> tuple[dict[str, tuple[float, float]],

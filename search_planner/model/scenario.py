@@ -73,6 +73,7 @@ class Scenario:
     missions: dict[str, Mission] = field(default_factory=dict)
     characterization_trials: int = 20
     entropy_beta: float = 0.5
+    calibration_weight: float = 1.0
     seed: int = 0
     crs: str | None = None  # projected CRS of the survey (docs/survey-data.md); None: a local map frame
     crs_origin: tuple[float, float] | None = None  # the grid origin in that CRS; map (0, 0) is there
@@ -197,6 +198,7 @@ def parse_scenario(data: Any, default_name: str = "scenario", base_dir: str | Pa
         env_sensor=_readonly(env_sensor), env_prior=_readonly(env_prior), region_names=tuple(labels),
         over=doc.loss.over, under=doc.loss.under, unsearched_weight=doc.loss.unsearched_weight, missions=missions,
         characterization_trials=doc.characterization_trials, entropy_beta=doc.entropy_beta, seed=doc.seed,
+        calibration_weight=doc.calibration_weight,
         crs=grid.crs, crs_origin=grid.crs_origin,
     )
 

@@ -182,6 +182,8 @@ class ScenarioFile(_Model):
     characterization_trials: int = Field(20, ge=0, le=1_000_000, description="N-bar samples; 0 = exact "
                                          "enumeration")
     entropy_beta: float = Field(0.5, gt=0.0, description="beta of the entropy objective")
+    calibration_weight: float = Field(1.0, ge=0.0, description="mu of the calibrated objective: the price of one "
+                                      "unit of expected forecast error in log accuracy")
     seed: int = Field(0, ge=0, le=2**63 - 1, description="seed of sampled values and simulations (a ROS 2 "
                       "integer parameter: at most 2^63 - 1)")
 

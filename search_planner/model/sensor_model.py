@@ -20,6 +20,7 @@ from search_planner.model.evidence_values import (
     environment_entropy_gains_of_parts,
     environment_entropy_parts,
 )
+from search_planner.model.forecast_error import expected_forecast_error
 from search_planner.model.likelihood import class_likelihood, search_likelihood, truncation_point
 from search_planner.model.scenario import Scenario
 from search_planner.model.state_tables import StateTables
@@ -91,6 +92,16 @@ class SensorModel:
         """``J^X(k)`` per cell ``[K]``."""
         s = self.scenario
         return object_entropy_gain(env_belief, self.class_lik, s.object_prior, s.env_sensor, k)
+
+    def forecast_error(self, env_belief: np.ndarray, k_max: int, combined: bool) -> np.ndarray:
+        """``E_i(k)`` ``[K, k_max+1]`` (:mod:`forecast_error`) at mission start, for the search
+        vehicle (``combined=False``) or the combined one."""
+        s = self.scenario
+        belief = np.asarray(env_belief, dtype=float)
+        nothing = CellEvidence(np.zeros((*belief.shape, s.max_count + 1)), np.zeros(belief.shape))
+        groups = self.evidence_groups(nothing, belief)
+        return groups.expand(expected_forecast_error(groups, self.class_lik, s.env_sensor, k_max, s.over, s.under,
+                                                     combined))
 
     # ------------------------------------------------------------ conditioned on evidence
     # docs/replanning.md §Values: the same tables for a mission in flight. Cells without evidence
@@ -177,6 +188,15 @@ class SensorModel:
             groups, ("C", k_max), env_belief,
             lambda g: conditioned_combined_accuracy(g, self.class_lik, s.env_sensor, k_max, s.over, s.under),
             lambda: self.combined_accuracy(env_belief, k_max))
+
+    def forecast_error_given(self, groups: EvidenceGroups, env_belief: np.ndarray, k_max: int,
+                             combined: bool) -> np.ndarray:
+        """``E_i(k | Z, Y)`` ``[K, k_max+1]``."""
+        s = self.scenario
+        return self._conditioned(
+            groups, ("E", k_max, combined), env_belief,
+            lambda g: expected_forecast_error(g, self.class_lik, s.env_sensor, k_max, s.over, s.under, combined),
+            lambda: self.forecast_error(env_belief, k_max, combined))
 
     def object_entropy_gain_given(self, groups: EvidenceGroups, env_belief: np.ndarray, k: int) -> np.ndarray:
         """``J^X(k | Z, Y)`` per cell ``[K]``."""

@@ -55,3 +55,20 @@ def once_values(cell_value: np.ndarray, max_visits: int) -> np.ndarray:
     table = np.zeros((cell_value.size, max_visits + 1))
     table[:, 1:] = cell_value[:, None]
     return table
+
+
+def calibrated_values(model: SensorModel, env_belief: np.ndarray, max_visits: int, weight: float, combined: bool,
+                      evidence: CellEvidence | None = None) -> np.ndarray:
+    """``g_i(k) − μ E_i(k)`` (docs/planning.md "Calibrated plans"): proposed's value (``log C_i`` for the
+    combined vehicle, ``log A_i`` for the search vehicle) less ``μ = weight`` times the expected
+    forecast error, or both conditioned on ``evidence``."""
+    if combined:
+        values = combined_values(model, env_belief, max_visits, evidence)
+    else:
+        values = search_values(model, env_belief, max_visits, evidence)
+    if evidence is None:
+        error = model.forecast_error(env_belief, max_visits, combined)
+    else:
+        groups = model.evidence_groups(evidence, env_belief)
+        error = model.forecast_error_given(groups, env_belief, max_visits, combined)
+    return values - weight * error

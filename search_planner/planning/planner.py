@@ -23,14 +23,20 @@ from search_planner.planning.lane_optimizer import decompose_rows, optimise_lane
 from search_planner.planning.lanes import LanePlan, LanesModel, LaneState
 from search_planner.planning.lawnmower import lawnmower_plan, lawnmower_rest
 from search_planner.planning.measured_cells import pooled_counts
-from search_planner.planning.objectives import combined_entropy_values, combined_values, once_values, search_values
+from search_planner.planning.objectives import (
+    calibrated_values,
+    combined_entropy_values,
+    combined_values,
+    once_values,
+    search_values,
+)
 
 VEHICLES = ("search", "characterization", "combined")
-METHODS = ("proposed", "entropy", "lawnmower", "no-env")
+METHODS = ("proposed", "entropy", "lawnmower", "no-env", "calibrated")
 METHODS_OF = {
-    "search": ("proposed", "no-env", "lawnmower"),
+    "search": ("proposed", "no-env", "lawnmower", "calibrated"),
     "characterization": ("proposed", "entropy", "lawnmower", "no-env"),
-    "combined": ("proposed", "entropy", "lawnmower", "no-env"),
+    "combined": ("proposed", "entropy", "lawnmower", "no-env", "calibrated"),
 }
 
 
@@ -119,6 +125,9 @@ class Planner:
         if method == "no-env":
             return search_values(self.model, self.scenario.env_prior, max_visits,
                                  None if evidence is None else evidence.search_only())
+        if method == "calibrated":
+            return calibrated_values(self.model, env_belief, max_visits, self.scenario.calibration_weight,
+                                     vehicle == "combined", evidence)
         if vehicle == "search":
             return search_values(self.model, env_belief, max_visits, evidence)
         if vehicle == "combined":
