@@ -276,7 +276,7 @@ def accuracies(scenario: Scenario, mode: str, method: str, post: np.ndarray, p_z
     else:
         env = s.env_prior if method == "no-env" else env
         anticipated = mixture_object_posterior(post, p_z, env, s.object_prior).max(axis=-1)
-    return anticipated, post[np.arange(s.n_cells), truth.environment].max(axis=-1)
+    return anticipated, post[np.arange(post.shape[0]), truth.environment].max(axis=-1)
 
 
 def scores(counts: np.ndarray, anticipated: np.ndarray, actual: np.ndarray,
