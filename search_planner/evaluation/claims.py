@@ -15,7 +15,7 @@ from typing import Any
 import numpy as np
 
 from search_planner.evaluation.intervals import excludes_zero, paired_difference_ci, wilson_ci
-from search_planner.evaluation.monte_carlo import BASELINE, MODES, Evaluation, EvaluationResult
+from search_planner.evaluation.monte_carlo import BASELINE, PAPER_METHODS, Evaluation, EvaluationResult
 
 PAPER_REDUCTION = {"combined": {"proposed": 0.85, "entropy": 0.56, "lawnmower": 0.60},
                    "separate": {"proposed": 0.60, "entropy": 0.16}}
@@ -112,12 +112,12 @@ def combined_claims(evaluation: Evaluation, result: EvaluationResult, sharp: Eva
                     f"{share['proposed_beats_entropy_and_lawnmower']:.1%} [{share['ci'][0]:.1%}, {share['ci'][1]:.1%}] "
                     f"of them by point estimate, {on_layouts}.")
     numbers = _paper_numbers("combined", s, sweeps)
-    worse = [m for m in MODES["combined"]
+    worse = [m for m in PAPER_METHODS["combined"]
              if m != "proposed" and excludes_zero(result.perf_difference("proposed", m)[1]) < 0]
     perf = Verdict(REPRODUCED if not worse else NOT,
                    "Actual performance of proposed no worse than the others: proposed − "
                    + ", proposed − ".join(f"{m} {_diff(result, 'proposed', m, perf=True)}"
-                                          for m in MODES["combined"] if m != "proposed")
+                                          for m in PAPER_METHODS["combined"] if m != "proposed")
                    + (f"; significantly worse than {', '.join(worse)}." if worse else "; never significantly worse."))
     near = [float(np.mean(r.error["proposed"] < NEAR_ZERO)) for r in (result, sharp)]
     cis = [wilson_ci(int(np.sum(r.error["proposed"] < NEAR_ZERO)), r.trials) for r in (result, sharp)]
@@ -128,7 +128,7 @@ def combined_claims(evaluation: Evaluation, result: EvaluationResult, sharp: Eva
                    "to its environment-sensor model.")
     lawn_err = error_side(comps, "lawnmower", "entropy") < 0
     lawn_worst = all(excludes_zero(result.perf_difference("lawnmower", m)[1]) < 0
-                     for m in MODES["combined"] if m != "lawnmower")
+                     for m in PAPER_METHODS["combined"] if m != "lawnmower")
     mechanism = (f"lawnmower spends {_region_share(evaluation, 'lawnmower', 'A1'):.0%} of its search visits on A1, "
                  f"entropy {_region_share(evaluation, 'entropy', 'A3'):.0%} of its visits on A3")
     lawn = [Verdict(REPRODUCED if lawn_err else NOT,
@@ -137,7 +137,7 @@ def combined_claims(evaluation: Evaluation, result: EvaluationResult, sharp: Eva
             Verdict(REPRODUCED if lawn_worst else NOT,
                     "Lawnmower has the worst actual performance: lawnmower − "
                     + ", lawnmower − ".join(f"{m} {_diff(result, 'lawnmower', m, perf=True)}"
-                                            for m in MODES["combined"] if m != "lawnmower") + ".")]
+                                            for m in PAPER_METHODS["combined"] if m != "lawnmower") + ".")]
     same_path = bool(np.array_equal(evaluation.counts["proposed"], evaluation.counts["no-env"]))
     identical = bool(np.array_equal(result.performance["proposed"], result.performance["no-env"]))
     better = error_side(comps, "proposed", "no-env") < 0

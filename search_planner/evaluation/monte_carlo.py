@@ -29,8 +29,10 @@ from search_planner.planning.flight_state import past_visits, state_on_path
 from search_planner.planning.path_tracking import completes_pass
 from search_planner.planning.planner import Planner, PlanResult
 
-MODES = {"separate": ("proposed", "entropy", "none", "calibrated"),
-         "combined": ("proposed", "entropy", "lawnmower", "no-env", "calibrated")}
+# The methods of the paper's study per mode, and those this study flies (plus ours: docs/calibration.md).
+PAPER_METHODS = {"separate": ("proposed", "entropy", "none"),
+                 "combined": ("proposed", "entropy", "lawnmower", "no-env")}
+MODES = {mode: (*methods, "calibrated") for mode, methods in PAPER_METHODS.items()}
 # Separate mode: each method's (characterization method, search method); `none` flies no
 # characterization leg and searches with `proposed` on the prior.
 SEPARATE_LEGS = {"proposed": ("proposed", "proposed"), "entropy": ("entropy", "proposed"),
@@ -78,20 +80,25 @@ class EvaluationResult:
 
     def summary(self) -> dict[str, dict[str, Any]]:
         """Per method: means, medians, error reduction and their 95 % intervals (docs/trade-studies.md)."""
-        base_err = self.error[BASELINE[self.mode]]
-        baseline = float(np.mean(base_err))
+        base_err = self.error.get(BASELINE[self.mode])  # absent from a run of some methods only
+        baseline = float(np.mean(base_err)) if base_err is not None else np.nan
         out = {}
-        for method in MODES[self.mode]:
+        for method in self.error:
             err, perf = self.error[method], self.performance[method]
+            if base_err is None:
+                reduction, reduction_interval = np.nan, (np.nan, np.nan)
+            else:
+                reduction = float(1.0 - np.mean(err) / baseline) if baseline > 0 else 0.0
+                reduction_interval = reduction_ci(err, base_err)
             out[method] = {
                 "error_mean": float(np.mean(err)),
                 "error_median": float(np.median(err)),
                 "perf_mean": float(np.mean(perf)),
                 "perf_median": float(np.median(perf)),
-                "error_reduction": float(1.0 - np.mean(err) / baseline) if baseline > 0 else 0.0,
+                "error_reduction": reduction,
                 "error_mean_ci": list(mean_ci(err)),
                 "perf_mean_ci": list(mean_ci(perf)),
-                "error_reduction_ci": list(reduction_ci(err, base_err)),
+                "error_reduction_ci": list(reduction_interval),
             }
         return out
 
@@ -107,12 +114,12 @@ class EvaluationResult:
 
     def quantiles(self, q: tuple[float, ...] = (0.1, 0.25, 0.75, 0.9)) -> dict[str, dict[str, list[float]]]:
         return {m: {"error": np.quantile(self.error[m], q).tolist(),
-                    "perf": np.quantile(self.performance[m], q).tolist()} for m in MODES[self.mode]}
+                    "perf": np.quantile(self.performance[m], q).tolist()} for m in self.error}
 
     def comparisons(self) -> list[dict[str, Any]]:
         """Every pair of methods (in method order): mean paired differences ``a − b`` of error and of
         performance with 95 % intervals; "a beats b" only where the error interval lies below 0."""
-        methods = MODES[self.mode]
+        methods = list(self.error)
         out = []
         for i, a in enumerate(methods):
             for b in methods[i + 1:]:
@@ -132,26 +139,35 @@ class Evaluation:
 
     ``replan="pass"``: every optimising vehicle re-plans from its state after each completed pass,
     on all evidence so far (docs/replanning.md §Monte Carlo); the planned paths are the first plans.
+    ``methods``: fly only these of the mode's methods (default: all; a calibration front flies
+    ``calibrated`` alone at each weight, docs/calibration.md).
     """
 
-    def __init__(self, scenario: Scenario, mode: str, planner: Planner | None = None, replan: str = "never") -> None:
+    def __init__(self, scenario: Scenario, mode: str, planner: Planner | None = None, replan: str = "never",
+                 methods: tuple[str, ...] | None = None) -> None:
         if mode not in MODES:
             raise ValueError(f"mode {mode!r}: choose from {', '.join(MODES)}")
         if replan not in REPLAN:
             raise ValueError(f"replan {replan!r}: choose from {', '.join(REPLAN)}")
+        self.methods = MODES[mode] if methods is None else tuple(methods)
+        if not self.methods or not set(self.methods) <= set(MODES[mode]):
+            raise ValueError(f"methods {self.methods!r}: choose from {', '.join(MODES[mode])}")
         self.scenario = scenario
         self.mode = mode
         self.replan = replan
         self.planner = planner or Planner(scenario)
         self.paths: dict[str, PlanResult] = {}
         if mode == "combined":
-            for method in MODES[mode]:
+            for method in self.methods:
                 self.paths[method] = self.planner.plan("combined", method)
         else:
-            for method, (characterization, _) in SEPARATE_LEGS.items():
+            for method in self.methods:
+                if method == "none":
+                    self.paths["none"] = self.planner.plan("search", "proposed")
+                    continue
+                characterization = SEPARATE_LEGS[method][0]
                 self.paths[method] = self.paths.get(characterization) or self.planner.plan("characterization",
                                                                                            characterization)
-            self.paths["none"] = self.planner.plan("search", "proposed")
         self.counts = {m: p.visit_counts().ravel() for m, p in self.paths.items()}
         self._log_prior_certainty = float(np.log(np.max(scenario.object_prior)))
         self.visits_per_cell = max(m.max_visits for m in scenario.missions.values())
@@ -225,7 +241,7 @@ class Evaluation:
         truth, tables = self.draws(index, seed)
         beliefs = VisitBeliefs.of(self.scenario, tables) if self.replan == "never" else None
         out, records = {}, {}
-        for method in MODES[self.mode]:
+        for method in self.methods:
             counts, anticipated, actual, evidence = self.fly(tables, truth, method, index, seed, beliefs)
             out[method] = scores(counts, anticipated, actual, self._log_prior_certainty)
             if keep:
@@ -235,7 +251,7 @@ class Evaluation:
 
     def run_range(self, start: int, stop: int, seed: int) -> tuple[int, np.ndarray]:
         """Trials ``start..stop-1``: ``(start, [method, trial, (err, perf)])``."""
-        methods = MODES[self.mode]
+        methods = self.methods
         block = np.empty((len(methods), stop - start, 2))
         for t in range(start, stop):
             result, _ = self.trial(t, seed)
@@ -250,7 +266,7 @@ class Evaluation:
         """``trials`` trials on ``jobs`` local processes or the Dask cluster at ``scheduler``
         (docs/cluster.md); identical results for any backend and worker count."""
         start_time = time.perf_counter()
-        methods = MODES[self.mode]
+        methods = self.methods
         table = np.empty((len(methods), trials, 2))
         chunks = [(self, a, min(a + CHUNK, trials), seed) for a in range(0, trials, CHUNK)]
         report = None if progress is None else lambda done, total: progress(min(done * CHUNK, trials), trials)
