@@ -24,7 +24,7 @@ def reference_error(s, prior_env, past_z, past_y, k, combined):
     given the past measurements ``past_z``, ``past_y`` of the cell; 0 for a cell never searched."""
     if not past_z and k == 0:
         return 0.0
-    X, W = range(s.max_count + 1), range(s.n_env)
+    xs, ws = range(s.max_count + 1), range(s.n_env)
     d, f, a = s.detection, s.false_alarm, s.env_sensor
 
     def lz(zs, x, j):
@@ -33,28 +33,28 @@ def reference_error(s, prior_env, past_z, past_y, k, combined):
     def ly(ys, j):
         return math.prod(a[y][j] for y in ys)
 
-    joint = {(x, e): s.object_prior[x] * prior_env[e] * lz(past_z, x, e) * ly(past_y, e) for x in X for e in W}
+    joint = {(x, e): s.object_prior[x] * prior_env[e] * lz(past_z, x, e) * ly(past_y, e) for x in xs for e in ws}
     norm = sum(joint.values())
     zs_values = z_range(max(f), s.max_count, 1e-14)
     total = 0.0
     for (x, e), mass in joint.items():
         for zs in itertools.product(zs_values, repeat=k):
             p_z = math.prod(lik(z, x, d[e], f[e]) for z in zs)
-            for ys in itertools.product(W, repeat=k if combined else 0):
+            for ys in itertools.product(ws, repeat=k if combined else 0):
                 p_y = math.prod(a[y][e] for y in ys)
                 all_z, all_y = past_z + list(zs), past_y + list(ys)
                 post = []  # P(x' | all z, w_j), all zeros where impossible
-                for j in W:
-                    terms = [s.object_prior[v] * lz(all_z, v, j) for v in X]
+                for j in ws:
+                    terms = [s.object_prior[v] * lz(all_z, v, j) for v in xs]
                     post.append([t / sum(terms) if sum(terms) > 0 else 0.0 for t in terms])
-                env = [prior_env[j] * ly(all_y, j) for j in W]
+                env = [prior_env[j] * ly(all_y, j) for j in ws]
                 env = [v / sum(env) for v in env]
                 if combined:
                     values = [max(p) for p in post]
                     hat = values[bayes_estimate(env, values, s.over, s.under)]
                 else:
-                    weights = [env[j] if sum(post[j]) > 0 else 0.0 for j in W]
-                    hat = max(sum(weights[j] * post[j][v] for j in W) / sum(weights) for v in X)
+                    weights = [env[j] if sum(post[j]) > 0 else 0.0 for j in ws]
+                    hat = max(sum(weights[j] * post[j][v] for j in ws) / sum(weights) for v in xs)
                 gap = abs(math.log(max(hat, FLOOR)) - math.log(max(max(post[e]), FLOOR)))
                 total += mass / norm * p_z * p_y * gap
     return total
@@ -126,9 +126,8 @@ def test_zero_weight_plans_are_proposed_plans():
     planner = Planner(s)
     for vehicle in ("combined", "search"):
         assert planner.plan(vehicle, "calibrated").plan == planner.plan(vehicle, "proposed").plan
-    evaluation_inputs = {mode: Evaluation(s, mode) for mode in ("combined", "separate")}
-    for mode, evaluation in evaluation_inputs.items():
-        result = evaluation.run(6, seed=3)
+    for mode in ("combined", "separate"):
+        result = Evaluation(s, mode).run(6, seed=3)
         np.testing.assert_array_equal(result.error["calibrated"], result.error["proposed"])
         np.testing.assert_array_equal(result.performance["calibrated"], result.performance["proposed"])
     replanned = Evaluation(s, "combined", replan="pass").run(3, seed=3)

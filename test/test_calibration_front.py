@@ -1,0 +1,75 @@
+"""The calibration front (docs/calibration.md): dominance of a rival, shares of layouts, the page's
+generated block, and a small front of real runs on `small`."""
+
+import numpy as np
+import pytest
+
+from search_planner.evaluation.calibration_front import comparison, front_summary, layout_shares, run_front
+from search_planner.evaluation.calibration_page import BEGIN, END, plane_section, replace_generated
+from search_planner.evaluation.intervals import wilson_ci
+from search_planner.model.scenario import load_scenario
+
+N = 400
+
+
+def _pair(rng, d_err, d_perf):
+    rival_err, rival_perf = rng.exponential(1.0, N), rng.normal(40.0, 1.0, N)
+    err, perf = rival_err + d_err + rng.normal(0, 0.01, N), rival_perf + d_perf + rng.normal(0, 0.01, N)
+    return err, perf, rival_err, rival_perf
+
+
+@pytest.mark.parametrize(("d_err", "d_perf", "dominates"), [
+    (-0.1, 0.0, True),   # errs less (interval below 0), performs the same within noise
+    (0.0, 0.5, True),    # performs better, errs the same
+    (-0.1, -0.5, False),  # errs less but performs worse
+    (0.05, 0.5, False),  # performs better but errs more
+])
+def test_dominance_needs_both_no_worse_and_one_significantly_better(d_err, d_perf, dominates):
+    rng = np.random.default_rng(3)
+    err, perf, rival_err, rival_perf = _pair(rng, d_err, d_perf)
+    if d_err == 0.0:
+        err = rival_err.copy()
+    if d_perf == 0.0:
+        perf = rival_perf.copy()
+    assert comparison(err, perf, rival_err, rival_perf)["dominates"] is dominates
+
+
+def test_the_same_path_does_not_dominate():
+    rng = np.random.default_rng(4)
+    err, perf = rng.exponential(1.0, N), rng.normal(40.0, 1.0, N)
+    result = comparison(err, perf, err.copy(), perf.copy())
+    assert not result["dominates"] and result["error_difference_ci"] == [0.0, 0.0]
+
+
+def test_layout_shares_count_the_layouts_with_some_dominating_weight():
+    layouts = [{"index": i, "combined": {"proposed": [], "entropy": [5.0] if i < 3 else [], "lawnmower": [20.0],
+                                         "no-env": [0.0]}} for i in range(8)]
+    layouts.append({"index": 8, "error": "ValueError: broken"})
+    shares = layout_shares(layouts)
+    assert shares["layouts"] == 8 and len(shares["failed"]) == 1
+    assert shares["combined"]["entropy"]["count"] == 3
+    assert shares["combined"]["entropy"]["ci"] == list(wilson_ci(3, 8))
+    assert shares["combined"]["lawnmower"]["share"] == 1.0 and shares["combined"]["proposed"]["share"] == 0.0
+
+
+def test_generated_block_replaces_only_itself():
+    prose = f"# Title\n\nOwn words.\n\n{BEGIN}\nold numbers\n{END}\n\n## After\n"
+    page = replace_generated(prose, ["new numbers"])
+    assert page == f"# Title\n\nOwn words.\n\n{BEGIN}\nnew numbers\n{END}\n\n## After\n"
+    assert replace_generated("", ["x"]) == f"{BEGIN}\nx\n{END}\n"
+
+
+def test_small_front_starts_at_proposed_and_reaches_zero_error():
+    """On `small` (combined): μ = 0 is proposed's point exactly; no cell of `small` has a known
+    environment (E > 0 everywhere), so with a huge weight no cell is worth searching: error and
+    performance 0 in every trial. The page names every rival."""
+    s = load_scenario("small")
+    front = run_front(s, "combined", (0.0, 1e6), 40, seed=2)
+    summary = front_summary(front)
+    assert summary["front"][0]["error_mean"] == summary["rivals"]["proposed"]["error_mean"]
+    assert summary["front"][0]["perf_mean"] == summary["rivals"]["proposed"]["perf_mean"]
+    assert summary["verdicts"]["proposed"]["dominating_weights"] == []
+    huge = front.calibrated[1]
+    assert not np.any(huge.error["calibrated"]) and not np.any(huge.performance["calibrated"])
+    text = "\n".join(plane_section([summary], "figures/x.png"))
+    assert all(f"- {rival}:" in text for rival in ("proposed", "entropy", "lawnmower", "no-env"))
