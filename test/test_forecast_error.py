@@ -155,3 +155,26 @@ def test_calibration_weight_is_validated(value):
         parse_scenario(doc)
     doc["calibration_weight"] = 2.5
     assert parse_scenario(doc).calibration_weight == 2.5
+
+
+def test_plan_command_offers_calibrated(capsys):
+    """`plan --method calibrated`: the objective is Σ_i [log C_i(k_i) − μ E_i(k_i)] of the path's
+    visit counts (μ = 1 in `small`), and the characterization vehicle refuses the method (exit 2)."""
+    import json
+    from collections import Counter
+
+    from search_planner.cli.main import main
+
+    assert main(["plan", "small", "--vehicle", "combined", "--method", "calibrated", "--json"]) == 0
+    plan = json.loads(capsys.readouterr().out)
+    s = load_scenario("small")
+    model = Planner(s).model
+    log_c = np.log(model.combined_accuracy(s.env_prior, 2))
+    error = model.forecast_error(s.env_prior, 2, True)
+    visits = Counter(tuple(c) for c in plan["measured"])
+    expected = sum(log_c[r * s.cols + c, visits.get((r, c), 0)] - error[r * s.cols + c, visits.get((r, c), 0)]
+                   for r in range(s.rows) for c in range(s.cols))
+    assert plan["optimal"] is True and plan["objective"] == pytest.approx(expected, abs=1e-9)
+    assert main(["plan", "small", "--vehicle", "characterization", "--method", "calibrated"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "calibrated" in err[0]
