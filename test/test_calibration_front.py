@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from search_planner.evaluation.calibration_front import comparison, front_summary, layout_shares, run_front
-from search_planner.evaluation.calibration_page import BEGIN, END, plane_section, replace_generated
+from search_planner.evaluation.calibration_page import BEGIN, END, plane_section, replace_generated, results_section
 from search_planner.evaluation.intervals import wilson_ci
 from search_planner.model.scenario import load_scenario
 
@@ -73,3 +73,6 @@ def test_small_front_starts_at_proposed_and_reaches_zero_error():
     assert not np.any(huge.error["calibrated"]) and not np.any(huge.performance["calibrated"])
     text = "\n".join(plane_section([summary], "figures/x.png"))
     assert all(f"- {rival}:" in text for rival in ("proposed", "entropy", "lawnmower", "no-env"))
+    rows = [line for line in results_section([summary], "figures/x.png") if line.startswith("| combined (40) |")]
+    assert [row.split(" | ")[1] for row in rows] == ["proposed", "entropy", "lawnmower", "no-env"]
+    assert rows[0].split(" | ")[2:4] == ["not dominated", "0"]  # μ = 0 is proposed itself: never better

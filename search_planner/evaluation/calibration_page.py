@@ -89,18 +89,48 @@ def verdict_lines(summary: dict[str, Any]) -> list[str]:
     """One bullet per rival: the dominating weights with the paired differences of the best, or the
     front's nearest miss (the weight with the largest performance among those erring no more)."""
     out = []
-    for rival, verdict in summary["verdicts"].items():
-        rows = verdict["comparisons"]
+    for (rival, verdict), (_, best) in zip(summary["verdicts"].items(), _nearest(summary), strict=True):
         if verdict["dominating_weights"]:
-            best = max((r for r in rows if r["dominates"]), key=lambda r: r["perf_difference"])
             word = f"**dominated** by μ = {', '.join(f'{w:g}' for w in verdict['dominating_weights'])}; at μ = "
         else:
-            no_more = [r for r in rows if r["error_difference"] <= 0]
-            best = max(no_more or rows, key=lambda r: r["perf_difference"])
             word = "**not dominated**: nearest, μ = "
         out.append(f"- {rival}: {word}{best['weight']:g}, Δerror = "
                    f"{_ci(best['error_difference'], best['error_difference_ci'], 4)}, Δperf = "
                    f"{_ci(best['perf_difference'], best['perf_difference_ci'])} (calibrated − {rival}, paired).")
+    return out
+
+
+def results_section(summaries: list[dict[str, Any]], figure: str) -> list[str]:
+    """The results page's section: the plane and one verdict table (front point nearest each rival);
+    the full tables, the random layouts and the reasons are on docs/calibration.md."""
+    lines = ["## Calibrated plans: the error–performance plane", "",
+             "`calibrated` (docs/planning.md \"Calibrated plans\") maximises `Σ_i [g_i(k_i) − μ E_i(k_i)]`; over "
+             "`μ` it traces a front in the plane of mean error against mean actual performance. A rival is "
+             "dominated when some `μ` errs no more and performs no worse, and the paired 95 % interval of the "
+             "better one excludes 0. Every number, the random layouts and why: docs/calibration.md.", "",
+             f"![calibration plane]({figure})", "",
+             "| mode (trials) | rival | verdict | μ | Δerror [95 % CI] | Δperf [95 % CI] |",
+             "|---|---|---|---|---|---|"]
+    for summary in summaries:
+        for rival, bullet in zip(summary["verdicts"], _nearest(summary), strict=True):
+            verdict, row = bullet
+            lines.append(f"| {summary['mode']} ({summary['trials']:,}) | {rival} | {verdict} | {row['weight']:g} | "
+                         f"{_ci(row['error_difference'], row['error_difference_ci'], 4)} | "
+                         f"{_ci(row['perf_difference'], row['perf_difference_ci'])} |")
+    return [*lines, ""]
+
+
+def _nearest(summary: dict[str, Any]) -> list[tuple[str, dict[str, Any]]]:
+    """Per rival: ("dominated", the dominating weight that performs best) or ("not dominated", the
+    weight that performs best among those erring no more than the rival, else among all)."""
+    out = []
+    for verdict in summary["verdicts"].values():
+        rows = verdict["comparisons"]
+        if verdict["dominating_weights"]:
+            out.append(("dominated", max((r for r in rows if r["dominates"]), key=lambda r: r["perf_difference"])))
+        else:
+            no_more = [r for r in rows if r["error_difference"] <= 0]
+            out.append(("not dominated", max(no_more or rows, key=lambda r: r["perf_difference"])))
     return out
 
 
@@ -150,25 +180,31 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--jobs", type=int, default=1)
     parser.add_argument("--out", default="docs", help="folder of calibration.md and figures/ (default: docs)")
     parser.add_argument("--json", help="also write every number to this JSON file")
+    parser.add_argument("--from-json", help="run nothing: write the page from the numbers a run saved with --json")
     args = parser.parse_args(argv)
     out = Path(args.out)
-    summaries = paper_planes({"combined": args.combined_trials, "separate": args.separate_trials}, args.seed,
-                             args.jobs)
+    trials = {"combined": args.combined_layout_trials, "separate": args.separate_layout_trials}
+    saved = json.loads(Path(args.from_json).read_text()) if args.from_json else None
+    summaries = saved["paper"] if saved else paper_planes({"combined": args.combined_trials,
+                                                            "separate": args.separate_trials}, args.seed, args.jobs)
     figure = plot_plane(summaries, out / "figures" / "calibration_plane.png").relative_to(out).as_posix()
     lines = plane_section(summaries, figure)
-    shares = None
-    if args.layouts:
+    shares = saved["layouts"] if saved else None
+    if saved and shares:
+        lines += layouts_section(shares, shares["layouts"] + len(shares["failed"]),
+                                 saved.get("layout_trials", trials), args.seed, LAYOUT_WEIGHTS)
+    elif args.layouts:
         document = yaml.safe_load(scenario_text("paper"))
 
         def mapper(func, chunks, progress=None):
             return map_chunks(func, chunks, jobs=args.jobs, progress=progress)
 
         bar = ProgressBar("calibration layouts") if ProgressBar.wanted() else None
-        trials = {"combined": args.combined_layout_trials, "separate": args.separate_layout_trials}
         shares, _ = run_front_layouts(document, "paper", args.layouts, trials, args.seed, LAYOUT_WEIGHTS, mapper, bar)
         lines += layouts_section(shares, args.layouts, trials, args.seed, LAYOUT_WEIGHTS)
-    if args.json:
-        Path(args.json).write_text(json.dumps({"paper": summaries, "layouts": shares}, indent=1))
+    if args.json and not saved:
+        Path(args.json).write_text(json.dumps({"paper": summaries, "layouts": shares, "layout_trials": trials},
+                                              indent=1))
     page = out / "calibration.md"
     page.write_text(replace_generated(page.read_text() if page.exists() else "", lines))
     print(page)

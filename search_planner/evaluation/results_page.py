@@ -11,6 +11,7 @@ import numpy as np
 import yaml
 
 from search_planner.evaluation import claims
+from search_planner.evaluation.calibration_page import paper_planes, plot_plane, results_section
 from search_planner.evaluation.figures import evaluation_figures
 from search_planner.evaluation.intervals import excludes_zero
 from search_planner.evaluation.monte_carlo import BASELINE, MODES, Evaluation, EvaluationResult
@@ -339,6 +340,9 @@ def write_page(out: Path, trials: int, seed: int, jobs: int, sweep_trials: int, 
         *claims.claims_section(evaluations, results, sharp, SHARP, sweeps, robust),
     ]
     lines += replanning_section(scenario, results, studies, seed, jobs, out)
+    planes = paper_planes({"combined": trials, "separate": min(trials, 2000)}, seed, jobs, scheduler)
+    lines += ["", *results_section(planes, plot_plane(planes, figures / "calibration_plane.png").relative_to(out)
+                                   .as_posix())]
     out.mkdir(parents=True, exist_ok=True)
     page = out / "results.md"
     page.write_text("\n".join(lines) + "\n")
