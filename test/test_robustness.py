@@ -62,9 +62,10 @@ def test_regions_are_exchangeable():
 def _entry(sep_entropy, comb_entropy, comb_lawn, sep_ci=(-1, 1), comb_ci=(-1, 1)):
     diff = lambda mean, ci: {"mean": mean, "ci": list(ci), "tied": mean == 0}  # noqa: E731
     return {"index": 0,
-            "separate": {"error_reduction": {"proposed": 0.3, "entropy": 0.1, "none": 0.0},
+            "separate": {"error_reduction": {"proposed": 0.3, "entropy": 0.1, "none": 0.0, "calibrated": 0.3},
                          "difference": {"entropy": diff(sep_entropy, sep_ci)}},
-            "combined": {"error_reduction": {"proposed": 0.3, "entropy": 0.2, "lawnmower": 0.4, "no-env": 0.0},
+            "combined": {"error_reduction": {"proposed": 0.3, "entropy": 0.2, "lawnmower": 0.4, "no-env": 0.0,
+                                             "calibrated": 0.3},
                          "difference": {"entropy": diff(comb_entropy, comb_ci), "lawnmower": diff(comb_lawn, comb_ci)}}}
 
 

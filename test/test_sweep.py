@@ -173,7 +173,7 @@ def test_a_failing_point_is_reported_and_the_others_kept(monkeypatch):
     assert failed["result"] is None and "planted failure" in failed["error"]
     for point in kept:
         assert "error" not in point
-        assert set(point["result"]["methods"]) == {"proposed", "entropy", "lawnmower", "no-env"}
+        assert set(point["result"]["methods"]) == {"proposed", "entropy", "lawnmower", "no-env", "calibrated"}
     assert run_point(sweep.PointTask(0, set_key(SMALL, "loss.over", 2.0), "small", "combined", 5, 0))[2]
 
 
@@ -184,7 +184,7 @@ def test_out_writes_json_csv_and_plot(capsys, tmp_path):
     assert json.loads((tmp_path / "sweep.json").read_text()) == printed
     rows = list(csv.DictReader((tmp_path / "sweep.csv").open()))
     assert [(r["missions.characterization.budget"], r["method"]) for r in rows] == [
-        (b, m) for b in ("4", "9") for m in ("proposed", "entropy", "none")]
+        (b, m) for b in ("4", "9") for m in ("proposed", "entropy", "none", "calibrated")]
     first = printed["points"][0]["result"]["methods"]["proposed"]
     assert float(rows[0]["error_reduction_low"]) == pytest.approx(first["error_reduction_ci"][0])
     assert (tmp_path / "sweep.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
