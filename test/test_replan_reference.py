@@ -15,6 +15,7 @@ from search_planner.evaluation.monte_carlo import MODES, Evaluation, accuracies,
 from search_planner.evaluation.visit_beliefs import VisitBeliefs
 from search_planner.model import evidence_values as ev
 from search_planner.model.cell_evidence import CellEvidence
+from search_planner.model.forecast_error import expected_forecast_error
 from search_planner.model.likelihood import search_likelihood
 from search_planner.model.scenario import load_scenario, parse_scenario, scenario_text
 from search_planner.planning.lanes import EAST, WEST, LaneState
@@ -62,6 +63,11 @@ def reference_values(planner, vehicle, method, evidence, seed):
                                              model.environment_entropy_gain(prior, k))
                    for k in range(max_visits + 1)]
         return np.stack(columns, axis=1)
+    if method == "calibrated":
+        combined = vehicle == "combined"
+        error = merged(expected_forecast_error(groups, model.class_lik, s.env_sensor, max_visits, s.over, s.under,
+                                               combined), model.forecast_error(prior, max_visits, combined))
+        return reference_values(planner, vehicle, "proposed", evidence, seed) - s.calibration_weight * error
     if vehicle == "combined" and method == "proposed":
         table = merged(ev.conditioned_combined_accuracy(groups, model.class_lik, s.env_sensor, max_visits, s.over,
                                                         s.under), model.combined_accuracy(prior, max_visits))
@@ -144,15 +150,17 @@ def reference_trial(evaluation, index, seed):
                 flown = reference_flight(planner, "combined", first.lanes, first.plan, method, evidence, tables,
                                          [seed, index], measure_y=method != "no-env")
         else:
+            # calibrated: proposed's characterization leg, then a calibrated search
+            leg, searcher = ("proposed", "calibrated") if method == "calibrated" else (method, "proposed")
             if method == "none":
                 search = evaluation.paths["none"]
                 lanes, plan = search.lanes, search.plan
             else:
                 first = evaluation.paths[method]
-                flown = reference_flight(planner, "characterization", first.lanes, first.plan, method, evidence,
+                flown = reference_flight(planner, "characterization", first.lanes, first.plan, leg, evidence,
                                          tables, [seed, index], measure_z=False)
-                lanes, plan = reference_plan(planner, "search", "proposed", evidence, None, None)
-            flown = flown + reference_flight(planner, "search", lanes, plan, "proposed", evidence, tables,
+                lanes, plan = reference_plan(planner, "search", searcher, evidence, None, None)
+            flown = flown + reference_flight(planner, "search", lanes, plan, searcher, evidence, tables,
                                              [seed, index], measure_y=False)
         counts = evidence.search_visits.copy()
         post, p_z = evidence.object_posteriors(s)

@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 
 from search_planner.evaluation.intervals import paired_difference_ci
-from search_planner.evaluation.monte_carlo import MODES, Evaluation, EvaluationResult
+from search_planner.evaluation.monte_carlo import Evaluation, EvaluationResult
 from search_planner.evaluation.progress import ProgressBar
 from search_planner.model.scenario import Scenario
 
@@ -53,7 +53,7 @@ def comparison_table(c: ReplanComparison) -> list[str]:
             "| Δ perf | trials changed | error reduction open loop | error reduction re-planned |",
             "|---|---|---|---|---|---|---|---|---|---|"]
     so, sr = c.open_loop.summary(), c.replanned.summary()
-    for method in MODES[c.open_loop.mode]:
+    for method in c.open_loop.error:
         de, ci_e, changed_e = paired_change(c.open_loop.error[method], c.replanned.error[method])
         dp, ci_p, changed_p = paired_change(c.open_loop.performance[method], c.replanned.performance[method])
         o, r = so[method], sr[method]
@@ -75,7 +75,7 @@ def plot_comparisons(comparisons: list[ReplanComparison], path: Path) -> Path:
 
     fig, axes = plt.subplots(2, len(comparisons), figsize=(3.6 * len(comparisons), 5.2), squeeze=False)
     for col, c in enumerate(comparisons):
-        methods = MODES[c.open_loop.mode]
+        methods = list(c.open_loop.error)
         x = np.arange(len(methods))
         for row, (name, attr) in enumerate((("mean error", "error"), ("mean actual performance", "performance"))):
             ax = axes[row, col]

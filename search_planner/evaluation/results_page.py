@@ -14,7 +14,7 @@ from search_planner.evaluation import claims
 from search_planner.evaluation.calibration_page import paper_planes, plot_plane, results_section
 from search_planner.evaluation.figures import evaluation_figures
 from search_planner.evaluation.intervals import excludes_zero
-from search_planner.evaluation.monte_carlo import BASELINE, MODES, Evaluation, EvaluationResult
+from search_planner.evaluation.monte_carlo import BASELINE, Evaluation, EvaluationResult
 from search_planner.evaluation.progress import ProgressBar
 from search_planner.evaluation.replan_study import (
     LONG_BUDGET,
@@ -84,7 +84,7 @@ def _reading(c: ReplanComparison) -> str:
     """What the paired numbers of one study say, method by method: a change is stated only where the
     95 % interval of the paired difference excludes 0."""
     parts = []
-    for method in MODES[c.open_loop.mode]:
+    for method in c.open_loop.error:
         d_err = c.replanned.error[method] - c.open_loop.error[method]
         d_perf = c.replanned.performance[method] - c.open_loop.performance[method]
         changed = float(np.mean((d_err != 0) | (d_perf != 0)))
