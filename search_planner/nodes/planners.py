@@ -82,7 +82,7 @@ class PlannerNode(ValidatedNode):
         # before any input arrives: the first plan answers as fast as the next ones
         load_kernels(characterization=self.prefix == "characterization")
         self._declare_own()
-        self.declare("method", "proposed", "planning method: proposed, entropy, lawnmower or no-env",
+        self.declare("method", "proposed", "planning method: proposed, entropy, lawnmower, no-env or calibrated",
                      self._check_method)
         self.declare("replan_on_update", False, "re-plan in flight whenever the belief changes or the vehicle "
                      f"completes a pass (otherwise only on {self.prefix}/plan)")
