@@ -17,6 +17,7 @@ from search_planner.evaluation.intervals import mean_ci, paired_difference_ci, w
 from search_planner.evaluation.monte_carlo import MODES, PAPER_METHODS, Evaluation, EvaluationResult
 from search_planner.evaluation.robustness import LayoutTask, draw_layout, layout_document
 from search_planner.model.scenario import Scenario, parse_scenario
+from search_planner.planning.planner import Planner, PlanResult
 
 RIVALS = PAPER_METHODS
 
@@ -80,6 +81,29 @@ def front_summary(front: Front) -> dict[str, Any]:
         verdicts[rival] = {"comparisons": rows, "dominating_weights": [r["weight"] for r in rows if r["dominates"]]}
     return {"mode": front.mode, "trials": front.rivals.trials, "seed": front.rivals.seed, "rivals": rivals,
             "front": points, "verdicts": verdicts}
+
+
+def proxy_plane(scenario: Scenario, weights: Sequence[float]) -> dict[str, Any]:
+    """Combined mode, the planner's own coordinates of every path: expected value ``Σ_i log C_i(k_i)``,
+    proxy error ``Σ_i E_i(k_i)`` and expected signed error ``Σ_i E[d_i]`` of each rival's path and of
+    the front's path at each weight. The front's paths are the supported points of the (value,
+    proxy) plane: each maximises ``value − μ·proxy``."""
+    planner = Planner(scenario)
+    max_visits = planner.lanes("combined").max_visits
+    value = planner.cell_values("combined", "proposed", scenario.env_prior)
+    error = planner.model.forecast_error(scenario.env_prior, max_visits, True)
+    signed = planner.model.forecast_error(scenario.env_prior, max_visits, True, signed=True)
+    cells = np.arange(scenario.n_cells)
+
+    def coordinates(result: PlanResult) -> dict[str, float]:
+        k = result.visit_counts().ravel()
+        return {"value": float(value[cells, k].sum()), "error": float(error[cells, k].sum()),
+                "signed": float(signed[cells, k].sum())}
+
+    rivals = {r: coordinates(planner.plan("combined", r)) for r in RIVALS["combined"]}
+    front = [{"weight": float(mu), **coordinates(Planner(replace(scenario, calibration_weight=float(mu)))
+                                                 .plan("combined", "calibrated"))} for mu in weights]
+    return {"rivals": rivals, "front": front}
 
 
 # ------------------------------------------------------------------ random layouts

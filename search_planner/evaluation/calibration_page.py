@@ -15,7 +15,12 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import yaml  # noqa: E402
 
-from search_planner.evaluation.calibration_front import front_summary, run_front, run_front_layouts  # noqa: E402
+from search_planner.evaluation.calibration_front import (  # noqa: E402
+    front_summary,
+    proxy_plane,
+    run_front,
+    run_front_layouts,
+)
 from search_planner.evaluation.progress import ProgressBar  # noqa: E402
 from search_planner.model.scenario import load_scenario, scenario_text  # noqa: E402
 from search_planner.parallel import map_chunks  # noqa: E402
@@ -134,6 +139,29 @@ def _nearest(summary: dict[str, Any]) -> list[tuple[str, dict[str, Any]]]:
     return out
 
 
+def proxy_section(proxy: dict[str, Any], combined: dict[str, Any]) -> list[str]:
+    """Markdown: the planner's coordinates of every combined path (:func:`proxy_plane`) beside the
+    mean error the trials measured for it (``combined``: that mode's front summary)."""
+    measured = {r: p["error_mean"] for r, p in combined["rivals"].items()}
+    measured.update({f"calibrated μ={p['weight']:g}": p["error_mean"] for p in combined["front"]})
+    lines = ["### Why the front misses: what the planner sees (combined mode)", "",
+             "Per path: its expected value `Σ log C_i(k_i)`, the proxy `Σ E_i(k_i)` = `Σ E|d_i|` the planner "
+             "prices, the expected *signed* error `Σ E[d_i]`, and the mission error measured above. The "
+             "proxy bounds the expected mission error from above; how far below it the measured error lies "
+             "depends on how much the cells' signed errors cancel, which a per-cell term cannot see.", "",
+             "| path | Σ log C | proxy Σ E\\|d\\| | signed Σ E[d] | measured mean error |", "|---|---|---|---|---|"]
+    rows = [(r, c) for r, c in proxy["rivals"].items()]
+    seen: set[tuple[float, float]] = set()
+    for p in proxy["front"]:
+        if (p["value"], p["error"]) not in seen:
+            seen.add((p["value"], p["error"]))
+            rows.append((f"calibrated μ={p['weight']:g}", p))
+    for name, c in rows:
+        lines.append(f"| {name} | {c['value']:.3f} | {c['error']:.3f} | {c['signed']:+.3f} | "
+                     f"{measured.get(name, float('nan')):.3f} |")
+    return [*lines, ""]
+
+
 def layouts_section(shares: dict[str, Any], layouts: int, trials: dict[str, int], seed: int,
                     weights: dict[str, tuple[float, ...]]) -> list[str]:
     """Markdown: per mode and rival the share of random layouts where some weight dominates it."""
@@ -189,6 +217,8 @@ def main(argv: list[str] | None = None) -> int:
                                                             "separate": args.separate_trials}, args.seed, args.jobs)
     figure = plot_plane(summaries, out / "figures" / "calibration_plane.png").relative_to(out).as_posix()
     lines = plane_section(summaries, figure)
+    combined = next(s for s in summaries if s["mode"] == "combined")
+    lines += proxy_section(proxy_plane(load_scenario("paper"), [p["weight"] for p in combined["front"]]), combined)
     shares = saved["layouts"] if saved else None
     if saved and shares:
         lines += layouts_section(shares, shares["layouts"] + len(shares["failed"]),

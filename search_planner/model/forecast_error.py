@@ -25,8 +25,9 @@ def _log_accuracy(accuracy: np.ndarray) -> np.ndarray:
 
 
 def expected_forecast_error(groups: EvidenceGroups, class_lik: np.ndarray, env_sensor: np.ndarray, k_max: int,
-                            over: float, under: float, combined: bool) -> np.ndarray:
-    """``E_i(k | Z, Y) = E|log â_i − log a_i|`` ``[U, k_max+1]`` per evidence state.
+                            over: float, under: float, combined: bool, signed: bool = False) -> np.ndarray:
+    """``E_i(k | Z, Y) = E|log â_i − log a_i|`` ``[U, k_max+1]`` per evidence state (``signed``: the
+    mean signed error ``E[log â_i − log a_i]``, which explains the front, docs/calibration.md).
 
     The truth is drawn from ``P(e | Z, Y)``, the ``k`` further counts from ``P(z^k | Z, e)`` and,
     for the ``combined`` vehicle, the ``k`` environment readings from ``P(y^k | e)``. A cell never
@@ -40,14 +41,14 @@ def expected_forecast_error(groups: EvidenceGroups, class_lik: np.ndarray, env_s
         if combined:
             p_t, env_post = _environment_predictive(groups.env_given_y, env_sensor, k)  # [m, N_t], [U, N_t, m]
             hat = estimated_accuracy_combined(post_s[:, :, None], env_post[:, None], over, under)  # [U, N_s, N_t]
-            gap = np.abs(_log_accuracy(hat)[..., None] - actual[:, :, None, :])  # [U, N_s, N_t, m]
+            gap = _log_accuracy(hat)[..., None] - actual[:, :, None, :]  # [U, N_s, N_t, m]
             weight = np.einsum("um,ums,mt->ustm", belief, p_s, p_t)
         else:
             mixed = mixture_object_posterior(post_s, p_s.transpose(0, 2, 1), groups.env_given_y[:, None],
                                              groups.object_prior)  # [U, N_s, X]
-            gap = np.abs(_log_accuracy(mixed.max(axis=-1))[..., None] - actual)  # [U, N_s, m]
+            gap = _log_accuracy(mixed.max(axis=-1))[..., None] - actual  # [U, N_s, m]
             weight = np.einsum("um,ums->usm", belief, p_s)
-        table[:, k] = np.sum((weight * gap).reshape(belief.shape[0], -1), axis=1)
+        table[:, k] = np.sum((weight * (gap if signed else np.abs(gap))).reshape(belief.shape[0], -1), axis=1)
     searched = np.any(groups.log_z != 0.0, axis=(1, 2))
     table[~searched, 0] = 0.0
     return table
