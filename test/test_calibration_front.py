@@ -79,7 +79,8 @@ def test_small_front_starts_at_proposed_and_reaches_zero_error():
 
 
 def test_proxy_plane_coordinates_obey_the_bounds():
-    """μ = 0 is proposed's path; for every path |Σ E[d_i]| ≤ Σ E|d_i| (Jensen, cell by cell); a larger
+    """μ = 0 is proposed's path; for every path |Σ E[d_i]| ≤ Σ E|d_i| (Jensen, cell by cell) and
+    |E[Σ d_i]| ≤ √E[(Σ d_i)²]; a larger
     weight never raises the proxy error nor the value (the front is monotone: each weight's path is
     optimal for its own trade-off)."""
     from search_planner.evaluation.calibration_front import proxy_plane
@@ -88,7 +89,7 @@ def test_proxy_plane_coordinates_obey_the_bounds():
     plane = proxy_plane(load_scenario("small"), (0.0, 0.5, 2.0, 1e6))
     assert plane["front"][0]["value"] == plane["rivals"]["proposed"]["value"]
     for c in [*plane["rivals"].values(), *plane["front"]]:
-        assert abs(c["signed"]) <= c["error"] + 1e-12
+        assert abs(c["signed"]) <= c["error"] + 1e-12 and abs(c["signed"]) <= c["rms"] + 1e-12
     errors = [p["error"] for p in plane["front"]]
     values = [p["value"] for p in plane["front"]]
     assert errors == sorted(errors, reverse=True) and values == sorted(values, reverse=True)
@@ -96,4 +97,4 @@ def test_proxy_plane_coordinates_obey_the_bounds():
     summary = {"rivals": {r: {"error_mean": 0.1} for r in plane["rivals"]},
                "front": [{"weight": p["weight"], "error_mean": 0.1} for p in plane["front"]]}
     table = [line for line in proxy_section(plane, summary) if line.startswith("| ")][1:]  # below the header
-    assert [row.split(" | ")[0][2:] for row in table][:4] == ["proposed", "entropy", "lawnmower", "no-env"]
+    assert [row.split(" | ")[0][2:] for row in table][:4] == ["proposed", "entropy", "lawnmower", "calibrated μ=0"]

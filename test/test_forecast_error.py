@@ -19,10 +19,10 @@ from test.reference import bayes_estimate, lik, z_range
 FLOOR = 1e-12
 
 
-def reference_error(s, prior_env, past_z, past_y, k, combined, signed=False):
-    """E|log â − log a| (``signed``: E[log â − log a]) by loops over the truth (x, e) and every z- and
-    y-sequence of ``k`` visits, given the past measurements ``past_z``, ``past_y`` of the cell; 0 for
-    a cell never searched."""
+def reference_error(s, prior_env, past_z, past_y, k, combined, moment="abs"):
+    """E|log â − log a| (``moment`` "signed": E[log â − log a], "square": E[(log â − log a)²]) by
+    loops over the truth (x, e) and every z- and y-sequence of ``k`` visits, given the past
+    measurements ``past_z``, ``past_y`` of the cell; 0 for a cell never searched."""
     if not past_z and k == 0:
         return 0.0
     xs, ws = range(s.max_count + 1), range(s.n_env)
@@ -57,21 +57,21 @@ def reference_error(s, prior_env, past_z, past_y, k, combined, signed=False):
                     weights = [env[j] if sum(post[j]) > 0 else 0.0 for j in ws]
                     hat = max(sum(weights[j] * post[j][v] for j in ws) / sum(weights) for v in xs)
                 gap = math.log(max(hat, FLOOR)) - math.log(max(max(post[e]), FLOOR))
-                gap = gap if signed else abs(gap)
+                gap = {"abs": abs(gap), "signed": gap, "square": gap * gap}[moment]
                 total += mass / norm * p_z * p_y * gap
     return total
 
 
-@pytest.mark.parametrize("signed", [False, True])
+@pytest.mark.parametrize("moment", ["abs", "signed", "square"])
 @pytest.mark.parametrize("combined", [True, False])
-def test_mission_start_error_equals_enumeration(combined, signed):
+def test_mission_start_error_equals_enumeration(combined, moment):
     s = load_scenario("small")
-    table = Planner(s).model.forecast_error(s.env_prior, 2, combined, signed)
+    table = Planner(s).model.forecast_error(s.env_prior, 2, combined, moment)
     for cell in (0, 2, 3):  # regions M, U, S
         for k in range(3):
-            expected = reference_error(s, s.env_prior[cell], [], [], k, combined, signed)
+            expected = reference_error(s, s.env_prior[cell], [], [], k, combined, moment)
             assert table[cell, k] == pytest.approx(expected, abs=1e-10), (cell, k)
-    if signed:  # the signed error is not the absolute one: errors of both signs occur
+    if moment == "signed":  # the signed error is not the absolute one: errors of both signs occur
         assert np.any(table[:, 1:] < 0)
 
 

@@ -84,23 +84,26 @@ def front_summary(front: Front) -> dict[str, Any]:
 
 
 def proxy_plane(scenario: Scenario, weights: Sequence[float]) -> dict[str, Any]:
-    """Combined mode, the planner's own coordinates of every path: expected value ``Σ_i log C_i(k_i)``,
-    proxy error ``Σ_i E_i(k_i)`` and expected signed error ``Σ_i E[d_i]`` of each rival's path and of
-    the front's path at each weight. The front's paths are the supported points of the (value,
-    proxy) plane: each maximises ``value − μ·proxy``."""
+    """Combined mode, the planner's own coordinates of every path scored with ``C`` (the rivals but
+    ``no-env``, and the front's path at each weight): expected value ``Σ_i log C_i(k_i)``, proxy
+    error ``Σ_i E|d_i|``, expected signed error ``Σ_i E[d_i]`` and the root-mean-square mission
+    error ``√E[(Σ_i d_i)²] = √(Σ_i Var d_i + (Σ_i E[d_i])²)`` (exact: cells are independent). Each
+    front path maximises ``value − μ·proxy``."""
     planner = Planner(scenario)
     max_visits = planner.lanes("combined").max_visits
     value = planner.cell_values("combined", "proposed", scenario.env_prior)
     error = planner.model.forecast_error(scenario.env_prior, max_visits, True)
-    signed = planner.model.forecast_error(scenario.env_prior, max_visits, True, signed=True)
+    signed = planner.model.forecast_error(scenario.env_prior, max_visits, True, "signed")
+    square = planner.model.forecast_error(scenario.env_prior, max_visits, True, "square")
     cells = np.arange(scenario.n_cells)
 
     def coordinates(result: PlanResult) -> dict[str, float]:
         k = result.visit_counts().ravel()
+        mean, second = signed[cells, k], square[cells, k]
         return {"value": float(value[cells, k].sum()), "error": float(error[cells, k].sum()),
-                "signed": float(signed[cells, k].sum())}
+                "signed": float(mean.sum()), "rms": float(np.sqrt(np.sum(second - mean**2) + mean.sum() ** 2))}
 
-    rivals = {r: coordinates(planner.plan("combined", r)) for r in RIVALS["combined"]}
+    rivals = {r: coordinates(planner.plan("combined", r)) for r in RIVALS["combined"] if r != "no-env"}
     front = [{"weight": float(mu), **coordinates(Planner(replace(scenario, calibration_weight=float(mu)))
                                                  .plan("combined", "calibrated"))} for mu in weights]
     return {"rivals": rivals, "front": front}

@@ -145,11 +145,14 @@ def proxy_section(proxy: dict[str, Any], combined: dict[str, Any]) -> list[str]:
     measured = {r: p["error_mean"] for r, p in combined["rivals"].items()}
     measured.update({f"calibrated μ={p['weight']:g}": p["error_mean"] for p in combined["front"]})
     lines = ["### Why the front misses: what the planner sees (combined mode)", "",
-             "Per path: its expected value `Σ log C_i(k_i)`, the proxy `Σ E_i(k_i)` = `Σ E|d_i|` the planner "
-             "prices, the expected *signed* error `Σ E[d_i]`, and the mission error measured above. The "
-             "proxy bounds the expected mission error from above; how far below it the measured error lies "
-             "depends on how much the cells' signed errors cancel, which a per-cell term cannot see.", "",
-             "| path | Σ log C | proxy Σ E\\|d\\| | signed Σ E[d] | measured mean error |", "|---|---|---|---|---|"]
+             "Per path scored with `C` (all but `no-env`): its expected value `Σ log C_i(k_i)`, the proxy "
+             "`Σ E_i(k_i)` = `Σ E|d_i|` the planner prices, the expected *signed* error `Σ E[d_i]`, the exact "
+             "root-mean-square mission error `√E[(Σ d_i)²] = √(Σ Var d_i + (Σ E[d_i])²)` (at mission start, "
+             "cells independent), and the mean mission error measured above. The proxy bounds the expected "
+             "mission error from above; how far below it the measured error lies depends on how much the "
+             "cells' signed errors cancel (the `(Σ E[d_i])²` term), which no per-cell term can see.", "",
+             "| path | Σ log C | proxy Σ E\\|d\\| | signed Σ E[d] | RMS mission error | measured mean error |",
+             "|---|---|---|---|---|---|"]
     rows = [(r, c) for r, c in proxy["rivals"].items()]
     seen: set[tuple[float, float]] = set()
     for p in proxy["front"]:
@@ -157,7 +160,7 @@ def proxy_section(proxy: dict[str, Any], combined: dict[str, Any]) -> list[str]:
             seen.add((p["value"], p["error"]))
             rows.append((f"calibrated μ={p['weight']:g}", p))
     for name, c in rows:
-        lines.append(f"| {name} | {c['value']:.3f} | {c['error']:.3f} | {c['signed']:+.3f} | "
+        lines.append(f"| {name} | {c['value']:.3f} | {c['error']:.3f} | {c['signed']:+.3f} | {c['rms']:.3f} | "
                      f"{measured.get(name, float('nan')):.3f} |")
     return [*lines, ""]
 

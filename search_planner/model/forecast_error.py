@@ -18,6 +18,7 @@ from search_planner.model.evidence_values import EvidenceGroups, _environment_pr
 from search_planner.model.posterior import mixture_object_posterior
 
 ACCURACY_FLOOR = 1e-12  # the Monte Carlo study's floor before the log (docs/evaluation.md)
+MOMENTS = {"abs": np.abs, "signed": lambda d: d, "square": np.square}
 
 
 def _log_accuracy(accuracy: np.ndarray) -> np.ndarray:
@@ -25,9 +26,10 @@ def _log_accuracy(accuracy: np.ndarray) -> np.ndarray:
 
 
 def expected_forecast_error(groups: EvidenceGroups, class_lik: np.ndarray, env_sensor: np.ndarray, k_max: int,
-                            over: float, under: float, combined: bool, signed: bool = False) -> np.ndarray:
-    """``E_i(k | Z, Y) = E|log â_i − log a_i|`` ``[U, k_max+1]`` per evidence state (``signed``: the
-    mean signed error ``E[log â_i − log a_i]``, which explains the front, docs/calibration.md).
+                            over: float, under: float, combined: bool, moment: str = "abs") -> np.ndarray:
+    """``E_i(k | Z, Y) = E|log â_i − log a_i|`` ``[U, k_max+1]`` per evidence state; ``moment``
+    ``"signed"`` gives ``E[d_i]`` and ``"square"`` ``E[d_i²]`` instead, ``d_i = log â_i − log a_i``
+    (they explain the front, docs/calibration.md).
 
     The truth is drawn from ``P(e | Z, Y)``, the ``k`` further counts from ``P(z^k | Z, e)`` and,
     for the ``combined`` vehicle, the ``k`` environment readings from ``P(y^k | e)``. A cell never
@@ -48,7 +50,7 @@ def expected_forecast_error(groups: EvidenceGroups, class_lik: np.ndarray, env_s
                                              groups.object_prior)  # [U, N_s, X]
             gap = _log_accuracy(mixed.max(axis=-1))[..., None] - actual  # [U, N_s, m]
             weight = np.einsum("um,ums->usm", belief, p_s)
-        table[:, k] = np.sum((weight * (gap if signed else np.abs(gap))).reshape(belief.shape[0], -1), axis=1)
+        table[:, k] = np.sum((weight * MOMENTS[moment](gap)).reshape(belief.shape[0], -1), axis=1)
     searched = np.any(groups.log_z != 0.0, axis=(1, 2))
     table[~searched, 0] = 0.0
     return table

@@ -93,15 +93,15 @@ class SensorModel:
         s = self.scenario
         return object_entropy_gain(env_belief, self.class_lik, s.object_prior, s.env_sensor, k)
 
-    def forecast_error(self, env_belief: np.ndarray, k_max: int, combined: bool, signed: bool = False) -> np.ndarray:
-        """``E_i(k)`` ``[K, k_max+1]`` (:mod:`forecast_error`; ``signed``: the mean signed error) at
-        mission start, for the search vehicle (``combined=False``) or the combined one."""
+    def forecast_error(self, env_belief: np.ndarray, k_max: int, combined: bool, moment: str = "abs") -> np.ndarray:
+        """``E_i(k)`` ``[K, k_max+1]`` (:mod:`forecast_error`; ``moment``: ``E|d|``, ``E[d]`` or
+        ``E[d²]``) at mission start, for the search vehicle (``combined=False``) or the combined one."""
         s = self.scenario
         belief = np.asarray(env_belief, dtype=float)
         nothing = CellEvidence(np.zeros((*belief.shape, s.max_count + 1)), np.zeros(belief.shape))
         groups = self.evidence_groups(nothing, belief)
         return groups.expand(expected_forecast_error(groups, self.class_lik, s.env_sensor, k_max, s.over, s.under,
-                                                     combined, signed))
+                                                     combined, moment))
 
     # ------------------------------------------------------------ conditioned on evidence
     # docs/replanning.md §Values: the same tables for a mission in flight. Cells without evidence
