@@ -176,7 +176,7 @@ def layouts_section(shares: dict[str, Any], layouts: int, trials: dict[str, int]
              + "; ".join(f"{m}: {', '.join(f'{w:g}' for w in ws)}" for m, ws in weights.items()) + ".", "",
              "| mode | rival | layouts where the front dominates [95 % Wilson] |", "|---|---|---|"]
     for mode, per_rival in shares.items():
-        if mode in ("layouts", "failed"):
+        if mode in ("layouts", "failed", "per_layout"):
             continue
         for rival, s in per_rival.items():
             lines.append(f"| {mode} | {rival} | {s['share']:.1%} [{s['ci'][0]:.1%}, {s['ci'][1]:.1%}] "
@@ -233,7 +233,9 @@ def main(argv: list[str] | None = None) -> int:
             return map_chunks(func, chunks, jobs=args.jobs, progress=progress)
 
         bar = ProgressBar("calibration layouts") if ProgressBar.wanted() else None
-        shares, _ = run_front_layouts(document, "paper", args.layouts, trials, args.seed, LAYOUT_WEIGHTS, mapper, bar)
+        shares, per_layout = run_front_layouts(document, "paper", args.layouts, trials, args.seed, LAYOUT_WEIGHTS,
+                                               mapper, bar)
+        shares["per_layout"] = per_layout  # the dominating weights of every layout, kept in --json
         lines += layouts_section(shares, args.layouts, trials, args.seed, LAYOUT_WEIGHTS)
     if args.json and not saved:
         Path(args.json).write_text(json.dumps({"paper": summaries, "layouts": shares, "layout_trials": trials},
