@@ -98,3 +98,19 @@ def test_proxy_plane_coordinates_obey_the_bounds():
                "front": [{"weight": p["weight"], "error_mean": 0.1} for p in plane["front"]]}
     table = [line for line in proxy_section(plane, summary) if line.startswith("| ")][1:]  # below the header
     assert [row.split(" | ")[0][2:] for row in table][:4] == ["proposed", "entropy", "lawnmower", "calibrated μ=0"]
+
+
+def test_sweep_over_the_calibration_weight():
+    """`sweep --set calibration_weight=0,1000000`: at 0 calibrated is proposed in every number; at 10⁶ it
+    searches nothing on `small` (every cell's forecast can be wrong), so its error and performance are 0."""
+    import yaml
+
+    from search_planner.evaluation.sweep import parse_axis, run_sweep
+    from search_planner.model.scenario import scenario_text
+
+    payload = run_sweep(yaml.safe_load(scenario_text("small")), "small", [parse_axis("calibration_weight=0,1000000")],
+                        "combined", 30, 5, lambda f, chunks, progress=None: [f(c) for c in chunks])
+    zero, huge = (p["result"]["methods"] for p in payload["points"])
+    assert zero["calibrated"] == zero["proposed"]
+    assert huge["calibrated"]["error_mean"] == 0.0 and huge["calibrated"]["perf_mean"] == 0.0
+    assert huge["proposed"] == zero["proposed"]  # the weight changes calibrated only

@@ -47,13 +47,13 @@ def plot_plane(summaries: list[dict[str, Any]], path: Path) -> Path:
         x = [p["error_mean"] for p in front]
         y = [p["perf_mean"] for p in front]
         ax.plot(x, y, "-o", color="black", ms=3, lw=1, label="calibrated (front over μ)")
-        seen: set[tuple[float, float]] = set()
-        for p in front:
-            key = (round(p["error_mean"], 4), round(p["perf_mean"], 3))
-            if key not in seen:
-                seen.add(key)
-                ax.annotate(f"μ={p['weight']:g}", (p["error_mean"], p["perf_mean"]), fontsize=6,
-                            xytext=(3, -8), textcoords="offset points")
+        span = (max(x) - min(x) or 1.0, max(y) - min(y) or 1.0)
+        labelled: list[tuple[float, float]] = []
+        for p in front:  # one label per cluster of points (within 2 % of the axes' spans)
+            at = (p["error_mean"], p["perf_mean"])
+            if all(abs(at[0] - u) > 0.02 * span[0] or abs(at[1] - v) > 0.02 * span[1] for u, v in labelled):
+                labelled.append(at)
+                ax.annotate(f"μ={p['weight']:g}", at, fontsize=6, xytext=(3, -8), textcoords="offset points")
         for rival, p in summary["rivals"].items():
             ax.errorbar(p["error_mean"], p["perf_mean"],
                         xerr=[[p["error_mean"] - p["error_mean_ci"][0]], [p["error_mean_ci"][1] - p["error_mean"]]],
@@ -77,7 +77,8 @@ def plane_section(summaries: list[dict[str, Any]], figure: str) -> list[str]:
     lines = ["## The error–performance plane on `paper`", "",
              "Error and performance as docs/evaluation.md defines them (lower error, higher performance is "
              "better). A weight *dominates* a rival when its mean error is no higher and its mean performance "
-             "no lower than the rival's, and the paired 95 % interval of the better one excludes 0.", "",
+             "no lower than the rival's, and the paired 95 % interval of the better one excludes 0. The figure's "
+             "line joins the front's plans in the order of μ: only its points are plans.", "",
              f"![calibration plane]({figure})", ""]
     for summary in summaries:
         lines += [f"### {summary['mode']} mode ({summary['trials']:,} trials, seed {summary['seed']})", "",
