@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import argparse
 
-from search_planner.cli.common import UsageError, add_command, at_least, emit
+from search_planner.cli.common import UsageError, add_command, at_least, emit, output_folder
 from search_planner.model.scenario import load_scenario
 
 
@@ -13,10 +13,12 @@ def run(args: argparse.Namespace) -> None:
     from search_planner.cli.plan_report import format_plan
     from search_planner.parallel import ClusterError
     from search_planner.planning.base import PlanError
+    from search_planner.planning.plan_accuracy import mean_accuracy
     from search_planner.planning.planner import MethodError, Planner
 
     at_least(args.jobs, 1, "--jobs")
     scenario = load_scenario(args.scenario)
+    figure = _figure_path(args.figure)
     state = evidence = None
     if args.state:
         from search_planner.io.mission_state import StateError, load_mission_state
@@ -38,7 +40,32 @@ def run(args: argparse.Namespace) -> None:
         from search_planner.cli.geo_output import write_geojson
 
         write_geojson(args.geojson, scenario, result, scenario.env_prior, evidence)
-    emit(args, result.to_json(), lambda: format_plan(scenario, result))
+    accuracy = mean_accuracy(scenario, result, scenario.env_prior, planner.model, evidence)
+    if figure:
+        from search_planner.evaluation.figures import plot_plan
+
+        plot_plan(scenario, result, figure, accuracy)
+    emit(args, plan_json(scenario, result, accuracy), lambda: format_plan(scenario, result, accuracy))
+
+
+def plan_json(scenario, result, accuracy) -> dict:
+    """The ``plan --json`` object: the plan, its length (and duration) and its mean cell accuracies."""
+    from search_planner.model.units import units_json
+
+    return {**result.to_json(), **units_json(scenario, result.cost),
+            "mean_cell_accuracy": None if accuracy is None else accuracy.area,
+            "mean_searched_cell_accuracy": None if accuracy is None else accuracy.searched}
+
+
+def _figure_path(value: str | None):
+    """``--figure FILE`` (``.png`` added when it has no suffix), its folder checked before planning."""
+    if value is None:
+        return None
+    from pathlib import Path
+
+    path = Path(value) if Path(value).suffix else Path(value).with_suffix(".png")
+    output_folder(str(path.parent), "--figure")
+    return path
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -57,5 +84,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     plan.add_argument("--state", metavar="STATE.yaml",
                       help="re-plan a mission in flight: the rest of the mission from this state file "
                            "(position, moves used, detections so far; docs/state-file.md)")
+    plan.add_argument("--figure", metavar="FILE",
+                      help="also draw the path over the prior's most likely seabed types (PNG)")
     plan.add_argument("--geojson", metavar="FILE",
                       help="also write the path and its measured cells as GeoJSON (lon/lat; needs grid.crs)")

@@ -3,19 +3,24 @@
 from __future__ import annotations
 
 from search_planner.model.scenario import Scenario
+from search_planner.model.units import moves_text
 from search_planner.planning.flight_state import describe
 from search_planner.planning.lanes import WEST
+from search_planner.planning.plan_accuracy import MeanAccuracy
 from search_planner.planning.planner import PlanResult
 
 
-def format_plan(scenario: Scenario, result: PlanResult) -> str:
+def format_plan(scenario: Scenario, result: PlanResult, accuracy: MeanAccuracy | None = None) -> str:
     lanes = result.lanes
     lines = [
         f"{result.vehicle} / {result.method} on {scenario.name}: cost {result.cost} of budget {lanes.budget}, "
         f"objective {result.objective:.6f}, {'proven optimal' if result.optimal else 'not optimised'}, "
         f"{result.seconds * 1e3:.1f} ms",
+        f"length: {moves_text(scenario, result.cost)} of a budget of {moves_text(scenario, lanes.budget)}",
         f"start: row {lanes.start_row}, {'west' if lanes.start_side == WEST else 'east'} side",
     ]
+    if accuracy is not None:
+        lines.insert(2, f"anticipated {accuracy.line()}")
     if lanes.state is not None:
         lines.append(f"in flight from {describe(lanes.state)}: {lanes.remaining} moves left; "
                      f"map shows the further visits")

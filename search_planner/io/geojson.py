@@ -14,6 +14,8 @@ from search_planner.io.geo import crs_name, from_lonlat, to_lonlat
 from search_planner.model.cell_evidence import CellEvidence
 from search_planner.model.scenario import Scenario
 from search_planner.model.sensor_model import SensorModel
+from search_planner.model.units import duration_s, length_m
+from search_planner.planning.plan_accuracy import cell_accuracy
 from search_planner.planning.planner import PlanResult
 
 ROUND_TRIP = 0.01  # metres: what a cell centre may move converted to lon/lat and back
@@ -29,25 +31,6 @@ def crs_points(scenario: Scenario, x: np.ndarray, y: np.ndarray) -> tuple[np.nda
         raise GeoError(f"scenario {scenario.name!r} has no grid.crs: geographic output needs one "
                        "(docs/survey-data.md)")
     return np.asarray(x, dtype=float) + scenario.crs_origin[0], np.asarray(y, dtype=float) + scenario.crs_origin[1]
-
-
-def cell_accuracy(scenario: Scenario, result: PlanResult, env_belief: np.ndarray,
-                  model: SensorModel | None = None, evidence: CellEvidence | None = None) -> np.ndarray | None:
-    """Per cell and number of (further) visits the anticipated accuracy of the path's cells:
-    ``A_i(k)`` (eq:estimationaccuracy) for a search path and for ``no-env`` (which plans with it),
-    ``C_i(k)`` for a combined path, conditioned on ``evidence`` when given (a mission in flight,
-    docs/replanning.md); None for characterization (its objective is no accuracy)."""
-    model = model or SensorModel.for_scenario(scenario)
-    k_max = result.lanes.max_visits
-    groups = None if evidence is None else model.evidence_groups(evidence, env_belief)
-    if result.vehicle == "search" or result.method == "no-env":
-        table = (model.anticipated_accuracy(env_belief) if groups is None
-                 else model.anticipated_accuracy_given(groups, env_belief))
-        return table[:, : k_max + 1]
-    if result.vehicle == "combined":
-        return (model.combined_accuracy(env_belief, k_max) if groups is None
-                else model.combined_accuracy_given(groups, env_belief, k_max))
-    return None
 
 
 def _lonlat(scenario: Scenario, x: np.ndarray, y: np.ndarray) -> list[list[float]]:
@@ -72,6 +55,15 @@ def cell_polygon(scenario: Scenario, row: int, col: int) -> list[list[list[float
     return [_lonlat(scenario, xs, ys)]
 
 
+def _units(scenario: Scenario, moves: int) -> dict[str, float]:
+    """The path's length in km (and duration in hours with ``vehicle.speed``), as chart tools show them."""
+    out = {"length_km": length_m(scenario, moves) / 1000.0}
+    seconds = duration_s(scenario, moves)
+    if seconds is not None:
+        out["duration_h"] = seconds / 3600.0
+    return out
+
+
 def plan_geojson(scenario: Scenario, result: PlanResult, accuracy: np.ndarray | None = None) -> dict[str, Any]:
     """A FeatureCollection: the path (a LineString through the start and every position, at cell
     centres, with the heading into each vertex) and one Polygon per measured cell with its visit
@@ -86,6 +78,7 @@ def plan_geojson(scenario: Scenario, result: PlanResult, accuracy: np.ndarray | 
         "properties": {
             "kind": "path", "vehicle": result.vehicle, "method": result.method, "cost": result.cost,
             "objective": result.objective, "optimal": result.optimal,
+            **_units(scenario, result.cost),
             "cells": [list(scenario.cell_of(x, y)) for x, y in zip(xs, ys, strict=True)],
             "yaw_rad": yaws,  # map frame, REP-103: 0 east, counter-clockwise
             "grid_bearing_deg": [(90.0 - math.degrees(y)) % 360.0 for y in yaws],  # clockwise from grid north

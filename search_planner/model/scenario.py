@@ -22,6 +22,7 @@ from search_planner.model.likelihood import environment_sensor_from_accuracy
 from search_planner.model.scenario_file import (
     ROW_SUM_TOLERANCE,
     ClassesPrior,
+    Distance,
     EnvironmentSensor,
     GeoTiffPrior,
     Grid,
@@ -78,6 +79,7 @@ class Scenario:
     crs_origin: tuple[float, float] | None = None  # the grid origin in that CRS; map (0, 0) is there
     rotation: float = 0.0  # degrees, counter-clockwise from the map's x axis to the grid's column axis
     lanes: LaneGeometry | None = None  # the survey area's runs and blocked cells; None: the whole grid
+    vehicle_speed: float | None = None  # m/s (scenario key vehicle.speed); None: durations unknown
 
     @property
     def max_count(self) -> int:
@@ -185,7 +187,8 @@ def parse_scenario(data: Any, default_name: str = "scenario", base_dir: str | Pa
         spec = getattr(doc.missions, vehicle)
         if spec.start.row >= grid.rows:
             _fail(f"missions.{vehicle}.start.row", spec.start.row, f"must be < grid.rows = {grid.rows}")
-        missions[vehicle] = Mission(budget=spec.budget, start_row=spec.start.row, start_side=spec.start.side,
+        budget = _budget_moves(spec.budget, f"missions.{vehicle}.budget", grid.resolution, doc.vehicle.speed)
+        missions[vehicle] = Mission(budget=budget, start_row=spec.start.row, start_side=spec.start.side,
                                     max_visits=spec.max_visits or DEFAULT_MAX_VISITS[vehicle])
 
     return Scenario(
@@ -197,8 +200,28 @@ def parse_scenario(data: Any, default_name: str = "scenario", base_dir: str | Pa
         env_sensor=_readonly(env_sensor), env_prior=_readonly(env_prior), region_names=tuple(labels),
         over=doc.loss.over, under=doc.loss.under, unsearched_weight=doc.loss.unsearched_weight, missions=missions,
         characterization_trials=doc.characterization_trials, entropy_beta=doc.entropy_beta, seed=doc.seed,
-        crs=grid.crs, crs_origin=grid.crs_origin,
+        crs=grid.crs, crs_origin=grid.crs_origin, vehicle_speed=doc.vehicle.speed,
     )
+
+
+MAX_BUDGET = 100_000  # moves (scenario_file.MissionSpec)
+
+
+def _budget_moves(budget: int | Distance, key: str, resolution: float, speed: float | None) -> int:
+    """A budget in whole moves: ``{km}`` and ``{hours}`` (at ``vehicle.speed``) are converted and
+    rounded down, so the mission never flies farther or longer than given (docs/scenario-file.md)."""
+    if isinstance(budget, int):
+        return budget
+    given = budget.model_dump(exclude_none=True)
+    if len(given) != 1:
+        _fail(key, given, "give exactly one of 'km' or 'hours' (or a number of moves)")
+    if budget.hours is not None and speed is None:
+        _fail(key, given, "a budget in hours needs vehicle.speed (m/s)")
+    metres = budget.km * 1000.0 if budget.km is not None else budget.hours * 3600.0 * speed
+    moves = math.floor(metres / resolution + 1e-9)  # 1e-9: 0.3 km of 0.1 m cells is 3000 moves, not 2999
+    if moves > MAX_BUDGET:
+        _fail(key, given, f"is {moves} moves of {resolution:g} m: must be at most {MAX_BUDGET}")
+    return moves
 
 
 def _env_sensor(sensor: EnvironmentSensor, m: int) -> np.ndarray:

@@ -121,6 +121,7 @@ class NpyPrior(_Model):
 
 
 PRIOR_FORMS = ("geotiff", "classes", "npy")
+BUDGET_FORMS = ("moves", "distance")
 
 
 def _prior_form(value: Any) -> str | None:
@@ -149,8 +150,25 @@ class Start(_Model):
     side: Literal["west", "east"] = Field("west", description="side of the grid the vehicle starts on")
 
 
+class Distance(_Model):
+    """A budget as a distance or an endurance; converted to whole moves, rounded down (docs/scenario-file.md)."""
+
+    km: float | None = Field(None, gt=0.0, description="kilometres the vehicle may fly")
+    hours: float | None = Field(None, gt=0.0, description="hours the vehicle may fly (needs vehicle.speed)")
+
+
+def _budget_form(value: Any) -> str:
+    return "distance" if isinstance(value, dict) else "moves"
+
+
+Budget = Annotated[
+    Annotated[Annotated[int, Field(ge=0, le=100_000)], Tag("moves")] | Annotated[Distance, Tag("distance")],
+    Discriminator(_budget_form),
+]
+
+
 class MissionSpec(_Model):
-    budget: int = Field(ge=0, le=100_000, description="moves the vehicle may make")
+    budget: Budget = Field(description="moves the vehicle may make, or {km: ...} or {hours: ...}")
     start: Start = Field(default_factory=Start)
     max_visits: int | None = Field(None, ge=1, le=100, description="visit cap per cell (default 3; "
                                    "characterization 1); a cap above the budget is the budget")
@@ -160,6 +178,10 @@ class Missions(_Model):
     search: MissionSpec
     characterization: MissionSpec
     combined: MissionSpec
+
+
+class Vehicle(_Model):
+    speed: float | None = Field(None, gt=0.0, description="speed over ground in m/s (durations, budgets in hours)")
 
 
 class ScenarioFile(_Model):
@@ -179,6 +201,7 @@ class ScenarioFile(_Model):
     environment_prior: EnvironmentPrior | None = Field(None, description="per-cell prior from a raster or array")
     loss: Loss = Field(default_factory=Loss)
     missions: Missions
+    vehicle: Vehicle = Field(default_factory=Vehicle)
     characterization_trials: int = Field(20, ge=0, le=1_000_000, description="N-bar samples; 0 = exact "
                                          "enumeration")
     entropy_beta: float = Field(0.5, gt=0.0, description="beta of the entropy objective")
@@ -205,6 +228,8 @@ def key_path(loc: tuple[Any, ...]) -> str:
     for i, part in enumerate(loc):
         if i and loc[i - 1] == "environment_prior" and part in PRIOR_FORMS:
             continue  # the tag of the tagged union, not a key
+        if i and loc[i - 1] == "budget" and part in BUDGET_FORMS:
+            continue
         text += f"[{part}]" if isinstance(part, int) else (f".{part}" if text else str(part))
     return text
 

@@ -30,9 +30,10 @@ from msg_adapters.evidence import evidence_to_multiarray
 from msg_adapters.grids import probability_grid
 from search_planner.io.belief_file import BackgroundWriter, StateFileError, StateLock, back_up, leftover_writes
 from search_planner.model.belief import ENVIRONMENT, SEARCH, BeliefState, DetectionError
-from search_planner.model.detection_window import DEFAULT_CAPACITY, DUPLICATE, NEW
+from search_planner.model.detection_window import DUPLICATE, NEW
 
 from .common import DETECTION_QOS, LATCHED_QOS, Throttle, ValidatedNode, at_least, run, topic_token
+from .parameters import BELIEF_SERVER
 
 # Detections as senders publish them, with a deep queue on this side: a burst (a resend after a fault,
 # `search-planner play`) waits here instead of overwriting detections not yet taken (docs/reliability.md).
@@ -52,6 +53,8 @@ def _distinct_topics(names: Sequence[str]) -> None:
 
 
 class BeliefServer(ValidatedNode):
+    executable, parameters = "belief_server", BELIEF_SERVER
+
     def __init__(self, name: str = "belief_server", **kwargs) -> None:
         # set before anything can fail: rclpy destroys a node that failed to start (destroy_node below)
         self._writer: BackgroundWriter | None = None
@@ -59,15 +62,10 @@ class BeliefServer(ValidatedNode):
         super().__init__(name, **kwargs)
         self.scenario = self.declare_scenario()
         _distinct_topics(self.scenario.env_names)
-        self.state_file = self.declare("state_file", "", "where the belief is persisted (atomically, after each "
-                                       "batch) and restored from at start; empty: not persisted", read_only=True)
-        period = self.declare("publish_period", 0.02, "seconds between publications of a batch of detections",
-                              at_least(0.001), read_only=True, low=0.001, high=10.0)
-        reset = self.declare("reset_state", False, "start from the prior even if state_file holds a belief; the "
-                             "old file is kept as <state_file>.<UTC time>.bak", read_only=True)
-        window = self.declare("dedup_window", DEFAULT_CAPACITY, "identities of applied detections remembered per "
-                              "topic (the latest by stamp) to recognise resent ones (docs/reliability.md)",
-                              at_least(1), read_only=True, low=1, high=10_000_000)
+        self.state_file = self.declare("state_file")
+        period = self.declare("publish_period", validator=at_least(0.001))
+        reset = self.declare("reset_state")
+        window = self.declare("dedup_window", validator=at_least(1))
         self.state = BeliefState(self.scenario, window=window)
         self.lock = threading.Lock()
         self._dirty = True
@@ -92,6 +90,7 @@ class BeliefServer(ValidatedNode):
         self.create_service(GetMap, "belief/get_object_certainty", self._on_get_map, callback_group=services)
         self.create_timer(period, self._publish_if_changed, callback_group=MutuallyExclusiveCallbackGroup())
         self._publish()  # the prior (or the restored belief), at once
+        self.log_ready()
 
     def _open_state(self, path: Path, reset: bool) -> None:
         """Lock the state file, then restore it, or back it up on ``reset_state``; a file that cannot

@@ -32,6 +32,7 @@ from search_planner.planning.planner import PlanResult
 
 from .belief_server import BeliefServer
 from .common import STARTUP_ERRORS, ValidatedNode, at_least, init_ros, make_executor, one_of, wait_until
+from .parameters import BRINGUP, help_text, wants_help
 from .planners import CharacterizationPlanner, PlannerNode, SearchPlanner
 from .simulated_sensor import SimulatedSensor
 
@@ -81,18 +82,17 @@ class MissionSummary:
 class Mission(ValidatedNode):
     """Drives the mission through the planners' services and the belief server's diagnostics."""
 
+    executable, parameters = "bringup", BRINGUP
+
     def __init__(self) -> None:
         super().__init__("bringup")
-        self.declare("mode", "separate", "separate (characterization then search vehicle) or combined",
-                     one_of("separate", "combined"))
-        self.declare("figure", "out/mission.png", "where to write the PNG of beliefs and paths; empty: none")
-        self.declare("timeout", 120.0, "seconds to wait for each step", at_least(1.0), low=1.0, high=1e5)
-        self.declare("speed", 20.0, "cells per second the simulated vehicles fly; 0 = each path at once",
-                     at_least(0.0), low=0.0, high=1e6)
-        self.declare("replan", "pass", "pass: re-plan each vehicle's rest of mission in flight after every "
-                     "completed pass; never: fly the open-loop plans", one_of("pass", "never"))
-        self.declare("record", "", "record the mission's topics to this rosbag2 folder; empty: no bag")
-        self.declare("storage", "mcap", "bag storage format: mcap or sqlite3", one_of("mcap", "sqlite3"))
+        self.declare("mode", validator=one_of("separate", "combined"))
+        self.declare("figure")
+        self.declare("timeout", validator=at_least(1.0))
+        self.declare("speed", validator=at_least(0.0))
+        self.declare("replan", validator=one_of("pass", "never"))
+        self.declare("record")
+        self.declare("storage", validator=one_of("mcap", "sqlite3"))
         self.applied = self.dropped = 0
         self._changed = threading.Condition()
         self.create_subscription(DiagnosticArray, "diagnostics", self._on_diagnostics, 10)
@@ -222,6 +222,9 @@ def _writable(name: str, value: str, suffix: str = "") -> Path | None:
 
 
 def main(args: Sequence[str] | None = None) -> int:
+    if wants_help(args):
+        print(help_text("bringup"))
+        return 0
     if not init_ros(args):
         return 2
     nodes, executors, threads = [], [], []
@@ -233,8 +236,9 @@ def main(args: Sequence[str] | None = None) -> int:
         mode = mission.param("mode")
         overrides = [Parameter("mode", value=mode)]
         server = BeliefServer()
-        characterization = CharacterizationPlanner()
-        search = SearchPlanner(parameter_overrides=overrides)
+        on_start = [Parameter("plan_on_start", value=True)]  # bringup triggers them itself
+        characterization = CharacterizationPlanner(parameter_overrides=on_start)
+        search = SearchPlanner(parameter_overrides=overrides + on_start)
         sensor = SimulatedSensor(parameter_overrides=overrides + [Parameter("speed", value=mission.param("speed"))])
         nodes = [mission, server, characterization, search, sensor]
         recorder = None

@@ -18,6 +18,8 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 
 from search_planner.model.scenario import Scenario, ScenarioError, load_scenario
 
+from .parameters import Param, help_text, wants_help
+
 # Maps, beliefs, paths, ground truth: late joiners get the latest message.
 LATCHED_QOS = QoSProfile(depth=1, history=HistoryPolicy.KEEP_LAST, reliability=ReliabilityPolicy.RELIABLE,
                          durability=DurabilityPolicy.TRANSIENT_LOCAL)
@@ -49,8 +51,17 @@ class ValidatedNode(Node):
         self._validators: dict[str, Validator] = {}
         self.add_on_set_parameters_callback(self._check_parameters)
 
-    def declare(self, name: str, default: Any, description: str, validator: Validator | None = None,
-                read_only: bool = False, low: float | None = None, high: float | None = None) -> Any:
+    parameters: dict[str, Param] = {}  # the node's table (nodes/parameters.py): what declare() takes by name
+
+    def declare(self, name: str, default: Any = None, description: str | None = None,
+                validator: Validator | None = None, read_only: bool = False, low: float | None = None,
+                high: float | None = None) -> Any:
+        """Declare ``name`` with a description; without one, default, description, read-only and
+        range come from the node's table (``default`` given: where the table shows a computed one)."""
+        if description is None:
+            entry = self.parameters[name]
+            default = entry.default if default is None else default
+            description, read_only, low, high = entry.description, entry.read_only, entry.low, entry.high
         descriptor = ParameterDescriptor(description=description, read_only=read_only)
         if low is not None and isinstance(default, int) and not isinstance(default, bool):
             descriptor.integer_range = [IntegerRange(from_value=int(low), to_value=int(high or 2**31 - 1), step=1)]
@@ -72,6 +83,17 @@ class ValidatedNode(Node):
     def param(self, name: str) -> Any:
         return self.get_parameter(name).value
 
+    def log_ready(self) -> None:
+        """One line saying the node is up: its scenario and the topics and services it offers and takes."""
+        publishes = sorted({p.topic_name for p in self.publishers} - {"/rosout", "/parameter_events"})
+        takes = sorted({s.topic_name for s in self.subscriptions} - {"/parameter_events"})
+        own = f"{self.get_name()}/"  # the parameter services every node has
+        serves = sorted(s.srv_name for s in self.services if not s.srv_name.lstrip("/").startswith(own))
+        scenario = getattr(self, "scenario", None)
+        where = f"scenario {scenario.name} ({scenario.rows}x{scenario.cols}); " if scenario is not None else ""
+        self.get_logger().info(f"ready: {where}publishes {', '.join(publishes) or '-'}; subscribes "
+                               f"{', '.join(takes) or '-'}; serves {', '.join(serves) or '-'}")
+
     def declare_scenario(self) -> Scenario:
         """The ``scenario`` parameter (path or packaged name), loaded and validated."""
         loaded: dict[str, Scenario] = {}
@@ -84,8 +106,7 @@ class ValidatedNode(Node):
                 return message.removeprefix(named)
             return None
 
-        name = self.declare("scenario", "paper", "path to a scenario YAML file or a packaged scenario's name",
-                            valid, read_only=True)
+        name = self.declare("scenario", validator=valid)
         return loaded[name]
 
 
@@ -143,12 +164,16 @@ def init_ros(args: Sequence[str] | None) -> bool:
     return True
 
 
-def run(node_factory: Callable[[], Node], args: Sequence[str] | None = None, threads: int = 1) -> int:
-    """``main()`` of a node executable: init, spin, clean shutdown on SIGINT/SIGTERM.
+def run(node_factory: type[ValidatedNode], args: Sequence[str] | None = None, threads: int = 1) -> int:
+    """``main()`` of a node executable: ``--help`` (its parameter table, no ROS), else init, spin,
+    clean shutdown on SIGINT/SIGTERM.
 
     A node that cannot start (bad scenario or parameter) reports why and exits with code 2; one
     stopped by a signal while it is starting exits with code 0, like one stopped later.
     """
+    if wants_help(args):
+        print(help_text(node_factory.executable))
+        return 0
     if not init_ros(args):
         return 2
     nodes: list[Node] = []

@@ -35,6 +35,7 @@ from search_planner.planning.path_tracking import PathTracker
 from search_planner.planning.planner import METHODS_OF, MethodError, Planner, PlanResult, load_kernels
 
 from .common import LATCHED_QOS, POSE_QOS, Throttle, ValidatedNode, at_least, one_of, run
+from .parameters import CHARACTERIZATION_PLANNER, SEARCH_PLANNER
 
 
 @dataclass
@@ -60,7 +61,7 @@ class Replan:
     start: tuple[int, int]  # the cell the new path starts at
 
     def line(self, prefix: str) -> str:
-        value = (f"anticipated accuracy {math.exp(self.objective):.3e}" if prefix == "search"
+        value = (f"anticipated log accuracy {self.objective:.4f}" if prefix == "search"
                  else f"objective {self.objective:.4f}")
         return (f"{prefix}/path {self.vehicle}/{self.method}: after pass {self.passes}, at move {self.used} "
                 f"(cell {self.start}), budget left {self.budget_left}, {self.milliseconds:.1f} ms, {value}, "
@@ -82,10 +83,11 @@ class PlannerNode(ValidatedNode):
         # before any input arrives: the first plan answers as fast as the next ones
         load_kernels(characterization=self.prefix == "characterization")
         self._declare_own()
-        self.declare("method", "proposed", "planning method: proposed, entropy, lawnmower or no-env",
-                     self._check_method)
-        self.declare("replan_on_update", False, "re-plan in flight whenever the belief changes or the vehicle "
-                     f"completes a pass (otherwise only on {self.prefix}/plan)")
+        self.declare("method", validator=self._check_method)
+        self.declare("replan_on_update")
+        self.declare("plan_on_start")
+        self.triggered = False  # a first plan was asked for (see may_replan)
+        self._complete_logged = False
         self.belief = np.array(self.scenario.env_prior)
         self.evidence: CellEvidence | None = None  # from belief/evidence; None: only belief/environment
         self.last: PlanResult | None = None
@@ -208,12 +210,44 @@ class PlannerNode(ValidatedNode):
             elif completed:
                 self.passes += completed
                 replan = True
-        if replan and self.param("replan_on_update"):
+        if replan and self.may_replan():
             self._replan.set()
 
     def _updated(self) -> None:
-        if self.param("replan_on_update"):
+        if self.may_replan():
             self._replan.set()
+
+    def may_replan(self) -> bool:
+        """Whether an update (a new belief, a completed pass) may make a plan unasked: the one rule
+        (docs/ros.md "Planning in flight"). Only with ``replan_on_update``, only once the planner
+        counts as triggered (``{prefix}/plan`` was called, ``plan_on_start`` is set, or it resumed a
+        mission from its state file: set ``triggered``), and never once the budget is spent."""
+        if self.mission_complete():
+            return False
+        return self.param("replan_on_update") and (self.triggered or self.param("plan_on_start"))
+
+    def budget_left(self) -> int | None:
+        """Moves left at the vehicle's latest known position on its path; None before any path."""
+        with self._lock:
+            flight = self.flight
+        if flight is None:
+            return None
+        lanes = flight.result.lanes
+        return lanes.remaining - flight.tracker.reached
+
+    def mission_complete(self) -> bool:
+        """The budget is spent: no more plans (logged once, in moves, km and hours)."""
+        left = self.budget_left()
+        if left is None or left > 0:
+            return False
+        if not self._complete_logged:
+            self._complete_logged = True
+            from search_planner.model.units import moves_text
+
+            budget = self.planner.lanes(self.vehicle()).budget
+            self.get_logger().info(f"{self.prefix}: mission complete, budget of {moves_text(self.scenario, budget)} "
+                                   "spent: no more re-plans")
+        return True
 
     def _replan_loop(self) -> None:
         while True:
@@ -233,6 +267,10 @@ class PlannerNode(ValidatedNode):
         super().destroy_node()
 
     def _on_trigger(self, _request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
+        self.triggered = True
+        if self.mission_complete():
+            response.success, response.message = True, f"{self.prefix}: mission complete, the budget is spent"
+            return response
         try:
             self.plan_and_publish()
         except (PlanError, MethodError) as exc:
@@ -307,6 +345,7 @@ class PlannerNode(ValidatedNode):
                     self.replans.append(record)
                     ahead = tracker.reached
                 break
+            self.planned_on = (belief, evidence)  # what _publish_extra reports on
             stamp = self.get_clock().now().to_msg()
             # published from the vehicle's latest pose: the moves it has already flown are left out
             self.pub_path.publish(waypoints_to_path(waypoints[ahead:], self.scenario.frame_id, stamp))
@@ -317,14 +356,15 @@ class PlannerNode(ValidatedNode):
 
 class CharacterizationPlanner(PlannerNode):
     prefix = "characterization"
+    executable, parameters = "characterization_planner", CHARACTERIZATION_PLANNER
 
     def __init__(self, name: str = "characterization_planner", **kwargs) -> None:
         super().__init__(name, **kwargs)
+        self.log_ready()
 
     def _declare_own(self) -> None:
-        self.declare("seed", self.scenario.seed, "seed of the sampled characterization gain (Pbar)", at_least(0),
-                     low=0, high=2**63 - 1)
-        self.declare("exact", False, "characterization gain with exact Pbar (enumeration) instead of sampling")
+        self.declare("seed", self.scenario.seed, validator=at_least(0))
+        self.declare("exact")
 
     def vehicle(self) -> str:
         return "characterization"
@@ -335,14 +375,16 @@ class CharacterizationPlanner(PlannerNode):
 
 class SearchPlanner(PlannerNode):
     prefix = "search"
+    executable, parameters = "search_planner", SEARCH_PLANNER
 
     def __init__(self, name: str = "search_planner", **kwargs) -> None:
         super().__init__(name, **kwargs)
         self.pub_accuracy = self.create_publisher(Float64, "search/anticipated_accuracy", LATCHED_QOS)
+        self.pub_log_accuracy = self.create_publisher(Float64, "search/anticipated_log_accuracy", LATCHED_QOS)
+        self.log_ready()
 
     def _declare_own(self) -> None:
-        self.declare("mode", "separate", "separate: the search vehicle measures z only; combined: z and y, planned "
-                     "with the combined objective", self._check_mode)
+        self.declare("mode", validator=self._check_mode)
 
     def _check_mode(self, mode: str) -> str | None:
         reason = one_of("separate", "combined")(mode)
@@ -359,6 +401,19 @@ class SearchPlanner(PlannerNode):
 
     def _publish_extra(self, result: PlanResult) -> None:
         self.pub_accuracy.publish(Float64(data=math.exp(result.objective)))
+        self.pub_log_accuracy.publish(Float64(data=result.objective))
+        self._log_mean_accuracy(result)
+
+    def _log_mean_accuracy(self, result: PlanResult) -> None:
+        """The plan's geometric-mean accuracy per cell (docs/planning.md "Accuracy per cell"), on the
+        belief and evidence it was planned on."""
+        from search_planner.planning.plan_accuracy import mean_accuracy
+
+        belief, evidence = self.planned_on
+        env = belief if evidence is None else self.scenario.env_prior
+        accuracy = mean_accuracy(self.scenario, result, env, self.planner.model, evidence)
+        if accuracy is not None:
+            self.get_logger().info(f"search/path anticipated {accuracy.line()}, log accuracy {result.objective:.4f}")
 
 
 def main_characterization(args: Sequence[str] | None = None) -> int:

@@ -30,6 +30,7 @@ from search_planner.evaluation.simulation import draw_environment, draw_search, 
 from search_planner.planning.path_tracking import resume_index
 
 from .common import DETECTION_QOS, LATCHED_QOS, POSE_QOS, ValidatedNode, at_least, one_of, run
+from .parameters import SIMULATED_SENSOR
 
 VEHICLES = ("characterization", "search")
 
@@ -50,17 +51,15 @@ class Vehicle:
 
 
 class SimulatedSensor(ValidatedNode):
+    executable, parameters = "simulated_sensor", SIMULATED_SENSOR
+
     def __init__(self, name: str = "simulated_sensor", **kwargs) -> None:
         super().__init__(name, **kwargs)
         self.scenario = self.declare_scenario()
-        seed = self.declare("seed", self.scenario.seed, "seed of the ground truth and of every detection",
-                            at_least(0), read_only=True, low=0, high=2**63 - 1)
-        self.declare("mode", "separate", "separate: a search path yields z; combined: z and y at each cell",
-                     one_of("separate", "combined"))
-        rate = self.declare("rate", 0.0, "with speed 0: detections per second; 0 = as fast as possible (set at "
-                            "start)", at_least(0.0), read_only=True, low=0.0, high=1e6)
-        self.speed = self.declare("speed", 0.0, "moves (cells) per second each vehicle flies; 0 = every path at "
-                                  "once (set at start)", at_least(0.0), read_only=True, low=0.0, high=1e6)
+        seed = self.declare("seed", self.scenario.seed, validator=at_least(0))
+        self.declare("mode", validator=one_of("separate", "combined"))
+        rate = self.declare("rate", validator=at_least(0.0))
+        self.speed = self.declare("speed", validator=at_least(0.0))
         self.rng = np.random.default_rng(seed)
         self.truth = draw_truth(self.rng, self.scenario)
         self.queue: deque[tuple[str, PointStamped]] = deque()
@@ -83,6 +82,7 @@ class SimulatedSensor(ValidatedNode):
             self.create_timer(1.0 / self.speed, self._fly, callback_group=group)
         elif rate > 0:
             self.create_timer(1.0 / rate, self._emit, callback_group=group)
+        self.log_ready()
 
     # ------------------------------------------------------------------ paths
 
