@@ -9,6 +9,7 @@ from collections.abc import Sequence
 from search_planner.cli import (
     bag_commands,
     evaluate_command,
+    graph_commands,
     inspect_command,
     plan_command,
     robustness_command,
@@ -19,7 +20,7 @@ from search_planner.cli.common import UsageError
 from search_planner.model.scenario import ScenarioError
 
 COMMANDS = (inspect_command, plan_command, evaluate_command, sweep_command, robustness_command, bag_commands,
-            schema_command)
+            schema_command, graph_commands)
 
 
 def build_parser() -> argparse.ArgumentParser:

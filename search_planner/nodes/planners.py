@@ -255,6 +255,8 @@ class PlannerNode(ValidatedNode):
             if self._closing:
                 return
             self._replan.clear()
+            if self.mission_complete():  # asked for while the vehicle flew its last moves
+                continue
             try:
                 self.plan_and_publish()
             except (PlanError, MethodError):
