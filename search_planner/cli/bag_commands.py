@@ -21,12 +21,17 @@ def replay(args: argparse.Namespace) -> tuple[dict[str, Any], str]:
     if not Path(args.bag).exists():  # before looking for the scenario recorded in it
         raise UsageError(f"bag {args.bag}: does not exist")
     scenario = load_scenario(args.scenario) if args.scenario else None
-    result = replay_bag(args.bag, scenario)
+    from search_planner.evaluation.progress import ProgressBar
+
+    progress = ProgressBar("re-planning the recorded paths") if ProgressBar.wanted() else None
+    result = replay_bag(args.bag, scenario, progress=progress)
     if figures:
         from search_planner.evaluation.figures import plot_mission
 
-        plot_mission(result.scenario, result.state.environment(), result.state.objects(), None,
-                     {"search (re-planned)": result.search_plan}, figures / "replay.png")
+        plot_mission(result.scenario, result.state.environment(), result.state.objects(), result.truth,
+                     {"search, planned on the final belief": result.search_plan}, figures / "replay.png",
+                     flown=result.tracks or None, title=f"replay of {Path(args.bag).name}",
+                     accuracy=result.accuracy)
     if args.geojson or args.geotiff:
         from search_planner.cli.geo_output import write_geojson, write_geotiffs
 
@@ -46,10 +51,28 @@ def format_replay(bag: str, result: ReplayResult) -> str:
              f"cells with a detection {int((state.evidence.log_lik_z != 0).any(axis=(1, 2)).sum())}",
              f"search plan on the final belief: cost {plan.cost}, objective {plan.objective:.6f}, "
              f"{len(plan.measured)} measurements"]
-    for path in result.recorded_paths:
-        lines.append(f"recorded {path.topic}: {len(path.measured)} measured cells; re-planned at that point: "
-                     f"{'identical' if path.matches else 'DIFFERENT'}")
+    if result.accuracy is not None:
+        a = result.accuracy.to_json()
+        lines.append(f"with the recorded ground truth, over the {a['searched_cells']} searched cells: anticipated "
+                     f"accuracy {a['mean_anticipated_cell_accuracy']:.4f} a cell (log sum {a['anticipated_log']:.4f}),"
+                     f" actual {a['mean_actual_cell_accuracy']:.4f} (log sum {a['actual_log']:.4f}), error "
+                     f"{a['error']:.4f}")
+    else:
+        lines.append("no ground truth in the bag (ground_truth/environment): actual accuracy not known")
+    paths = result.recorded_paths
+    same = sum(p.matches for p in paths)
+    lines.append(f"recorded paths: {len(paths)}, re-planned from the vehicle's state and the evidence of the moment: "
+                 f"{same} the same, {len(paths) - same} different")
+    shown = paths if len(paths) <= MAX_LISTED else [p for p in paths if not p.matches][:MAX_LISTED]
+    for path in shown:
+        lines.append(f"  {path.topic} at {path.stamp:.3f} s: {len(path.measured)} measured cells; re-planned: "
+                     f"{'the same' if path.matches else 'DIFFERENT'}")
+    if len(shown) < len(paths) - same:
+        lines.append(f"  ... {len(paths) - same - len(shown)} more different (all in --json)")
     return "\n".join(lines)
+
+
+MAX_LISTED = 20  # recorded paths listed one a line; past that only the different ones
 
 
 def record(args: argparse.Namespace) -> tuple[dict[str, Any], str]:

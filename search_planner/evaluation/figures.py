@@ -10,9 +10,13 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
+from matplotlib.patches import Patch  # noqa: E402
+from matplotlib.ticker import MaxNLocator  # noqa: E402
 
 from search_planner.evaluation.monte_carlo import MODES, EvaluationResult  # noqa: E402
+from search_planner.io.bags import FlownAccuracy  # noqa: E402
 from search_planner.model.scenario import Scenario  # noqa: E402
+from search_planner.planning.plan_accuracy import MeanAccuracy  # noqa: E402
 from search_planner.planning.planner import PlanResult  # noqa: E402
 
 ENV_COLOURS = np.array([[0.85, 0.35, 0.25], [0.95, 0.8, 0.3], [0.25, 0.55, 0.85], [0.4, 0.75, 0.4],
@@ -25,38 +29,96 @@ def environment_image(scenario: Scenario, belief: np.ndarray) -> np.ndarray:
     return (belief @ colours).reshape(scenario.rows, scenario.cols, 3)
 
 
+LABELLED_CELLS = 25  # per-cell labels (regions, visit counts) and a tick per cell up to this many rows and columns
+
+
+def _labelled(scenario: Scenario) -> bool:
+    return max(scenario.rows, scenario.cols) <= LABELLED_CELLS
+
+
+def _line_width(scenario: Scenario, width: float = 1.2) -> float:
+    """Thinner lines on bigger grids, so that neighbouring passes stay apart."""
+    return max(0.25, min(width, width * 40.0 / max(scenario.rows, scenario.cols)))
+
+
 def _draw_grid(ax, scenario: Scenario, image: np.ndarray, title: str) -> None:
-    ax.imshow(image, origin="lower", extent=(-0.5, scenario.cols - 0.5, -0.5, scenario.rows - 0.5))
+    ax.imshow(image, origin="lower", extent=(-0.5, scenario.cols - 0.5, -0.5, scenario.rows - 0.5),
+              interpolation="nearest")
     ax.set_xlim(-1.5, scenario.cols + 0.5)
     ax.set_ylim(-0.5, scenario.rows - 0.5)
-    ax.set_xticks(range(scenario.cols))
-    ax.set_yticks(range(scenario.rows))
+    if _labelled(scenario):
+        ax.set_xticks(range(scenario.cols))
+        ax.set_yticks(range(scenario.rows))
+    else:  # a few integer ticks, in cells
+        ax.xaxis.set_major_locator(MaxNLocator(6, integer=True))
+        ax.yaxis.set_major_locator(MaxNLocator(6, integer=True))
+    ax.set_xlabel("column", fontsize=6)
+    ax.set_ylabel("row", fontsize=6)
     ax.tick_params(labelsize=6)
     ax.set_title(title, fontsize=8)
-    for i, label in enumerate(scenario.region_names):
-        r, c = divmod(i, scenario.cols)
-        ax.text(c, r, label, ha="center", va="center", fontsize=5, color="black", alpha=0.6)
+    if _labelled(scenario):
+        for i, label in enumerate(scenario.region_names):
+            r, c = divmod(i, scenario.cols)
+            ax.text(c, r, label, ha="center", va="center", fontsize=5, color="black", alpha=0.6)
 
 
-def _draw_path(ax, result: PlanResult, colour: str = "black", offset: float = 0.0, style: str = "-") -> None:
+def seabed_legend(fig, scenario: Scenario) -> None:
+    """A key of the seabed types' colours (a cell's colour mixes them by its belief)."""
+    colours = ENV_COLOURS[np.arange(scenario.n_env) % len(ENV_COLOURS)]
+    handles = [Patch(facecolor=colour, edgecolor="black", label=name)
+               for name, colour in zip(scenario.env_names, colours, strict=True)]
+    fig.legend(handles=handles, loc="lower center", ncol=min(len(handles), 6), fontsize=7, frameon=False,
+               title="seabed type (colours mix by probability)", title_fontsize=7)
+
+
+def _draw_path(ax, result: PlanResult, colour: str = "black", offset: float = 0.0, style: str = "-",
+               scenario: Scenario | None = None) -> None:
     lanes = result.lanes
     start = (lanes.start_row, lanes.outside_col(lanes.start_side))
-    _draw_cells(ax, [start, *result.positions], result.visit_counts(), colour, offset, style)
+    if lanes.state is not None:  # a continuation starts where the vehicle is
+        start = lanes.state.row, lanes.state.col if lanes.state.col is not None else lanes.outside_col(lanes.state.side)
+    _draw_cells(ax, [start, *result.positions], result.visit_counts(), colour, offset, style, scenario=scenario)
 
 
 def _draw_cells(ax, cells: list[tuple[int, int]], counts: np.ndarray, colour: str = "black", offset: float = 0.0,
-                style: str = "-", width: float = 1.2) -> None:
-    """A path through ``cells`` (the start first), with the visit count where a cell is visited twice or more."""
+                style: str = "-", width: float = 1.2, scenario: Scenario | None = None) -> None:
+    """A path through ``cells`` (the start first), with the visit count where a cell is visited twice
+    or more (on grids small enough to label)."""
+    if scenario is not None:
+        width = _line_width(scenario, width)
     rows = np.array([r for r, _ in cells], dtype=float) + offset
     cols = np.array([c for _, c in cells], dtype=float) + offset
     ax.plot(cols, rows, style, color=colour, lw=width)
     ax.plot(cols[0], rows[0], "o", color=colour, ms=4)
     if len(cells) > 1:
         ax.annotate("", xy=(cols[-1], rows[-1]), xytext=(cols[-2], rows[-2]),
-                    arrowprops={"arrowstyle": "->", "color": colour, "lw": width})
+                    arrowprops={"arrowstyle": "->", "color": colour, "lw": max(width, 1.0)})
+    if scenario is not None and not _labelled(scenario):
+        return
     for (r, c), k in np.ndenumerate(counts):
         if k > 1:
             ax.text(c + 0.3, r + 0.3, str(k), fontsize=5, color=colour)
+
+
+def plot_plan(scenario: Scenario, result: PlanResult, path: Path, accuracy: MeanAccuracy | None = None) -> Path:
+    """``plan --figure``: one vehicle's path over the prior's seabed types."""
+    from search_planner.model.units import moves_text
+
+    path = Path(path)
+    size = 4.0 if _labelled(scenario) else 6.5
+    fig, ax = plt.subplots(figsize=(size, size * min(1.4, max(0.5, scenario.rows / scenario.cols)) + 0.9))
+    _draw_grid(ax, scenario, environment_image(scenario, scenario.env_prior), "prior seabed types and the path")
+    _draw_path(ax, result, "black", scenario=scenario)
+    subtitle = f"cost {moves_text(scenario, result.cost)}"
+    if accuracy is not None:
+        searched = "-" if accuracy.searched is None else f"{accuracy.searched:.3f}"
+        subtitle += f"\nmean cell accuracy {accuracy.area:.3f} over the area, {searched} over the searched cells"
+    fig.suptitle(f"{scenario.name}: {result.vehicle} / {result.method} plan\n{subtitle}", fontsize=8)
+    seabed_legend(fig, scenario)
+    fig.tight_layout(rect=(0, 0.1, 1, 1))
+    fig.savefig(path, dpi=150)
+    plt.close(fig)
+    return path
 
 
 def visit_counts(scenario: Scenario, cells: list[tuple[int, int]]) -> np.ndarray:
@@ -148,27 +210,31 @@ def evaluation_figures(scenario: Scenario, paths: dict[str, PlanResult], result:
 
 def plot_mission(scenario: Scenario, environment_belief: np.ndarray, object_belief: np.ndarray,
                  true_environment: np.ndarray | None, paths: dict[str, PlanResult], path: Path,
-                 flown: dict[str, list[tuple[int, int]]] | None = None) -> Path:
+                 flown: dict[str, list[tuple[int, int]]] | None = None, title: str = "simulated mission",
+                 accuracy: FlownAccuracy | None = None) -> Path:
     """One mission: the prior and the paths, the final environment belief, the ground truth (when
     known) and the final object certainty ``max_x P(x | z, y)``. With ``flown`` (each vehicle's
-    trajectory, the start first), ``paths`` are the open-loop plans, drawn dotted beside the flown paths."""
+    trajectory, the start first), ``paths`` are drawn dotted beside the flown tracks. ``title``
+    names what the mission is (a simulation, a replay of a bag); ``accuracy`` adds the anticipated
+    and actual accuracy over the searched cells."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    fig, axes = plt.subplots(1, 4, figsize=(13, 3.6))
+    height = 3.6 if _labelled(scenario) else 4.4
+    fig, axes = plt.subplots(1, 4, figsize=(14, height + 0.8))
     _draw_grid(axes[0], scenario, environment_image(scenario, scenario.env_prior),
-               "open-loop plans (dotted), flown paths" if flown else "prior and paths")
+               "plans (dotted) and flown tracks over the prior" if flown else "prior and paths")
     for (name, result), colour, offset, style in zip(paths.items(), ("white", "black"), (0.18, 0.0), ("--", "-"),
                                                       strict=False):
         if flown:
-            _draw_path(axes[0], result, colour, offset - 0.09, ":")
-            axes[0].plot([], [], ":", color=colour, label=f"{name}, open loop")
-            cells = flown.get(name)
-            if cells:
-                _draw_cells(axes[0], cells, visit_counts(scenario, cells), colour, offset, "-", 1.6)
-                axes[0].plot([], [], "-", color=colour, label=f"{name}, flown")
+            _draw_path(axes[0], result, colour, offset - 0.09, ":", scenario=scenario)
+            axes[0].plot([], [], ":", color=colour, label=name)
         else:
-            _draw_path(axes[0], result, colour, offset, style)
+            _draw_path(axes[0], result, colour, offset, style, scenario=scenario)
             axes[0].plot([], [], style, color=colour, label=name)
+    for (vehicle, cells), colour in zip((flown or {}).items(), ("white", "black"), strict=False):
+        if cells:
+            _draw_cells(axes[0], cells, visit_counts(scenario, cells), colour, 0.0, "-", 1.6, scenario=scenario)
+            axes[0].plot([], [], "-", color=colour, lw=1.6, label=f"{vehicle}, flown")
     if flown:
         axes[0].legend(fontsize=6, loc="upper center", bbox_to_anchor=(0.5, -0.08), ncol=2, facecolor="grey")
     else:
@@ -185,8 +251,15 @@ def plot_mission(scenario: Scenario, environment_belief: np.ndarray, object_beli
     axes[3].set_title("object certainty max_x P(x | z, y)", fontsize=8)
     axes[3].tick_params(labelsize=6)
     fig.colorbar(shown, ax=axes[3], shrink=0.8)
-    fig.suptitle(f"{scenario.name}: simulated mission (colours mix {', '.join(scenario.env_names)})", fontsize=9)
-    fig.tight_layout()
+    line = ""
+    if accuracy is not None:
+        a = accuracy.to_json()
+        line = (f"\nover the {a['searched_cells']} searched cells: actual accuracy "
+                f"{a['mean_actual_cell_accuracy']:.3f} a cell (true seabed), anticipated "
+                f"{a['mean_anticipated_cell_accuracy']:.3f}")
+    fig.suptitle(f"{scenario.name}: {title}{line}", fontsize=9)
+    seabed_legend(fig, scenario)
+    fig.tight_layout(rect=(0, 0.1, 1, 1))
     fig.savefig(path, dpi=130)
     plt.close(fig)
     return path

@@ -41,11 +41,24 @@ def record_bag(args: argparse.Namespace) -> tuple[dict[str, Any], str]:
         pass
     finally:
         counts = recorder.close()
+        publishers = sum(recorder.count_publishers(topic) for topic in counts) if rclpy.ok() else None
         recorder.destroy_node()
         rclpy.try_shutdown()
     total = sum(counts.values())
+    if total == 0:
+        _nothing_recorded(args.bag, publishers, time.monotonic() - start)
     return ({"bag": str(args.bag), "messages": counts, "total": total, "seconds": time.monotonic() - start},
             f"recorded {total} messages to {args.bag}: " + ", ".join(f"{t} {n}" for t, n in counts.items() if n))
+
+
+def _nothing_recorded(bag: str, publishers: int | None, seconds: float) -> None:
+    """An empty recording is an error (exit 2): the empty bag it created is removed, and the reason given."""
+    import shutil
+
+    shutil.rmtree(bag, ignore_errors=True)
+    why = ("no node publishes any of the mission topics (is the graph running, in this ROS_DOMAIN_ID and "
+           "namespace?)" if publishers == 0 else "no message arrived on the mission topics")
+    raise BagError(f"record {bag}: 0 messages in {seconds:.1f} s: {why}; no bag written")
 
 
 def _publish(publisher, raw: bytes, topic: str, patience: float = 1.0) -> None:

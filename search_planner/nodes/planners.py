@@ -29,7 +29,7 @@ from msg_adapters.diagnostics import counters_status
 from msg_adapters.evidence import evidence_from_multiarray
 from msg_adapters.paths import pose_cell, waypoints_to_path
 from search_planner.model.cell_evidence import CellEvidence
-from search_planner.planning.flight_state import initial_state, past_visits
+from search_planner.planning.flight_state import mission_start, past_visits
 from search_planner.planning.lanes import LaneState, PlanError
 from search_planner.planning.path_tracking import PathTracker
 from search_planner.planning.planner import METHODS_OF, MethodError, Planner, PlanResult, load_kernels
@@ -302,10 +302,7 @@ class PlannerNode(ValidatedNode):
         if evidence is None:
             return None
         lanes = self.planner.lanes(self.vehicle())
-        visits = past_visits(evidence, self.vehicle(), lanes)
-        if not visits.any():
-            return None
-        return replace(initial_state(lanes), visits=np.minimum(visits, lanes.max_visits))
+        return mission_start(lanes, past_visits(evidence, self.vehicle(), lanes))
 
     def plan_and_publish(self) -> PlanResult:
         """Plan from the vehicle's state and publish the path from where the vehicle is. If the

@@ -53,6 +53,25 @@ def state_on_path(lanes: LanesModel, plan: LanePlan, moves: int, visits: np.ndar
     return LaneState(base.used + moves, row, None, WEST if col < 0 else EAST, last, visits)
 
 
+def state_from_track(lanes: LanesModel, track: list[tuple[int, int]], visits: np.ndarray | None = None) -> LaneState:
+    """The state of a vehicle that has flown ``track`` (every cell it reported from the mission start,
+    the start first; docs/replanning.md "Replays"). Its past visits are the track's measured cells,
+    raised to ``visits`` (the counts in the evidence) and capped at ``max_visits``, as a planner in
+    flight counts them."""
+    state = state_on_path(lanes, LanePlan(), len(track) - 1, positions=[tuple(c) for c in track[1:]])
+    counted = state.visits if visits is None else np.maximum(state.visits, visits)
+    return replace(state, visits=np.minimum(counted, lanes.max_visits))
+
+
+def mission_start(lanes: LanesModel, visits: np.ndarray) -> LaneState | None:
+    """The start of a first plan: None (a fresh mission), or, where ``visits`` (the evidence's counts
+    of this vehicle's measurements: another sender, a restart) holds some, the start with those
+    visits, at most ``max_visits`` a cell."""
+    if not np.asarray(visits).any():
+        return None
+    return replace(initial_state(lanes), visits=np.minimum(visits, lanes.max_visits))
+
+
 def same_position(a: LaneState, b: LaneState) -> bool:
     """Equal ``used``, position and heading (and ``last_pass_row`` for outside positions)."""
     if (a.used, a.row, a.col, a.side) != (b.used, b.row, b.col, b.side):
