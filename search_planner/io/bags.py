@@ -211,6 +211,15 @@ def _truth_of(msg: Any, scenario: Scenario) -> np.ndarray | None:
     return truth
 
 
+def _track_to(track: list[tuple[int, int]], start: tuple[int, int] | None) -> list[tuple[int, int]]:
+    """The track up to the latest report at a path's first waypoint: where the planner placed the
+    vehicle (a pose recorded before the path may have reached the planner only after it planned)."""
+    for index in range(len(track) - 1, -1, -1):
+        if track[index] == start:
+            return track[: index + 1]
+    return list(track)
+
+
 def _read(path: Path, scenario: Scenario, search_vehicle: str):
     """One pass over the bag: the final belief, each recorded path's moment, the tracks, the truth."""
     from rosbags.rosbag2 import Reader
@@ -247,9 +256,11 @@ def _read(path: Path, scenario: Scenario, search_vehicle: str):
             elif vehicle is not None:
                 measured = scenario.measured_cells([(p.pose.position.x, p.pose.position.y) for p in msg.poses])
                 evidence = recorded_evidence if recorded_evidence is not None else state.evidence.copy()
+                start = scenario.cell_of(msg.poses[0].pose.position.x, msg.poses[0].pose.position.y) if msg.poses \
+                    else None
                 moments.append(_Moment(connection.topic, search_vehicle if vehicle == "search" else vehicle,
                                        msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9, measured,
-                                       list(tracks[vehicle]), evidence))
+                                       _track_to(tracks[vehicle], start), evidence))
             elif wanted[3]:
                 try:
                     recorded_evidence = _evidence_of(msg, scenario)
