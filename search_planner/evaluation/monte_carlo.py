@@ -24,6 +24,7 @@ from search_planner.model.cell_evidence import CellEvidence
 from search_planner.model.posterior import mixture_object_posterior
 from search_planner.model.scenario import Scenario, ScenarioError
 from search_planner.parallel import map_chunks
+from search_planner.planning.base import LanePlan
 from search_planner.planning.flight_state import past_visits, state_on_path
 from search_planner.planning.path_tracking import completes_pass
 from search_planner.planning.planner import Planner, PlanResult
@@ -41,10 +42,11 @@ FLOWN = {"separate": ("characterization", "search"), "combined": ("combined",)}
 
 def check_flown_missions(scenario: Scenario, mode: str) -> None:
     """A :class:`ScenarioError` naming the budget of a mission ``mode`` flies that measures no cell
-    (a scenario file may hold such a mission for another mode)."""
+    (a scenario file may hold such a mission for another mode). A characterization budget of 0 is
+    allowed: the no-characterization point of a trade study (docs/trade-studies.md)."""
     for vehicle in FLOWN[mode]:
         budget = scenario.mission(vehicle).budget
-        if budget < 1:
+        if budget < 1 and vehicle != "characterization":
             raise ScenarioError(f"missions.{vehicle}.budget = {budget}: the {mode} mode flies this mission, "
                                 "and a budget of 0 measures no cell")
 
@@ -144,11 +146,19 @@ class Evaluation:
                 self.paths[method] = self.planner.plan("combined", method)
         else:
             for method in ("proposed", "entropy"):
-                self.paths[method] = self.planner.plan("characterization", method)
+                self.paths[method] = self._characterization_path(method)
             self.paths["none"] = self.planner.plan("search", "proposed")
         self.counts = {m: p.visit_counts().ravel() for m, p in self.paths.items()}
         self._log_prior_certainty = float(np.log(np.max(scenario.object_prior)))
         self.visits_per_cell = max(m.max_visits for m in scenario.missions.values())
+
+    def _characterization_path(self, method: str) -> PlanResult:
+        """The characterization path; with a budget of 0 the empty path (no leg: every method is
+        ``none``, the trade study's no-characterization point)."""
+        if self.scenario.mission("characterization").budget == 0:
+            return PlanResult("characterization", method, self.planner.lanes("characterization"), LanePlan(), 0.0,
+                              True, 0.0)
+        return self.planner.plan("characterization", method)
 
     # ------------------------------------------------------------------ one trial
 

@@ -16,9 +16,11 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import yaml
 
 from search_planner.evaluation.monte_carlo import FLOWN, Evaluation, check_flown_missions
+from search_planner.model.likelihood import environment_sensor_from_accuracy
 from search_planner.model.scenario import Scenario, ScenarioError, parse_scenario
 
 
@@ -91,9 +93,36 @@ def set_key(document: dict[str, Any], key: str, value: Any) -> dict[str, Any]:
     return doc
 
 
+CLASSIFIER_ACCURACY = "environment_prior.accuracy"  # a sweep key, not a scenario key (docs/trade-studies.md)
+
+
+def classifier_confusion(document: dict[str, Any], value: Any) -> list[list[float]]:
+    """The confusion matrix of a ``classes`` prior with diagonal ``value`` (one number, or one per
+    environment) and the rest of each column split equally over the other classes, as
+    ``environment_sensor.accuracy`` builds its matrix; a :class:`SweepError` if the scenario has no
+    square ``classes`` prior or the value is not a probability."""
+    prior = document.get("environment_prior")
+    if not isinstance(prior, dict) or not isinstance(prior.get("confusion"), list):
+        raise SweepError(f"--set {CLASSIFIER_ACCURACY}: the scenario has no environment_prior with classes and "
+                         "confusion (docs/survey-data.md)")
+    m = len(document.get("environments") or [])
+    classes = len(prior["confusion"])
+    if classes != m:
+        raise SweepError(f"--set {CLASSIFIER_ACCURACY}: needs as many classes as environments (the confusion "
+                         f"matrix has {classes} rows, there are {m} environments)")
+    diagonal = value if isinstance(value, list) else [value] * m
+    if len(diagonal) != m or not all(isinstance(a, (int, float)) and not isinstance(a, bool) and 0 <= a <= 1
+                                     for a in diagonal):
+        raise SweepError(f"--set {CLASSIFIER_ACCURACY}={value}: must be a probability or {m} of them")
+    return environment_sensor_from_accuracy(np.array(diagonal, dtype=float)).tolist()
+
+
 def point_document(document: dict[str, Any], assignments: dict[str, Any]) -> dict[str, Any]:
-    """``document`` with every assignment of one sweep point applied."""
+    """``document`` with every assignment of one sweep point applied (``environment_prior.accuracy``
+    rebuilds ``environment_prior.confusion``)."""
     for key, value in assignments.items():
+        if key == CLASSIFIER_ACCURACY:
+            key, value = "environment_prior.confusion", classifier_confusion(document, value)
         document = set_key(document, key, value)
     return document
 

@@ -20,33 +20,37 @@ def _is_number(value: Any) -> bool:
 
 
 def plot_sweep(payload: dict[str, Any], keys: list[str], mode: str, path: Path, title: str = "") -> Path:
-    """Error reduction of every method against the first swept key, one panel per combination of
-    the other keys; bars are the 95 % intervals (delta method)."""
+    """Error reduction (top) and actual search performance (bottom) of every method against the first
+    swept key, one column per combination of the other keys; bars are the 95 % intervals."""
     points = payload["points"]
     others = sorted({tuple(p["set"][k] for k in keys[1:]) for p in points}, key=str)
-    fig, axes = plt.subplots(1, len(others), figsize=(4.6 * len(others), 3.4), squeeze=False)
+    fig, axes = plt.subplots(2, len(others), figsize=(4.6 * len(others), 6.4), squeeze=False)
     xs_all = [p["set"][keys[0]] for p in points]
     numeric = all(_is_number(x) for x in xs_all)
     categories = list(dict.fromkeys(map(str, xs_all)))
-    methods = [m for m in MODES[mode] if m != BASELINE[mode]]
-    for ax, rest in zip(axes[0], others, strict=True):
-        chosen = [p for p in points if tuple(p["set"][k] for k in keys[1:]) == rest and p.get("result")]
-        for offset, method in enumerate(methods):
-            x = np.array([p["set"][keys[0]] if numeric else categories.index(str(p["set"][keys[0]]))
-                          for p in chosen], dtype=float)
-            if numeric and len(x) > 1:
-                x = x + (offset - (len(methods) - 1) / 2) * 0.006 * (np.ptp(x) or 1.0)
-            y = np.array([p["result"]["methods"][method]["error_reduction"] for p in chosen]) * 100
-            ci = np.array([p["result"]["methods"][method]["error_reduction_ci"] for p in chosen]).reshape(-1, 2) * 100
-            ax.errorbar(x, y, yerr=np.abs(ci.T - y), marker="o", ms=3, capsize=2, lw=1, label=method)
-        ax.axhline(0, color="grey", lw=0.6)
-        if not numeric:
-            ax.set_xticks(range(len(categories)), categories)
-        ax.set_xlabel(keys[0], fontsize=8)
-        ax.set_ylabel(f"error reduction vs {BASELINE[mode]} (%)", fontsize=8)
-        ax.tick_params(labelsize=7)
-        ax.set_title(", ".join(f"{k}={v}" for k, v in zip(keys[1:], rest, strict=True)) or mode, fontsize=8)
-        ax.legend(fontsize=7)
+    rows = ((("error_reduction", 100.0, f"error reduction vs {BASELINE[mode]} (%)"),
+             [m for m in MODES[mode] if m != BASELINE[mode]]),
+            (("perf_mean", 1.0, "actual search performance"), list(MODES[mode])))
+    for row, ((field, scale, ylabel), methods) in enumerate(rows):
+        for ax, rest in zip(axes[row], others, strict=True):
+            chosen = [p for p in points if tuple(p["set"][k] for k in keys[1:]) == rest and p.get("result")]
+            for offset, method in enumerate(methods):
+                x = np.array([p["set"][keys[0]] if numeric else categories.index(str(p["set"][keys[0]]))
+                              for p in chosen], dtype=float)
+                if numeric and len(x) > 1:
+                    x = x + (offset - (len(methods) - 1) / 2) * 0.006 * (np.ptp(x) or 1.0)
+                y = np.array([p["result"]["methods"][method][field] for p in chosen]) * scale
+                ci = np.array([p["result"]["methods"][method][f"{field}_ci"] for p in chosen]).reshape(-1, 2) * scale
+                ax.errorbar(x, y, yerr=np.abs(ci.T - y), marker="o", ms=3, capsize=2, lw=1, label=method)
+            if row == 0:
+                ax.axhline(0, color="grey", lw=0.6)
+            if not numeric:
+                ax.set_xticks(range(len(categories)), categories)
+            ax.set_xlabel(keys[0], fontsize=8)
+            ax.set_ylabel(ylabel, fontsize=8)
+            ax.tick_params(labelsize=7)
+            ax.set_title(", ".join(f"{k}={v}" for k, v in zip(keys[1:], rest, strict=True)) or mode, fontsize=8)
+            ax.legend(fontsize=7)
     fig.suptitle(title or f"sweep, {mode} mode (bars: 95 % intervals)", fontsize=9)
     fig.tight_layout()
     path.parent.mkdir(parents=True, exist_ok=True)

@@ -17,20 +17,30 @@ def _pct(value: float, ci: list[float]) -> str:
     return f"{value:6.1%} [{ci[0]:6.1%}, {ci[1]:6.1%}]"
 
 
+def _value(value: float, ci: list[float]) -> str:
+    return f"{value:7.3f} [{ci[0]:7.3f}, {ci[1]:7.3f}]"
+
+
 def format_sweep(payload: dict[str, Any], mode: str, written: list[Path]) -> str:
-    """One line per point: the assignments, then each method's error reduction and 95 % interval."""
+    """One line per point: the assignments, then each method's error reduction and actual search
+    performance, each with its 95 % interval."""
     methods = MODES[mode]
     names = [", ".join(f"{k}={v}" for k, v in point["set"].items()) for point in payload["points"]]
     width = max(len("point"), *map(len, names))
-    lines = [f"sweep, {mode} mode: error reduction [95 % interval] per method", "",
-             "  ".join(["point".ljust(width), *(m.ljust(26) for m in methods)]).rstrip()]
+    columns = [f"{m}: {what}" for m in methods for what in ("error reduction", "performance")]
+    lines = [f"sweep, {mode} mode: per method the error reduction and the actual search performance "
+             "(mean), each [95 % interval]", "",
+             "  ".join(["point".ljust(width), *(c.ljust(26) for c in columns)]).rstrip()]
     for name, point in zip(names, payload["points"], strict=True):
         if point.get("result") is None:
             lines.append(f"{name.ljust(width)}  FAILED: {point.get('error', '')}")
             continue
         rows = point["result"]["methods"]
-        lines.append("  ".join([name.ljust(width), *(_pct(rows[m]["error_reduction"], rows[m]["error_reduction_ci"])
-                                                     .ljust(26) for m in methods)]).rstrip())
+        cells = []
+        for m in methods:
+            cells += [_pct(rows[m]["error_reduction"], rows[m]["error_reduction_ci"]).ljust(26),
+                      _value(rows[m]["perf_mean"], rows[m]["perf_mean_ci"]).ljust(26)]
+        lines.append("  ".join([name.ljust(width), *cells]).rstrip())
     if written:
         lines += ["", "written:", *[f"  {p}" for p in written]]
     return "\n".join(lines)
