@@ -20,7 +20,8 @@ def run_json(capsys, *argv):
 def test_plan_objective_matches_inspect(capsys, vehicle, table):
     tables = run_json(capsys, "inspect", "paper")
     plan = run_json(capsys, "plan", "paper", "--vehicle", vehicle)
-    assert set(plan) == {"positions", "measured", "cost", "objective", "optimal", "seconds"}
+    assert set(plan) == {"positions", "measured", "cost", "objective", "optimal", "seconds", "length_m",
+                         "mean_cell_accuracy", "mean_searched_cell_accuracy"}
     assert plan["optimal"] is True
     assert plan["cost"] == len(plan["positions"]) <= 60
     visits = Counter(tuple(c) for c in plan["measured"])
