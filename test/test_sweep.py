@@ -5,6 +5,7 @@ import copy
 import csv
 import json
 
+import numpy as np
 import pytest
 import yaml
 
@@ -244,9 +245,9 @@ def test_a_mission_the_mode_flies_with_no_budget_is_refused_before_any_trial(cap
     path.write_text(yaml.safe_dump(doc))
     runs = [["evaluate", str(path), "--mode", "separate", "--trials", "5"],
             ["robustness", str(path), "--layouts", "2", "--trials", "5"],
-            ["sweep", "small", "--mode", "separate", "--set", "missions.characterization.budget=9,0", "--trials", "5"]]
+            ["sweep", "small", "--mode", "combined", "--set", "missions.combined.budget=9,0", "--trials", "5"]]
     for argv, key in zip(runs, ("missions.search.budget = 0", "missions.search.budget = 0",
-                                "missions.characterization.budget = 0"), strict=True):
+                                "missions.combined.budget = 0"), strict=True):
         assert main(argv) == 2
         err = capsys.readouterr().err
         assert key in err and "measures no cell" in err and "Traceback" not in err
@@ -260,3 +261,49 @@ def test_an_empty_path_is_refused_not_read_as_no_option(capsys, argv):
     """A script's empty "$STATE" must not silently plan from scratch or write nothing: exit 2."""
     assert main(argv) == 2
     assert "= '': an empty path" in capsys.readouterr().err
+
+
+def test_a_characterization_budget_of_0_is_the_no_characterization_point(capsys):
+    """No leg: the environment stays at its prior, so proposed and entropy fly exactly the search path
+    of ``none``: the same errors and performance trial by trial, an error reduction of exactly 0."""
+    swept = run_json(capsys, "sweep", "small", "--mode", "separate", "--set", "missions.characterization.budget=0,9",
+                     "--trials", "30")
+    none_point = swept["points"][0]["result"]["methods"]
+    for method in ("proposed", "entropy"):
+        assert none_point[method]["error_mean"] == none_point["none"]["error_mean"]
+        assert none_point[method]["perf_mean"] == none_point["none"]["perf_mean"]
+        assert none_point[method]["error_reduction"] == 0.0
+    assert swept["points"][1]["result"]["methods"]["proposed"]["error_mean"] != none_point["none"]["error_mean"]
+
+
+def test_the_table_shows_performance_with_intervals_beside_the_error_reduction(capsys):
+    swept = run_json(capsys, "sweep", "small", "--mode", "separate", "--set", "missions.characterization.budget=9",
+                     "--trials", "20")
+    assert main(["sweep", "small", "--mode", "separate", "--set", "missions.characterization.budget=9",
+                 "--trials", "20"]) == 0
+    table = capsys.readouterr().out
+    assert "proposed: error reduction" in table and "proposed: performance" in table
+    row = swept["points"][0]["result"]["methods"]["entropy"]
+    shown = f"{row['perf_mean']:7.3f} [{row['perf_mean_ci'][0]:7.3f}, {row['perf_mean_ci'][1]:7.3f}]"
+    assert shown in table.splitlines()[-1]
+
+
+def test_classifier_accuracy_rebuilds_the_confusion_matrix(tmp_path):
+    from test.test_survey_rasters import paper_without_regions, write_tif
+
+    write_tif(tmp_path / "c.tif", np.array([[[0, 1, 2], [2, 1, 0]]]), dtype="uint8")
+    doc = paper_without_regions()
+    doc["environment_prior"] = {"classes": "c.tif", "confusion": [[1, 0, 0], [0, 1, 0], [0, 0, 1]]}
+    edited = sweep.point_document(doc, {"environment_prior.accuracy": 0.7})
+    # diagonal 0.7, the other two classes of each column (1 - 0.7) / 2 = 0.15 each
+    np.testing.assert_allclose(edited["environment_prior"]["confusion"], [[0.7, 0.15, 0.15], [0.15, 0.7, 0.15],
+                                                                          [0.15, 0.15, 0.7]])
+    per_env = sweep.point_document(doc, {"environment_prior.accuracy": [0.9, 0.6, 0.8]})
+    assert [row[1] for row in per_env["environment_prior"]["confusion"]] == pytest.approx([0.2, 0.6, 0.2])
+    scenarios = sweep.validate_points(doc, [{"environment_prior.accuracy": 0.7}], "c", tmp_path)
+    # class 0 under a uniform base rate: P(E | class 0) = column-normalised row 0 = (0.7, 0.15, 0.15)
+    np.testing.assert_allclose(scenarios[0].env_prior[3], [0.7, 0.15, 0.15])  # grid row 1 = raster row 0
+    with pytest.raises(SweepError, match="no environment_prior with classes"):
+        sweep.point_document(SMALL, {"environment_prior.accuracy": 0.7})
+    with pytest.raises(SweepError, match="must be a probability"):
+        sweep.point_document(doc, {"environment_prior.accuracy": 1.5})
