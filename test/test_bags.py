@@ -78,7 +78,8 @@ def test_recorded_mission_replays_bit_for_bit(mission_bag):
     assert [p.topic for p in result.recorded_paths] == ["/characterization/path", "/search/path"]
     assert all(p.matches for p in result.recorded_paths)  # identical plans
     out = json.loads(cli("replay", str(bag), "--json").stdout)
-    assert set(out) == {"environment", "objects", "applied", "dropped", "search_plan"}
+    assert set(out) == {"environment", "objects", "applied", "dropped", "search_plan", "recorded_paths", "flown",
+                        "ground_truth"}
     assert np.array_equal(np.array(out["objects"]), live_objects)
     assert out["applied"] == sum(len(p.measured) for p in result.recorded_paths) and out["dropped"] == 0
 

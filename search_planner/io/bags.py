@@ -192,7 +192,7 @@ class _Moment:
     stamp: float
     measured: list[tuple[int, int]]
     track: list[tuple[int, int]]
-    evidence: CellEvidence
+    evidence: list[CellEvidence]  # what the planner may have taken in, the latest first
 
 
 def _evidence_of(msg: Any, scenario: Scenario) -> CellEvidence:
@@ -228,7 +228,7 @@ def _read(path: Path, scenario: Scenario, search_vehicle: str):
     state = BeliefState(scenario)
     moments: list[_Moment] = []
     tracks: dict[str, list[tuple[int, int]]] = {"characterization": [], "search": []}
-    recorded_evidence: CellEvidence | None = None
+    recorded_evidence: list[CellEvidence] = []  # the latest EVIDENCE_CANDIDATES, the latest first
     truth = None
     with Reader(path) as reader:
         kinds = {c.id: _suffix(c.topic, DETECTION_SUFFIXES) for c in reader.connections}
@@ -255,7 +255,7 @@ def _read(path: Path, scenario: Scenario, search_vehicle: str):
                 tracks[posed].append(scenario.cell_of(msg.pose.position.x, msg.pose.position.y))
             elif vehicle is not None:
                 measured = scenario.measured_cells([(p.pose.position.x, p.pose.position.y) for p in msg.poses])
-                evidence = recorded_evidence if recorded_evidence is not None else state.evidence.copy()
+                evidence = list(recorded_evidence) or [state.evidence.copy()]
                 start = scenario.cell_of(msg.poses[0].pose.position.x, msg.poses[0].pose.position.y) if msg.poses \
                     else None
                 moments.append(_Moment(connection.topic, search_vehicle if vehicle == "search" else vehicle,
@@ -263,7 +263,7 @@ def _read(path: Path, scenario: Scenario, search_vehicle: str):
                                        _track_to(tracks[vehicle], start), evidence))
             elif wanted[3]:
                 try:
-                    recorded_evidence = _evidence_of(msg, scenario)
+                    recorded_evidence = [_evidence_of(msg, scenario), *recorded_evidence][:EVIDENCE_CANDIDATES]
                 except ValueError:
                     pass  # a planner would have ignored it too (evidence_ignored)
             else:
@@ -308,12 +308,24 @@ def replay_bag(path: str | Path, scenario: Scenario | None = None, method: str =
     return ReplayResult(scenario, state, search_plan, recorded, flown, truth, accuracy)
 
 
+# belief/evidence messages recorded just before a path that the planner may have planned on: one
+# arriving while it planned reaches the recorder before the path, not the plan (docs/bags.md "Replay")
+EVIDENCE_CANDIDATES = 3
+
+
 def _replan(planner: Planner, moment: _Moment, method: str) -> PlanResult:
-    """The plan a planner in flight makes at ``moment`` (nodes/planners.py ``plan_and_publish``)."""
+    """The plan a planner in flight makes at ``moment`` (nodes/planners.py ``plan_and_publish``): on
+    the latest evidence recorded before the path, or, if that plan is not the recorded one, on the
+    first of the two before it that gives it (the latest's plan if none does)."""
     lanes = planner.lanes(moment.vehicle)
-    visits = past_visits(moment.evidence, moment.vehicle, lanes)
-    state = mission_start(lanes, visits) if not moment.track else state_from_track(lanes, moment.track, visits)
-    return planner.plan(moment.vehicle, method, state=state, evidence=moment.evidence)
+    plans = []
+    for evidence in moment.evidence:
+        visits = past_visits(evidence, moment.vehicle, lanes)
+        state = mission_start(lanes, visits) if not moment.track else state_from_track(lanes, moment.track, visits)
+        plans.append(planner.plan(moment.vehicle, method, state=state, evidence=evidence))
+        if plans[-1].measured == moment.measured:
+            return plans[-1]
+    return plans[0]
 
 
 def detection_messages(path: str | Path) -> list[tuple[str, int, bytes]]:
