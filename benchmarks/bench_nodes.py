@@ -127,7 +127,7 @@ def fly_missions(bench: Bench, scenario, missions: int) -> tuple[list[float], li
     on_pass, on_evidence, lost = [], [], 0
     rng = np.random.default_rng(2)
     for _ in range(missions):
-        planner = _start("search_planner", "scenario:=paper", "replan_on_update:=true")
+        planner = _start("search_planner", "scenario:=paper", "replan_on_update:=true", "plan_on_start:=true")
         try:
             wait_until(lambda: bench.count_subscribers("belief/evidence") > 0
                        and bench.count_subscribers("search/pose") > 0, 20)
@@ -214,7 +214,7 @@ def main() -> None:
             time.sleep(0.5)
     finally:
         _stop(server)
-    planner = _start("search_planner", "scenario:=paper", "replan_on_update:=true")
+    planner = _start("search_planner", "scenario:=paper", "replan_on_update:=true", "plan_on_start:=true")
     try:
         wait_until(lambda: bench.count_subscribers("belief/environment") > 0, 20)
         time.sleep(1.0)

@@ -13,6 +13,7 @@ characterization_planner:
   ros__parameters:
     method: proposed          # proposed | entropy | lawnmower | no-env
     replan_on_update: false   # true: re-plan in flight on every belief change and completed pass
+    plan_on_start: false      # true: count as triggered from the start (plan before any <vehicle>/plan call)
     seed: 0
     exact: false              # exact Pbar (enumeration) instead of sampling
 search_planner:
@@ -20,6 +21,7 @@ search_planner:
     mode: separate            # separate | combined
     method: proposed
     replan_on_update: false   # true: re-plan in flight on every belief change and completed pass
+    plan_on_start: false      # true: count as triggered from the start (plan before any <vehicle>/plan call)
 simulated_sensor:
   ros__parameters:
     mode: separate

@@ -132,7 +132,8 @@ def test_mission_replanned_in_flight_by_separate_processes(ros):
             "detections/search") and timeline.count_subscribers("detections/search") > 1, timeout=30,
                  what="server and sensor")
         time.sleep(1.0)  # the sensor matches the timeline's subscriptions too
-        processes.append(start(BIN / "search_planner", "scenario:=small", "replan_on_update:=true"))
+        processes.append(start(BIN / "search_planner", "scenario:=small", "replan_on_update:=true",
+                               "plan_on_start:=true"))
 
         wait_for(lambda: timeline.last_pose and time.monotonic() - timeline.last_pose > 1.5, timeout=60,
                  what="the end of the mission (no move for 1.5 s)")

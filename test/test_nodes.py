@@ -174,6 +174,7 @@ def test_search_planner_path_accuracy_and_late_joiner(ros):
 def test_replan_on_update_follows_the_belief(ros):
     ros.add(CharacterizationPlanner(context=ros.context,
                                     parameter_overrides=SCENARIO + [Parameter("replan_on_update", value=True),
+                                                                    Parameter("plan_on_start", value=True),
                                                                     Parameter("method", value="entropy")]))
     probe = ros.add(Probe(ros.context))
     paths = probe.listen(Path, "characterization/path")

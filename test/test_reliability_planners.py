@@ -104,7 +104,8 @@ VEHICLES = {"search": (SearchPlanner, {}),
 def test_malformed_beliefs_evidence_and_poses_are_ignored_and_counted(ros, vehicle):
     node, options = VEHICLES[vehicle]
     planner = ros.add(node(context=ros.context, parameter_overrides=[
-        Parameter("scenario", value="small"), Parameter("replan_on_update", value=True)]))
+        Parameter("scenario", value="small"), Parameter("replan_on_update", value=True),
+        Parameter("plan_on_start", value=True)]))
     probe = ros.add(Probe(ros.context))
     paths = probe.listen(Path, f"{vehicle}/path")
     diagnostics = probe.listen(DiagnosticArray, "diagnostics", latched=False)

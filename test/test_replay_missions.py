@@ -1,4 +1,4 @@
-"""Replays of missions flown in closed loop (docs/bags.md "Replay"): every recorded path planned
+"""Replays of missions flown in closed loop (docs/bags.md "Offline replay"): every recorded path planned
 again from the vehicle's state then, on the evidence then, is the path the planner published; the
 flown tracks and the ground truth come from the bag."""
 

@@ -9,7 +9,6 @@ from search_planner.planning.lanes import WEST
 from search_planner.planning.plan_accuracy import MeanAccuracy
 from search_planner.planning.planner import PlanResult
 
-
 MAP_CELLS = 25  # the ASCII map up to this many rows and columns, as the figures' per-cell labels
 
 
@@ -38,7 +37,8 @@ def format_plan(scenario: Scenario, result: PlanResult, accuracy: MeanAccuracy |
     counts = result.visit_counts()
     lines.append("")
     if max(scenario.rows, scenario.cols) > MAP_CELLS:
-        lines.append(f"map left out: {scenario.rows}x{scenario.cols} cells do not fit a terminal (--figure FILE draws it)")
+        lines.append(f"map left out: {scenario.rows}x{scenario.cols} cells do not fit a terminal "
+                     "(--figure FILE draws it)")
         return "\n".join(lines)
     lines.append("map (region:visits, '.' = not measured; row 0 at the bottom, as in the map frame):")
     width = max(len(name) for name in scenario.region_names) + 2

@@ -277,7 +277,7 @@ def replay_bag(path: str | Path, scenario: Scenario | None = None, method: str =
 
     Every detection on a topic ending in ``detections/search`` or ``detections/environment`` is
     applied with the belief server's validation, starting from the scenario's prior. Each recorded
-    path is planned again as the planner made it (docs/bags.md "Replay"): from the vehicle's state
+    path is planned again as the planner made it (docs/bags.md "Offline replay"): from the vehicle's state
     then (its reported poses so far: the moves made, where it is, its past visits) on the evidence
     then (the last ``belief/evidence`` recorded before the path, or without one the detections so
     far). ``progress(done, total)`` is called after each re-plan. Raises :class:`BagError` for an
@@ -309,7 +309,7 @@ def replay_bag(path: str | Path, scenario: Scenario | None = None, method: str =
 
 
 # belief/evidence messages recorded just before a path that the planner may have planned on: one
-# arriving while it planned reaches the recorder before the path, not the plan (docs/bags.md "Replay")
+# arriving while it planned reaches the recorder before the path, not the plan (docs/bags.md "Offline replay")
 EVIDENCE_CANDIDATES = 3
 
 

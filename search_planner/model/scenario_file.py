@@ -247,7 +247,7 @@ def _schema_node(model: type[BaseModel], loc: tuple[Any, ...]) -> dict[str, Any]
         return plain(options[0]) if "$ref" in options[0] or "anyOf" in options[0] else options[0]
 
     node: dict[str, Any] | None = schema
-    for previous, part in zip((None, *loc), loc):
+    for previous, part in zip((None, *loc), loc, strict=False):
         if previous == "budget" and part in BUDGET_FORMS and node is not None and "oneOf" in node:
             node = node["oneOf"][BUDGET_FORMS.index(part)]  # the tagged union's branch
             continue

@@ -2,7 +2,7 @@
 
 A node executable stopped (SIGINT/SIGTERM) while it is still importing, before ``rclpy.init``
 takes the signals over, exits with code 0 and no traceback, like one stopped later (docs/ros.md
-"Stopping").
+"Starting and stopping").
 """
 
 import signal

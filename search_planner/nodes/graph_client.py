@@ -22,6 +22,7 @@ from search_planner.nodes.common import LATCHED_QOS
 
 NODES = ("belief_server", "characterization_planner", "search_planner", "simulated_sensor")
 PLANNERS = ("characterization", "search")
+DISCOVERY_GRACE = 3.0  # seconds status waits past its window for mission nodes not discovered yet
 
 
 class GraphError(RuntimeError):
@@ -106,11 +107,17 @@ def status(window: float, ros_args: list[str]) -> GraphStatus:
         for vehicle in PLANNERS:
             node.create_subscription(Path, f"{vehicle}/path", lambda m, v=vehicle: on_path(v, m), LATCHED_QOS)
         node.create_subscription(Float64, "search/anticipated_log_accuracy", on_accuracy, LATCHED_QOS)
-        deadline = time.monotonic() + window
-        while time.monotonic() < deadline:
-            rclpy.spin_once(node, timeout_sec=0.05)
         namespace = node.get_namespace().rstrip("/")
-        present = {f"{ns.rstrip('/')}/{name}" for name, ns in node.get_node_names_and_namespaces()}
+
+        def present() -> set[str]:
+            return {f"{ns.rstrip('/')}/{name}" for name, ns in node.get_node_names_and_namespaces()}
+
+        deadline = time.monotonic() + window
+        while time.monotonic() < deadline or (  # discovery may take a moment longer than the window
+                time.monotonic() < deadline + DISCOVERY_GRACE
+                and not {f"{namespace}/{name}" for name in NODES} <= present()):
+            rclpy.spin_once(node, timeout_sec=0.05)
+        present = present()
         for name in NODES:
             full = f"{namespace}/{name}"
             if full not in present:

@@ -219,7 +219,7 @@ class PlannerNode(ValidatedNode):
 
     def may_replan(self) -> bool:
         """Whether an update (a new belief, a completed pass) may make a plan unasked: the one rule
-        (docs/ros.md "Planning in flight"). Only with ``replan_on_update``, only once the planner
+        (docs/ros.md "Triggers and the end of a mission"). Only with ``replan_on_update``, only once the planner
         counts as triggered (``{prefix}/plan`` was called, ``plan_on_start`` is set, or it resumed a
         mission from its state file: set ``triggered``), and never once the budget is spent."""
         if self.mission_complete():

@@ -55,7 +55,7 @@ def state_on_path(lanes: LanesModel, plan: LanePlan, moves: int, visits: np.ndar
 
 def state_from_track(lanes: LanesModel, track: list[tuple[int, int]], visits: np.ndarray | None = None) -> LaneState:
     """The state of a vehicle that has flown ``track`` (every cell it reported from the mission start,
-    the start first; docs/replanning.md "Replays"). Its past visits are the track's measured cells,
+    the start first; docs/bags.md "Offline replay"). Its past visits are the track's measured cells,
     raised to ``visits`` (the counts in the evidence) and capped at ``max_visits``, as a planner in
     flight counts them."""
     state = state_on_path(lanes, LanePlan(), len(track) - 1, positions=[tuple(c) for c in track[1:]])
