@@ -3,6 +3,7 @@ are dropped and counted, late joiners get the latest belief and path, the state 
 restart, parameters are validated when set."""
 
 import math
+import time
 
 import numpy as np
 import pytest
@@ -290,14 +291,16 @@ def test_planner_replans_from_the_vehicle_pose_on_the_whole_belief(ros):
     probe.publish(PoseStamped, "search/pose", pose_msg(SMALL, 2, 3, 0.0))
     wait_for(lambda: node.ignored["poses_off_path"] == 1, what="the off-path pose")
     assert node.flight.tracker.reached == 0
-    # at the end of the path with the budget spent, the new path is the vehicle's pose alone
+    # at the end of the path with the budget spent (docs/ros.md "Triggers and the end of a mission"):
+    # the mission is complete, a trigger plans nothing and the last path stays
     for r, c in second:
         probe.publish(PoseStamped, "search/pose", pose_msg(SMALL, r, c, 0.0))
     wait_for(lambda: node.flight.tracker.finished, what="the end of the path")
-    assert probe.call(Trigger, "search/plan").success
-    wait_for(lambda: len(paths) == 3, what="the last path")
-    assert len(paths[-1].poses) == 1 and SMALL.cell_of(paths[-1].poses[0].pose.position.x,
-                                                       paths[-1].poses[0].pose.position.y) == second[-1]
+    assert node.budget_left() == 0
+    answer = probe.call(Trigger, "search/plan")
+    assert answer.success and answer.message == "search: mission complete, the budget is spent"
+    time.sleep(0.3)
+    assert len(paths) == 2 and len(node.replans) == 2
 
 
 def test_planner_ignores_and_counts_malformed_evidence_and_poses(ros):

@@ -29,6 +29,7 @@ def environment_image(scenario: Scenario, belief: np.ndarray) -> np.ndarray:
     return (belief @ colours).reshape(scenario.rows, scenario.cols, 3)
 
 
+VEHICLE_COLOURS = {"characterization": "white", "search": "black", "combined": "black"}  # plans and tracks
 LABELLED_CELLS = 25  # per-cell labels (regions, visit counts) and a tick per cell up to this many rows and columns
 
 
@@ -113,10 +114,16 @@ def plot_plan(scenario: Scenario, result: PlanResult, path: Path, accuracy: Mean
     if accuracy is not None:
         searched = "-" if accuracy.searched is None else f"{accuracy.searched:.3f}"
         subtitle += f"\nmean cell accuracy {accuracy.area:.3f} over the area, {searched} over the searched cells"
-    fig.suptitle(f"{scenario.name}: {result.vehicle} / {result.method} plan\n{subtitle}", fontsize=8)
+    return _save_with_key(fig, scenario, f"{scenario.name}: {result.vehicle} / {result.method} plan\n{subtitle}",
+                          path, 8, 150)
+
+
+def _save_with_key(fig, scenario: Scenario, title: str, path: Path, size: int, dpi: int) -> Path:
+    """Title, the seabed key below the panels, and the PNG."""
+    fig.suptitle(title, fontsize=size)
     seabed_legend(fig, scenario)
     fig.tight_layout(rect=(0, 0.1, 1, 1))
-    fig.savefig(path, dpi=150)
+    fig.savefig(path, dpi=dpi)
     plt.close(fig)
     return path
 
@@ -223,20 +230,21 @@ def plot_mission(scenario: Scenario, environment_belief: np.ndarray, object_beli
     fig, axes = plt.subplots(1, 4, figsize=(14, height + 0.8))
     _draw_grid(axes[0], scenario, environment_image(scenario, scenario.env_prior),
                "plans (dotted) and flown tracks over the prior" if flown else "prior and paths")
-    for (name, result), colour, offset, style in zip(paths.items(), ("white", "black"), (0.18, 0.0), ("--", "-"),
-                                                      strict=False):
+    for (name, result), offset, style in zip(paths.items(), (0.18, 0.0), ("--", "-"), strict=False):
+        colour = VEHICLE_COLOURS.get(result.vehicle, "black")
         if flown:
             _draw_path(axes[0], result, colour, offset - 0.09, ":", scenario=scenario)
             axes[0].plot([], [], ":", color=colour, label=name)
         else:
             _draw_path(axes[0], result, colour, offset, style, scenario=scenario)
             axes[0].plot([], [], style, color=colour, label=name)
-    for (vehicle, cells), colour in zip((flown or {}).items(), ("white", "black"), strict=False):
+    for vehicle, cells in (flown or {}).items():
+        colour = VEHICLE_COLOURS.get(vehicle, "black")
         if cells:
             _draw_cells(axes[0], cells, visit_counts(scenario, cells), colour, 0.0, "-", 1.6, scenario=scenario)
             axes[0].plot([], [], "-", color=colour, lw=1.6, label=f"{vehicle}, flown")
     if flown:
-        axes[0].legend(fontsize=6, loc="upper center", bbox_to_anchor=(0.5, -0.08), ncol=2, facecolor="grey")
+        axes[0].legend(fontsize=6, loc="upper center", bbox_to_anchor=(0.5, -0.14), ncol=2, facecolor="grey")
     else:
         axes[0].legend(fontsize=6, loc="upper right", facecolor="grey")
     _draw_grid(axes[1], scenario, environment_image(scenario, environment_belief), "final environment belief")
@@ -257,9 +265,4 @@ def plot_mission(scenario: Scenario, environment_belief: np.ndarray, object_beli
         line = (f"\nover the {a['searched_cells']} searched cells: actual accuracy "
                 f"{a['mean_actual_cell_accuracy']:.3f} a cell (true seabed), anticipated "
                 f"{a['mean_anticipated_cell_accuracy']:.3f}")
-    fig.suptitle(f"{scenario.name}: {title}{line}", fontsize=9)
-    seabed_legend(fig, scenario)
-    fig.tight_layout(rect=(0, 0.1, 1, 1))
-    fig.savefig(path, dpi=130)
-    plt.close(fig)
-    return path
+    return _save_with_key(fig, scenario, f"{scenario.name}: {title}{line}", path, 9, 130)
