@@ -156,3 +156,19 @@ def test_plan_figure_of_a_200_by_200_grid_has_no_cell_labels(tmp_path, monkeypat
     assert "paper200: search / proposed plan" in saved["title"] and "100.000 km" in saved["title"]
     assert main(["plan", "small", "--figure", str(tmp_path / "small.png")]) == 0
     assert saved["texts"] == 12  # one region label a cell on a 3x4 grid
+
+
+def test_geojson_path_properties_in_km_and_hours(tmp_path, capsys):
+    doc = yaml.safe_load(scenario_text("paper"))
+    doc["grid"].update(crs="EPSG:32619", origin=[499_995.0, 4_700_000.0])
+    doc["vehicle"] = {"speed": 2.0}
+    path = tmp_path / "utm.yaml"
+    path.write_text(yaml.safe_dump(doc))
+    out = tmp_path / "plan.geojson"
+    assert main(["plan", str(path), "--geojson", str(out), "--json"]) == 0
+    plan = json.loads(capsys.readouterr().out)
+    properties = json.loads(out.read_text())["features"][0]["properties"]
+    # paper: 10 m cells; 2 m/s
+    assert properties["length_km"] == pytest.approx(plan["cost"] * 10.0 / 1000.0)
+    assert properties["duration_h"] == pytest.approx(plan["cost"] * 10.0 / 2.0 / 3600.0)
+    assert plan["duration_s"] == pytest.approx(plan["cost"] * 5.0)
