@@ -59,6 +59,13 @@ def format_replay(bag: str, result: ReplayResult) -> str:
                      f"{a['error']:.4f}")
     else:
         lines.append("no ground truth in the bag (ground_truth/environment): actual accuracy not known")
+    for vehicle, track in result.tracks.items():
+        mission = s.mission(result.search_plan.vehicle if vehicle == "search" else vehicle)  # search or combined
+        start = (mission.start_row, -1 if mission.start_side == "west" else s.cols)
+        if track[0] != start:
+            lines.append(f"note: the {vehicle} track starts at {track[0]}, not at the mission start {start}: the "
+                         "recording began late (its first poses, and the evidence then, are missing), so the "
+                         "first re-plans may differ")
     paths = result.recorded_paths
     same = sum(p.matches for p in paths)
     lines.append(f"recorded paths: {len(paths)}, re-planned from the vehicle's state and the evidence of the moment: "
