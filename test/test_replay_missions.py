@@ -51,7 +51,10 @@ def test_every_path_of_a_closed_loop_mission_replans_the_same(tmp_path, scenario
     # the flown search track measures what the belief holds: one search detection a measured cell
     flown = out["flown"]["search"]
     measured = [tuple(c) for c in flown[1:] if 0 <= c[1] < s.cols]
-    assert len(measured) == int(np.asarray(replay_bag(bag).state.evidence.search_visits).sum())
+    progress = []
+    replayed = replay_bag(bag, progress=lambda done, total: progress.append((done, total)))
+    assert len(measured) == int(np.asarray(replayed.state.evidence.search_visits).sum())
+    assert progress == [(i, len(paths)) for i in range(1, len(paths) + 1)]  # one step a re-planned path
     truth = out["ground_truth"]
     assert truth["searched_cells"] == len(set(measured))
     assert truth["mean_actual_cell_accuracy"] == pytest.approx(np.exp(truth["actual_log"] / truth["searched_cells"]))
