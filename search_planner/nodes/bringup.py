@@ -28,6 +28,7 @@ from std_srvs.srv import Trigger
 
 from search_planner.evaluation.monte_carlo import ACCURACY_FLOOR
 from search_planner.io.writable import check_writable
+from search_planner.model.units import moves_text
 from search_planner.planning.planner import PlanResult
 
 from .belief_server import BeliefServer
@@ -54,6 +55,7 @@ class MissionSummary:
     actual_log: float  # sum over searched cells of log max_x P(x | z, e)
     prior_log: float
     seconds: float
+    flown_length: str = ""  # the flown moves in km (and hours with vehicle.speed)
 
     @property
     def error(self) -> float:
@@ -69,7 +71,8 @@ class MissionSummary:
             f"  measured cells: characterization {self.characterization_cells}, search {self.search_cells}; "
             f"detections applied {self.applied}, dropped {self.dropped}",
             f"  search vehicle, open-loop plan: cost {self.open_loop_cost}, {self.open_loop_cells} measurements; "
-            f"flown: {self.flown_moves} moves, {self.search_cells} measurements, {self.replans} re-plans in flight, "
+            f"flown: {self.flown_length or f'{self.flown_moves} moves'}, {self.search_cells} measurements, "
+            f"{self.replans} re-plans in flight, "
             f"{self.changed} measurements not in the open-loop plan",
             f"  open-loop planned anticipated accuracy (prod_i A_i or C_i):    {self.planned_accuracy:.3e}",
             f"  anticipated, sum log max_x P(x|z,y) over searched cells:        {self.anticipated_log:.4f}",
@@ -199,7 +202,8 @@ def fly_mission(mission: Mission, server: BeliefServer, characterization: Charac
     summary = MissionSummary(
         mode=mode, characterization_cells=char_cells, search_cells=cells.size, applied=counters.applied,
         dropped=counters.dropped, open_loop_cost=result.cost, open_loop_cells=len(result.measured),
-        flown_moves=len(trajectory) - 1, replans=len(search.replans) - replans_before - 1, changed=changed,
+        flown_moves=len(trajectory) - 1, flown_length=moves_text(s, len(trajectory) - 1),
+        replans=len(search.replans) - replans_before - 1, changed=changed,
         planned_accuracy=float(np.exp(result.objective)),
         anticipated_log=float(np.log(np.maximum(objects.max(axis=-1)[searched], ACCURACY_FLOOR)).sum()),
         actual_log=float(np.log(np.maximum(actual[searched], ACCURACY_FLOOR)).sum()),
