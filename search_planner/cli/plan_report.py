@@ -3,21 +3,27 @@
 from __future__ import annotations
 
 from search_planner.model.scenario import Scenario
+from search_planner.model.units import moves_text
 from search_planner.planning.flight_state import describe
 from search_planner.planning.lanes import WEST
+from search_planner.planning.plan_accuracy import MeanAccuracy
 from search_planner.planning.planner import PlanResult
 
+MAP_CELLS = 25  # the ASCII map up to this many rows and columns, as the figures' per-cell labels
 NON_SURVEY, BLOCKED = "-", "#"  # map marks of an unmeasured cell off the survey area (docs/survey-areas.md)
 
 
-def format_plan(scenario: Scenario, result: PlanResult) -> str:
+def format_plan(scenario: Scenario, result: PlanResult, accuracy: MeanAccuracy | None = None) -> str:
     lanes = result.lanes
     lines = [
         f"{result.vehicle} / {result.method} on {scenario.name}: cost {result.cost} of budget {lanes.budget}, "
         f"objective {result.objective:.6f}, {'proven optimal' if result.optimal else 'not optimised'}, "
         f"{result.seconds * 1e3:.1f} ms",
+        f"length: {moves_text(scenario, result.cost)} of a budget of {moves_text(scenario, lanes.budget)}",
         f"start: row {lanes.start_row}, {'west' if lanes.start_side == WEST else 'east'} side",
     ]
+    if accuracy is not None:
+        lines.insert(2, f"anticipated {accuracy.line()}")
     if lanes.state is not None:
         lines.append(f"in flight from {describe(lanes.state)}: {lanes.remaining} moves left; "
                      f"map shows the further visits")
@@ -31,6 +37,10 @@ def format_plan(scenario: Scenario, result: PlanResult) -> str:
         lines.append("  (no passes)")
     counts = result.visit_counts()
     lines.append("")
+    if max(scenario.rows, scenario.cols) > MAP_CELLS:
+        lines.append(f"map left out: {scenario.rows}x{scenario.cols} cells do not fit a terminal "
+                     "(--figure FILE draws it)")
+        return "\n".join(lines)
     lines.append("map (region:visits, '.' = not measured; row 0 at the bottom, as in the map frame):")
     marks = cell_marks(scenario)
     if scenario.lanes is not None:

@@ -123,6 +123,7 @@ class NpyPrior(_Model):
 
 
 PRIOR_FORMS = ("geotiff", "classes", "npy")
+BUDGET_FORMS = ("moves", "distance")
 
 
 def _prior_form(value: Any) -> str | None:
@@ -187,8 +188,25 @@ class End(_Model):
     col: int = Field(ge=-1, description="column of the recovery cell, -1 .. cols (the outside columns included)")
 
 
+class Distance(_Model):
+    """A budget as a distance or an endurance; converted to whole moves, rounded down (docs/scenario-file.md)."""
+
+    km: float | None = Field(None, gt=0.0, description="kilometres the vehicle may fly")
+    hours: float | None = Field(None, gt=0.0, description="hours the vehicle may fly (needs vehicle.speed)")
+
+
+def _budget_form(value: Any) -> str:
+    return "distance" if isinstance(value, dict) else "moves"
+
+
+Budget = Annotated[
+    Annotated[Annotated[int, Field(ge=0, le=100_000)], Tag("moves")] | Annotated[Distance, Tag("distance")],
+    Discriminator(_budget_form),
+]
+
+
 class MissionSpec(_Model):
-    budget: int = Field(ge=0, le=100_000, description="moves the vehicle may make")
+    budget: Budget = Field(description="moves the vehicle may make, or {km: ...} or {hours: ...}")
     start: Start = Field(default_factory=Start)
     end: End | None = Field(None, description="recovery cell: after its last measured cell the vehicle flies a "
                             "shortest route over unblocked cells to it (default: none)")
@@ -200,6 +218,10 @@ class Missions(_Model):
     search: MissionSpec
     characterization: MissionSpec
     combined: MissionSpec
+
+
+class Vehicle(_Model):
+    speed: float | None = Field(None, gt=0.0, description="speed over ground in m/s (durations, budgets in hours)")
 
 
 class ScenarioFile(_Model):
@@ -223,6 +245,7 @@ class ScenarioFile(_Model):
                                        "whose square shares interior with one is blocked")
     loss: Loss = Field(default_factory=Loss)
     missions: Missions
+    vehicle: Vehicle = Field(default_factory=Vehicle)
     characterization_trials: int = Field(20, ge=0, le=1_000_000, description="N-bar samples; 0 = exact "
                                          "enumeration")
     entropy_beta: float = Field(0.5, gt=0.0, description="beta of the entropy objective")
@@ -251,6 +274,8 @@ def key_path(loc: tuple[Any, ...]) -> str:
     for i, part in enumerate(loc):
         if (i and loc[i - 1] == "environment_prior" and part in PRIOR_FORMS) or part in POLYGON_TAGS.values():
             continue  # the tag of the tagged union, not a key
+        if i and loc[i - 1] == "budget" and part in BUDGET_FORMS:
+            continue
         text += f"[{part}]" if isinstance(part, int) else (f".{part}" if text else str(part))
     return text
 
@@ -268,7 +293,10 @@ def _schema_node(model: type[BaseModel], loc: tuple[Any, ...]) -> dict[str, Any]
         return plain(options[0]) if "$ref" in options[0] or "anyOf" in options[0] else options[0]
 
     node: dict[str, Any] | None = schema
-    for part in loc:
+    for previous, part in zip((None, *loc), loc, strict=False):
+        if previous == "budget" and part in BUDGET_FORMS and node is not None and "oneOf" in node:
+            node = node["oneOf"][BUDGET_FORMS.index(part)]  # the tagged union's branch
+            continue
         node = plain(node) if node is not None else None
         if node is None:
             return None

@@ -34,10 +34,12 @@ from std_srvs.srv import Trigger
 
 from search_planner.evaluation.monte_carlo import ACCURACY_FLOOR
 from search_planner.io.writable import check_writable
+from search_planner.model.units import moves_text
 from search_planner.planning.planner import PlanResult
 
 from .belief_server import BeliefServer
 from .common import STARTUP_ERRORS, ManagedNode, ValidatedNode, at_least, init_ros, make_executor, one_of, wait_until
+from .parameters import BRINGUP, help_text, wants_help
 from .planners import CharacterizationPlanner, PlannerNode, SearchPlanner
 from .simulated_sensor import SimulatedSensor
 
@@ -59,6 +61,7 @@ class MissionSummary:
     actual_log: float  # sum over searched cells of log max_x P(x | z, e)
     prior_log: float
     seconds: float
+    flown_length: str = ""  # the flown moves in km (and hours with vehicle.speed)
 
     @property
     def error(self) -> float:
@@ -74,7 +77,8 @@ class MissionSummary:
             f"  measured cells: characterization {self.characterization_cells}, search {self.search_cells}; "
             f"detections applied {self.applied}, dropped {self.dropped}",
             f"  search vehicle, open-loop plan: cost {self.open_loop_cost}, {self.open_loop_cells} measurements; "
-            f"flown: {self.flown_moves} moves, {self.search_cells} measurements, {self.replans} re-plans in flight, "
+            f"flown: {self.flown_length or f'{self.flown_moves} moves'}, {self.search_cells} measurements, "
+            f"{self.replans} re-plans in flight, "
             f"{self.changed} measurements not in the open-loop plan",
             f"  open-loop planned anticipated accuracy (prod_i A_i or C_i):    {self.planned_accuracy:.3e}",
             f"  anticipated, sum log max_x P(x|z,y) over searched cells:        {self.anticipated_log:.4f}",
@@ -87,18 +91,17 @@ class MissionSummary:
 class Mission(ValidatedNode):
     """Drives the mission through the planners' services and the belief server's diagnostics."""
 
+    executable, parameters = "bringup", BRINGUP
+
     def __init__(self) -> None:
         super().__init__("bringup")
-        self.declare("mode", "separate", "separate (characterization then search vehicle) or combined",
-                     one_of("separate", "combined"))
-        self.declare("figure", "out/mission.png", "where to write the PNG of beliefs and paths; empty: none")
-        self.declare("timeout", 120.0, "seconds to wait for each step", at_least(1.0), low=1.0, high=1e5)
-        self.declare("speed", 20.0, "cells per second the simulated vehicles fly; 0 = each path at once",
-                     at_least(0.0), low=0.0, high=1e6)
-        self.declare("replan", "pass", "pass: re-plan each vehicle's rest of mission in flight after every "
-                     "completed pass; never: fly the open-loop plans", one_of("pass", "never"))
-        self.declare("record", "", "record the mission's topics to this rosbag2 folder; empty: no bag")
-        self.declare("storage", "mcap", "bag storage format: mcap or sqlite3", one_of("mcap", "sqlite3"))
+        self.declare("mode", validator=one_of("separate", "combined"))
+        self.declare("figure")
+        self.declare("timeout", validator=at_least(1.0))
+        self.declare("speed", validator=at_least(0.0))
+        self.declare("replan", validator=one_of("pass", "never"))
+        self.declare("record")
+        self.declare("storage", validator=one_of("mcap", "sqlite3"))
         self.applied = self.dropped = 0
         self._changed = threading.Condition()
         self.create_subscription(DiagnosticArray, "diagnostics", self._on_diagnostics, 10)
@@ -220,7 +223,8 @@ def fly_mission(mission: Mission, server: BeliefServer, characterization: Charac
     summary = MissionSummary(
         mode=mode, characterization_cells=char_cells, search_cells=cells.size, applied=counters.applied,
         dropped=counters.dropped, open_loop_cost=result.cost, open_loop_cells=len(result.measured),
-        flown_moves=len(trajectory) - 1, replans=len(search.replans) - replans_before - 1, changed=changed,
+        flown_moves=len(trajectory) - 1, flown_length=moves_text(s, len(trajectory) - 1),
+        replans=len(search.replans) - replans_before - 1, changed=changed,
         planned_accuracy=float(np.exp(result.objective)),
         anticipated_log=float(np.log(np.maximum(objects.max(axis=-1)[searched], ACCURACY_FLOOR)).sum()),
         actual_log=float(np.log(np.maximum(actual[searched], ACCURACY_FLOOR)).sum()),
@@ -252,6 +256,9 @@ def _spin(node: Node, threads: int, executors: list[Executor], spinning: list[th
 
 
 def main(args: Sequence[str] | None = None) -> int:
+    if wants_help(args):
+        print(help_text("bringup"))
+        return 0
     if not init_ros(args):
         return 2
     nodes, executors, threads = [], [], []
@@ -263,9 +270,10 @@ def main(args: Sequence[str] | None = None) -> int:
         mode = mission.param("mode")
         overrides = [Parameter("mode", value=mode)]
         manual = [Parameter("autostart", value=False)]  # bringup drives them (docs/ros.md "Managed nodes")
+        on_start = [Parameter("plan_on_start", value=True)]  # bringup triggers them itself
         server = BeliefServer(parameter_overrides=manual)
-        characterization = CharacterizationPlanner(parameter_overrides=manual)
-        search = SearchPlanner(parameter_overrides=overrides + manual)
+        characterization = CharacterizationPlanner(parameter_overrides=manual + on_start)
+        search = SearchPlanner(parameter_overrides=overrides + manual + on_start)
         sensor = SimulatedSensor(parameter_overrides=overrides + manual +
                                  [Parameter("speed", value=mission.param("speed"))])
         managed = [server, characterization, search, sensor]
