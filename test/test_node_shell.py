@@ -58,8 +58,8 @@ def test_planner_waits_for_a_trigger_then_completes_once(tmp_path):
             assert re.search(r"ready: .*publishes .*/(belief/evidence|search/path|detections/search)", text), name
         time.sleep(2.0)  # beliefs arrive: with replan_on_update but no trigger, no plan
         status = json.loads(cli("status", "--json", "--wait", "1.5").stdout)
-        assert status["nodes"] == {"belief_server": "up", "characterization_planner": "down",
-                                   "search_planner": "up", "simulated_sensor": "up"}
+        assert status["nodes"] == {"belief_server": "active", "characterization_planner": "down",
+                                   "search_planner": "active", "simulated_sensor": "active"}
         assert "search" not in status["paths"]
         assert "search/path search/proposed" not in logs["search_planner"].read_text()
         run = cli("trigger", "search")
