@@ -47,15 +47,17 @@ def array_digest(arrays: dict[str, np.ndarray]) -> str:
     return h.hexdigest()
 
 
-def write_state(path: str | Path, fingerprint: str, arrays: dict[str, np.ndarray]) -> None:
-    """Write ``arrays`` atomically and durably (temp file, fsync, rename, fsync of the directory)."""
-    path = Path(path)
+def write_state(path: str | Path, fingerprint: str, arrays: dict[str, np.ndarray], file_format: str | None = None,
+                version: int | None = None) -> None:
+    """Write ``arrays`` atomically and durably (temp file, fsync, rename, fsync of the directory),
+    under the header ``file_format`` and ``version`` (None: the belief server's)."""
+    path, file_format, version = Path(path), file_format or FORMAT, VERSION if version is None else version
     clash = set(arrays) & set(_HEADER)
     if clash:
         raise ValueError(f"reserved state entries {sorted(clash)}")
     path.parent.mkdir(parents=True, exist_ok=True)
     entries = {name: np.asarray(a) for name, a in arrays.items()}
-    header = {"format": np.array(FORMAT), "version": np.array(VERSION, dtype=np.int64),
+    header = {"format": np.array(file_format), "version": np.array(version, dtype=np.int64),
               "fingerprint": np.array(fingerprint), "checksum": np.array(array_digest(entries))}
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
     try:
@@ -79,11 +81,13 @@ def fsync_directory(directory: Path) -> None:
         os.close(fd)
 
 
-def read_state(path: str | Path, fingerprint: str) -> dict[str, np.ndarray]:
+def read_state(path: str | Path, fingerprint: str, file_format: str | None = None,
+               version: int | None = None) -> dict[str, np.ndarray]:
     """The arrays of a state file written by :func:`write_state` for the model ``fingerprint``;
-    :class:`StateFileError` if it is unreadable, truncated, corrupt, of another format or version,
-    or of another scenario's model."""
-    path = Path(path)
+    :class:`StateFileError` if it is unreadable, truncated, corrupt, of another ``file_format`` or
+    ``version`` (None: the belief server's), or of another scenario's model."""
+    file_format, expected = file_format or FORMAT, VERSION if version is None else version
+    path, kind = Path(path), file_format.removeprefix("search_planner ")
 
     def fail(reason: str) -> StateFileError:
         return StateFileError(f"state file {path}: {reason}")
@@ -100,19 +104,19 @@ def read_state(path: str | Path, fingerprint: str) -> dict[str, np.ndarray]:
     except (OSError, ValueError, EOFError, KeyError, zipfile.BadZipFile) as exc:
         raise fail(f"unreadable or truncated ({type(exc).__name__}: {exc})") from exc
     missing = [k for k in _HEADER if k not in contents]
-    if "format" in missing and set(contents) == _VERSION_1:
+    if "format" in missing and set(contents) == _VERSION_1 and file_format == FORMAT:
         raise fail(f"format version 1 (the unversioned file of an earlier release); this release reads "
-                   f"version {VERSION}")
-    if "format" in missing or str(contents.get("format")) != FORMAT:
-        raise fail(f"not a belief state file (format {contents.get('format', 'missing')!s:.60})")
+                   f"version {expected}")
+    if "format" in missing or str(contents.get("format")) != file_format:
+        raise fail(f"not a {kind} file (format {contents.get('format', 'missing')!s:.60})")
     if "version" in missing:
-        raise fail(f"format version 1 (unversioned); this release reads version {VERSION}")
+        raise fail(f"format version 1 (unversioned); this release reads version {expected}")
     entry = contents["version"]
     if entry.shape != () or not np.issubdtype(entry.dtype, np.integer):
-        raise fail(f"not a belief state file (version {entry!s:.40})")
+        raise fail(f"not a {kind} file (version {entry!s:.40})")
     version = int(entry)
-    if version != VERSION:
-        raise fail(f"format version {version}; this release reads version {VERSION}")
+    if version != expected:
+        raise fail(f"format version {version}; this release reads version {expected}")
     if missing:
         raise fail(f"header entries missing: {', '.join(missing)}")
     body = {k: v for k, v in contents.items() if k not in _HEADER}
@@ -181,8 +185,10 @@ class BackgroundWriter:
     fsync never holds up the caller; snapshots submitted while a write is under way are coalesced
     (only the newest is written). Every written file is a complete, consistent snapshot."""
 
-    def __init__(self, path: str | Path, fingerprint: str, on_error: Callable[[Exception], None]) -> None:
+    def __init__(self, path: str | Path, fingerprint: str, on_error: Callable[[Exception], None],
+                 file_format: str | None = None, version: int | None = None) -> None:
         self.path, self.fingerprint, self.on_error = Path(path), fingerprint, on_error
+        self.header = {k: v for k, v in (("file_format", file_format), ("version", version)) if v is not None}
         self.submitted = self.written = 0
         self._pending: dict[str, np.ndarray] | None = None
         self._cond = threading.Condition()
@@ -225,7 +231,7 @@ class BackgroundWriter:
                     return
                 arrays, self._pending, number = self._pending, None, self.submitted
             try:
-                write_state(self.path, self.fingerprint, arrays)
+                write_state(self.path, self.fingerprint, arrays, **self.header)
             except Exception as exc:  # reported, and the next snapshot is tried again
                 self.on_error(exc)
             with self._cond:

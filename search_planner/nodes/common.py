@@ -163,12 +163,14 @@ def run(node_factory: Callable[[], Node], args: Sequence[str] | None = None, thr
         executor.spin()
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
-    except Exception:
-        if nodes or rclpy.ok():
+    except Exception as exc:
+        if rclpy.ok() or (nodes and not isinstance(exc, RCLError)):
             raise
         # SIGINT/SIGTERM while the node was being built: rclpy shut the context down under it, so
         # its next publisher or timer failed. That is a stop, not a crash (what the node had
-        # written by then, e.g. belief_server's first state file, is complete).
+        # written by then, e.g. belief_server's first state file, is complete). Likewise once it
+        # spins: a signal between two waits makes the executor's next wait set fail with RCLError
+        # ("the given context is not valid") instead of ExternalShutdownException.
     finally:
         for node in nodes:
             node.destroy_node()

@@ -35,6 +35,7 @@ from search_planner.planning.path_tracking import PathTracker
 from search_planner.planning.planner import METHODS_OF, MethodError, Planner, PlanResult, load_kernels
 
 from .common import LATCHED_QOS, POSE_QOS, Throttle, ValidatedNode, at_least, one_of, run
+from .flight_store import FlightStore
 
 
 @dataclass
@@ -102,6 +103,7 @@ class PlannerNode(ValidatedNode):
         self._planning = threading.Lock()  # one plan at a time
         self._replan = threading.Event()
         self._closing = False
+        self._store = FlightStore(self)  # state_file: restores the flight of a planner restarted mid-mission
         self.pub_path = self.create_publisher(Path, f"{self.prefix}/path", LATCHED_QOS)
         self.pub_diag = self.create_publisher(DiagnosticArray, "diagnostics", 10)
         self.create_timer(1.0, self._report, callback_group=MutuallyExclusiveCallbackGroup())
@@ -116,6 +118,7 @@ class PlannerNode(ValidatedNode):
         # re-planning on update runs on its own thread: beliefs keep arriving while it plans
         self._worker = threading.Thread(target=self._replan_loop, name=f"{name}_replan", daemon=True)
         self._worker.start()
+        self._store.resume()
 
     # ------------------------------------------------------------------ per vehicle
 
@@ -208,6 +211,8 @@ class PlannerNode(ValidatedNode):
             elif completed:
                 self.passes += completed
                 replan = True
+            if completed is not None:
+                self._store.save()
         if replan and self.param("replan_on_update"):
             self._replan.set()
 
@@ -230,6 +235,8 @@ class PlannerNode(ValidatedNode):
         self._closing = True
         if hasattr(self, "_replan"):  # absent when construction failed
             self._replan.set()
+        if hasattr(self, "_store"):
+            self._store.close()
         super().destroy_node()
 
     def _on_trigger(self, _request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
@@ -306,7 +313,9 @@ class PlannerNode(ValidatedNode):
                     self.previous, self.flight, self.last = self.flight, Flight(result, tracker), result
                     self.replans.append(record)
                     ahead = tracker.reached
+                    self._store.save()
                 break
+            self._store.flush()  # on disk before any vehicle can fly it
             stamp = self.get_clock().now().to_msg()
             # published from the vehicle's latest pose: the moves it has already flown are left out
             self.pub_path.publish(waypoints_to_path(waypoints[ahead:], self.scenario.frame_id, stamp))
