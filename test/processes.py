@@ -13,11 +13,13 @@ from typing import IO
 BIN = Path(sys.executable).parent
 
 
-def start(executable: Path | str, *params: str, log: IO | None = None) -> subprocess.Popen:
-    """``executable --ros-args -p p1 -p p2 …``; output to ``log`` (a file) or a pipe."""
+def start(executable: Path | str, *params: str, log: IO | None = None, namespace: str = "") -> subprocess.Popen:
+    """``executable --ros-args -p p1 -p p2 … [-r __ns:=namespace]``; output to ``log`` (a file) or a pipe."""
     args = [str(executable), "--ros-args"]
     for p in params:
         args += ["-p", p]
+    if namespace:
+        args += ["-r", f"__ns:={namespace}"]
     return subprocess.Popen(args, stdout=log or subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
 
 

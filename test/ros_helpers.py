@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import itertools
+import os
 import threading
 from collections.abc import Callable
 
@@ -13,6 +15,8 @@ from rclpy.executors import MultiThreadedExecutor  # noqa: E402
 from rclpy.node import Node  # noqa: E402
 
 from search_planner.nodes.common import DETECTION_QOS, LATCHED_QOS, wait_until  # noqa: E402
+
+_NAMESPACES = itertools.count()
 
 
 class RosHarness:
@@ -44,6 +48,11 @@ class RosHarness:
         for node in self.nodes:
             node.destroy_node()
         rclpy.try_shutdown(context=self.context)
+
+
+def unique_namespace(label: str) -> str:
+    """A namespace no other test (or run) uses: ``/<label>_<pid>_<n>``."""
+    return f"/{label}_{os.getpid()}_{next(_NAMESPACES)}"
 
 
 def wait_for(condition: Callable[[], bool], timeout: float = 10.0, what: str = "condition") -> None:

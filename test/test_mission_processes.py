@@ -1,6 +1,7 @@
 """All four nodes as separate processes complete a mission, open loop and re-planned in flight; the
 colcon-installed executables start."""
 
+import bisect
 import os
 import re
 import shutil
@@ -95,8 +96,12 @@ def test_four_processes_fly_a_mission(ros):
     assert codes == [0, 0, 0, 0], [p.stdout.read() for p in processes]
 
 
+def stamp_ns(msg) -> int:
+    return msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
+
+
 class Timeline(Probe):
-    """Records search poses, search paths and detections in the one order they arrive in."""
+    """Records search poses, search paths and detections, and when the latest pose arrived."""
 
     def __init__(self, context) -> None:
         super().__init__(context, "timeline")
@@ -119,7 +124,19 @@ class Timeline(Probe):
 
 
 def test_mission_replanned_in_flight_by_separate_processes(ros):
-    """search_planner (replan_on_update) re-plans while simulated_sensor flies at 3 moves/s."""
+    """search_planner (replan_on_update) re-plans while simulated_sensor flies at 3 moves/s.
+
+    Each path is checked against the poses *published before it* (header stamps: one clock on one
+    machine), not against the poses this test had received when the path arrived. The test used to
+    take its arrival order as the planner's view, and failed about once a suite run ("path 26 (from
+    (2, 0)) is not the way the vehicle flew from there"): when the test process stalls (a long GC
+    pause of the suite's process; reproduced by holding its GIL for 1.2 s), rclpy's executor drains
+    the backlog one message per subscription per wait, so the latest path is recorded after only
+    the first of the poses queued behind it. The captured runs showed the path stamped after every
+    pose recorded behind it, and simulated_sensor took up every path (none refused in 34 runs): the
+    planner was right, the test misread the delivery order (docs/reliability.md "Test suite
+    reliability").
+    """
     scenario = load_scenario("small")
     budget, cap = scenario.mission("search").budget, scenario.mission("search").max_visits
     timeline = ros.add(Timeline(ros.context))
@@ -143,26 +160,24 @@ def test_mission_replanned_in_flight_by_separate_processes(ros):
         assert 1 <= len(poses) - 1 <= budget
         measured = [p for p in poses[1:] if scenario.contains(*p)]
         assert max(measured.count(c) for c in set(measured)) <= cap
-        # re-published mid-mission: each new path starts at a pose the vehicle reported (the latest its planner
-        # had heard), agrees with every move the vehicle made since (so the vehicle can take it up) and starts no
-        # earlier in the flight than the path before it. Which pose that is depends on delivery: DDS orders
-        # messages per publisher only, and a delivery is sometimes late by up to a second or two here, so the
-        # planner's latest pose may be a few moves behind this timeline's, or the one it has not heard yet.
-        with timeline._lock:
-            events = list(timeline.events)
-        seen, mid_mission, last_start = [], 0, 0
-        for index, (topic, msg) in enumerate(events):
-            if topic == "search/pose":
-                seen.append(pose_cell(msg, scenario))
-            elif topic == "search/path" and seen:
-                cells = [pose_cell(p, scenario) for p in msg.poses]
-                # the flight up to the path's arrival, or one move further (the planner heard that pose first)
-                flown = next((f for f in (poses[: len(seen) + 1], seen) if resume_index(f, cells) is not None), None)
-                assert flown is not None, f"path {index} (from {cells[0]}) is not the way the vehicle flew from there"
-                begin = len(flown) - 1 - resume_index(flown, cells)  # where in the flight the path starts
-                assert flown[begin] == cells[0] and begin >= last_start, f"path {index} starts behind the last one"
-                last_start = begin
-                mid_mission += len(seen) < len(poses)
+        # re-published mid-mission: each new path starts at a pose the vehicle published before the path was
+        # published (the latest its planner had heard), agrees with every move the vehicle made from there until
+        # then (so the vehicle can take it up) and starts no earlier in the flight than the path before it
+        pose_stamps = [stamp_ns(m) for m in timeline.of("search/pose")]
+        assert pose_stamps == sorted(pose_stamps)  # one publisher: delivered in order
+        mid_mission, last_start = 0, 0
+        for index, msg in enumerate(timeline.of("search/path")):
+            cells = [pose_cell(p, scenario) for p in msg.poses]
+            flown = poses[: bisect.bisect_left(pose_stamps, stamp_ns(msg))]  # the poses published before it
+            if not flown:  # the first path: the vehicle reports its start once it has one
+                assert cells[0] == poses[0], f"path {index} does not start at the mission start"
+                continue
+            at = resume_index(flown, cells)
+            assert at is not None, f"path {index} (from {cells[0]}) is not the way the vehicle flew from there"
+            begin = len(flown) - 1 - at  # where in the flight the path starts
+            assert flown[begin] == cells[0] and begin >= last_start, f"path {index} starts behind the last one"
+            last_start = begin
+            mid_mission += len(flown) < len(poses)
         assert mid_mission >= 2
         # the final belief is the core's posterior of exactly the detections on the wire
         heard = timeline.of("detections/search")

@@ -2,6 +2,10 @@
 persisted after every change and restored at start, so that a planner killed mid-mission resumes
 from the vehicle's next pose with the budget left.
 
+A resumed node re-publishes its path from the latest waypoint it had saved, and re-plans on
+update only once a pose of the vehicle has placed it on its paths (the vehicle flew on while the
+node was down; a plan from the saved progress would start behind it); that first pose re-plans.
+
 The node calls :meth:`FlightStore.save` (with its lock held, so snapshots are queued in the
 order they were taken) whenever its flights or the vehicle's progress change, and
 :meth:`FlightStore.flush` before it publishes a new path: a path is on disk before any vehicle
@@ -49,6 +53,7 @@ class FlightStore:
         self._lock: StateLock | None = None
         self._writer: BackgroundWriter | None = None
         self.restored = False
+        self.waiting = False  # resumed, and no pose of the vehicle placed on its paths yet
         if self.path:
             self._open(Path(self.path))
 
@@ -83,11 +88,17 @@ class FlightStore:
         node.flight, node.previous, node.passes = flight(state.flight), flight(state.previous), state.passes
         if node.flight is not None:
             node.last = node.flight.result
-            self.restored = True
+            self.restored = self.waiting = True
             at = node.flight.tracker
             node.get_logger().info(f"resumed from {self.path}: at waypoint {at.reached} of its path (cell "
                                    f"{at.cells[at.reached]}), {at.remaining} moves ahead, {state.passes} passes "
                                    "completed")
+
+    def placed(self) -> bool:
+        """A pose of the vehicle was placed on the node's paths: True the first time after a resume
+        (the saved progress may be behind the vehicle, so on-update re-plans waited for it)."""
+        first, self.waiting = self.waiting, False
+        return first
 
     def snapshot(self) -> PlannerState:
         """The node's flights now (the caller holds the node's lock, or nothing else runs yet)."""

@@ -212,12 +212,13 @@ class PlannerNode(ValidatedNode):
                 self.passes += completed
                 replan = True
             if completed is not None:
+                replan |= self._store.placed()  # the first pose after a resume: re-plan from there
                 self._store.save()
         if replan and self.param("replan_on_update"):
             self._replan.set()
 
     def _updated(self) -> None:
-        if self.param("replan_on_update"):
+        if self.param("replan_on_update") and not self._store.waiting:
             self._replan.set()
 
     def _replan_loop(self) -> None:
