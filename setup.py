@@ -49,12 +49,13 @@ setup(
     license="Apache-2.0",
     entry_points={
         "console_scripts": [
-            "search-planner = search_planner.cli:main",
-            "belief_server = search_planner.nodes.belief_server:main",
-            "characterization_planner = search_planner.nodes.planners:main_characterization",
-            "search_planner = search_planner.nodes.planners:main_search",
-            "simulated_sensor = search_planner.nodes.simulated_sensor:main",
-            "bringup = search_planner.nodes.bringup:main",
+            # each imports its program after taking over the stop signals (search_planner/executables.py)
+            "search-planner = search_planner.executables:command_line",
+            "belief_server = search_planner.executables:belief_server",
+            "characterization_planner = search_planner.executables:characterization_planner",
+            "search_planner = search_planner.executables:search_planner",
+            "simulated_sensor = search_planner.executables:simulated_sensor",
+            "bringup = search_planner.executables:bringup",
         ],
     },
 )

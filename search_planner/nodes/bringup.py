@@ -284,7 +284,7 @@ def main(args: Sequence[str] | None = None) -> int:
         print(f"bringup: error: {exc}")
         return 1
     except KeyboardInterrupt:
-        return 130
+        return 0  # stopped (SIGINT/SIGTERM), as the nodes are
     finally:
         for executor in executors:
             executor.shutdown(timeout_sec=2.0)
