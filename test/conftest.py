@@ -21,3 +21,14 @@ def ros():
     harness = RosHarness()
     yield harness
     harness.close()
+
+
+@pytest.fixture(autouse=True)
+def _no_process_outlives_its_test():
+    """Whatever a test started (test.processes) is stopped and waited for when it ends, failed or
+    not; one it left running is an error of that test."""
+    yield
+    from test.processes import stop_leftovers
+
+    leftovers = stop_leftovers()
+    assert not leftovers, f"the test left these processes running (now stopped): {leftovers}"

@@ -1,5 +1,6 @@
 """Nodes as real processes in tests: start, stop with SIGINT, SIGKILL with clean-up of exactly the
-killed process's Fast DDS shared-memory segments."""
+killed process's Fast DDS shared-memory segments. Every process started here is remembered, so
+that one a test leaves running is stopped after it (conftest), and no later test meets its nodes."""
 
 from __future__ import annotations
 
@@ -11,6 +12,14 @@ from pathlib import Path
 from typing import IO
 
 BIN = Path(sys.executable).parent
+_STARTED: list[subprocess.Popen] = []
+
+
+def popen(args: list[str], **kwargs) -> subprocess.Popen:
+    """``subprocess.Popen``, remembered for :func:`stop_leftovers`."""
+    process = subprocess.Popen(args, **kwargs)
+    _STARTED.append(process)
+    return process
 
 
 def start(executable: Path | str, *params: str, log: IO | None = None, namespace: str = "") -> subprocess.Popen:
@@ -20,7 +29,7 @@ def start(executable: Path | str, *params: str, log: IO | None = None, namespace
         args += ["-p", p]
     if namespace:
         args += ["-r", f"__ns:={namespace}"]
-    return subprocess.Popen(args, stdout=log or subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    return popen(args, stdout=log or subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
 
 
 def stop(processes: list[subprocess.Popen]) -> list[int]:
@@ -34,8 +43,17 @@ def stop(processes: list[subprocess.Popen]) -> list[int]:
             codes.append(p.wait(timeout=10))
         except subprocess.TimeoutExpired:
             p.kill()
+            p.wait()
             codes.append(-9)
     return codes
+
+
+def stop_leftovers() -> list[str]:
+    """Stop every remembered process that still runs (:func:`stop`); their command lines."""
+    running = [p for p in _STARTED if p.poll() is None]
+    _STARTED.clear()
+    stop(running)
+    return [" ".join(map(str, p.args)) for p in running]
 
 
 def _mapped_shm(pid: int | str) -> set[str]:

@@ -25,6 +25,7 @@ from search_planner.io.bags import BagError, belief_equal, replay_bag, typestore
 from search_planner.model.belief import BeliefState  # noqa: E402
 from search_planner.model.scenario import load_scenario  # noqa: E402
 from search_planner.nodes.belief_server import BeliefServer  # noqa: E402
+from test.processes import popen  # noqa: E402
 from test.ros_helpers import Probe, wait_for  # noqa: E402
 
 BIN = Path(sys.executable).parent
@@ -182,8 +183,8 @@ def test_live_replay_into_a_running_belief_server(ros, mission_bag):
     bag, _ = mission_bag
     server = ros.add(BeliefServer(context=ros.context, parameter_overrides=[Parameter("scenario", value="small")]))
     offline = replay_bag(bag)
-    run = subprocess.Popen([sys.executable, "-m", "search_planner", "play", str(bag), "--rate", "4"],
-                           stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    run = popen([sys.executable, "-m", "search_planner", "play", str(bag), "--rate", "4"],
+                stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     out, err = run.communicate(timeout=60)
     assert run.returncode == 0, err
     wait_for(lambda: server.state.counters.applied == offline.state.counters.applied, what="the played detections")
@@ -193,9 +194,8 @@ def test_live_replay_into_a_running_belief_server(ros, mission_bag):
 
 def test_record_command(ros, tmp_path):
     bag = tmp_path / "recorded"
-    recorder = subprocess.Popen([sys.executable, "-m", "search_planner", "record", str(bag), "--scenario", "small",
-                                 "--duration", "6", "--json"], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                                text=True)
+    recorder = popen([sys.executable, "-m", "search_planner", "record", str(bag), "--scenario", "small",
+                      "--duration", "6", "--json"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     probe = ros.add(Probe(ros.context))
     probe.publish(PointStamped, "detections/search", detection_msg(SMALL, 0, 0, 1))
     wait_for(lambda: probe.count_subscribers("detections/search") > 0, timeout=15, what="the recorder")

@@ -34,7 +34,7 @@ from search_planner.nodes.common import DETECTION_QOS, LATCHED_QOS, POSE_QOS  # 
 from search_planner.planning.path_tracking import resume_index  # noqa: E402
 from search_planner.planning.planner import Planner  # noqa: E402
 from test.processes import BIN, start, stop  # noqa: E402
-from test.ros_helpers import Probe, wait_for  # noqa: E402
+from test.ros_helpers import Probe, unique_namespace, wait_for  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 NODES = ("belief_server", "characterization_planner", "search_planner", "simulated_sensor")
@@ -51,9 +51,10 @@ def applied(probe: Probe) -> int:
 
 def test_four_processes_fly_a_mission(ros):
     scenario = load_scenario("small")
-    processes = [start(BIN / name, "scenario:=small") for name in NODES]
+    ns = unique_namespace("four")  # no other test's nodes on these topics
+    processes = [start(BIN / name, "scenario:=small", namespace=ns) for name in NODES]
     try:
-        probe = ros.add(Probe(ros.context))
+        probe = ros.add(Probe(ros.context, namespace=ns))
         probe.listen(DiagnosticArray, "diagnostics", latched=False)
         beliefs = probe.listen(Float64MultiArray, "belief/objects")
         env_beliefs = probe.listen(Float64MultiArray, "belief/environment")
@@ -103,8 +104,8 @@ def stamp_ns(msg) -> int:
 class Timeline(Probe):
     """Records search poses, search paths and detections, and when the latest pose arrived."""
 
-    def __init__(self, context) -> None:
-        super().__init__(context, "timeline")
+    def __init__(self, context, namespace: str) -> None:
+        super().__init__(context, "timeline", namespace)
         self.events: list[tuple[str, object]] = []
         self.last_pose = 0.0  # time.monotonic() of the latest pose
         self._lock = threading.Lock()
@@ -139,17 +140,18 @@ def test_mission_replanned_in_flight_by_separate_processes(ros):
     """
     scenario = load_scenario("small")
     budget, cap = scenario.mission("search").budget, scenario.mission("search").max_visits
-    timeline = ros.add(Timeline(ros.context))
+    ns = unique_namespace("in_flight")
+    timeline = ros.add(Timeline(ros.context, ns))
     beliefs = timeline.listen(Float64MultiArray, "belief/objects")
     evidence = timeline.listen(Float64MultiArray, "belief/evidence")
-    processes = [start(BIN / "belief_server", "scenario:=small"),
-                 start(BIN / "simulated_sensor", "scenario:=small", "speed:=3.0", "seed:=4")]
+    processes = [start(BIN / "belief_server", "scenario:=small", namespace=ns),
+                 start(BIN / "simulated_sensor", "scenario:=small", "speed:=3.0", "seed:=4", namespace=ns)]
     try:
         wait_for(lambda: beliefs and timeline.count_publishers("search/pose") and timeline.count_publishers(
             "detections/search") and timeline.count_subscribers("detections/search") > 1, timeout=30,
                  what="server and sensor")
         time.sleep(1.0)  # the sensor matches the timeline's subscriptions too
-        processes.append(start(BIN / "search_planner", "scenario:=small", "replan_on_update:=true"))
+        processes.append(start(BIN / "search_planner", "scenario:=small", "replan_on_update:=true", namespace=ns))
 
         wait_for(lambda: timeline.last_pose and time.monotonic() - timeline.last_pose > 1.5, timeout=60,
                  what="the end of the mission (no move for 1.5 s)")
@@ -242,9 +244,10 @@ def test_colcon_build_installs_runnable_executables(ros, tmp_path):
                              "get_package_share_directory as g; print(g('search_planner'))"],
                             capture_output=True, text=True, env={**os.environ, "AMENT_PREFIX_PATH": str(prefix)})
     assert lookup.stdout.strip() == str(share / "search_planner")
-    node = start(prefix / "lib" / "search_planner" / "belief_server", "scenario:=small")
+    ns = unique_namespace("colcon")
+    node = start(prefix / "lib" / "search_planner" / "belief_server", "scenario:=small", namespace=ns)
     try:
-        probe = ros.add(Probe(ros.context))
+        probe = ros.add(Probe(ros.context, namespace=ns))
         beliefs = probe.listen(Float64MultiArray, "belief/objects")
         wait_for(lambda: beliefs, timeout=20, what="the colcon-installed belief_server's prior")
     finally:
@@ -254,14 +257,15 @@ def test_colcon_build_installs_runnable_executables(ros, tmp_path):
 def test_bringup_flies_a_closed_loop_mission(tmp_path):
     figure = tmp_path / "mission.png"
     run = subprocess.run([str(BIN / "bringup"), "--ros-args", "-p", "scenario:=small", "-p", "speed:=10.0",
-                          "-p", f"figure:={figure}"], capture_output=True, text=True, timeout=180)
+                          "-p", f"figure:={figure}", "-r", f"__ns:={unique_namespace('bringup')}"],
+                         capture_output=True, text=True, timeout=180)
     log = run.stdout + run.stderr
     assert run.returncode == 0, log
     scenario = load_scenario("small")
     for vehicle, prefix in (("characterization", "characterization"), ("search", "search")):
         budget = scenario.mission(vehicle).budget
         replans = [tuple(int(v) for v in m) for m in re.findall(
-            rf"\[bringup\]: {prefix}: re-plan {prefix}/path {vehicle}/proposed: after pass (\d+), at move (\d+) "
+            rf"\.bringup\]: {prefix}: re-plan {prefix}/path {vehicle}/proposed: after pass (\d+), at move (\d+) "
             rf"\(cell \((-?\d+), (-?\d+)\)\), budget left (\d+)", log)]
         assert replans, f"no {vehicle} re-plan in the log"
         for index, (passes, used, _row, col, left) in enumerate(replans, start=1):

@@ -21,7 +21,7 @@ from test.optional import need
 need("rclpy")
 
 from search_planner.nodes.common import wait_until  # noqa: E402
-from test.processes import BIN  # noqa: E402
+from test.processes import BIN, popen  # noqa: E402
 from test.ros_helpers import unique_namespace  # noqa: E402
 
 ENV = {**os.environ, "PYTHONFAULTHANDLER": "1"}  # a process that hangs is aborted with its stacks
@@ -74,7 +74,7 @@ def test_sigint_in_the_first_second_exits_0_without_a_traceback(executable):
         args = list(EXECUTABLES[executable])
         if args[0] == "--ros-args":  # one namespace each: they start side by side, and no other test sees them
             args += ["-r", f"__ns:={unique_namespace('sigint')}"]
-        processes[delay] = subprocess.Popen([str(BIN / executable), *args], stdout=subprocess.PIPE,
+        processes[delay] = popen([str(BIN / executable), *args], stdout=subprocess.PIPE,
                                             stderr=subprocess.STDOUT, text=True, env=ENV)
     sent: dict[float, bool] = {}
     threads = [threading.Thread(target=interrupt, args=(p, d, sent)) for d, p in processes.items()]
