@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import os
 import signal
+from collections.abc import Callable
 from importlib import import_module
 
 
@@ -42,25 +43,17 @@ def _run(target: str) -> int:
     return code
 
 
-def belief_server() -> int:
-    return _run("search_planner.nodes.belief_server:main")
+def _executable(target: str) -> Callable[[], int]:
+    def main() -> int:
+        return _run(target)
+
+    main.__doc__ = f"The executable that runs {target}."
+    return main
 
 
-def characterization_planner() -> int:
-    return _run("search_planner.nodes.planners:main_characterization")
-
-
-def search_planner() -> int:
-    return _run("search_planner.nodes.planners:main_search")
-
-
-def simulated_sensor() -> int:
-    return _run("search_planner.nodes.simulated_sensor:main")
-
-
-def bringup() -> int:
-    return _run("search_planner.nodes.bringup:main")
-
-
-def command_line() -> int:
-    return _run("search_planner.cli.main:main")
+belief_server = _executable("search_planner.nodes.belief_server:main")
+characterization_planner = _executable("search_planner.nodes.planners:main_characterization")
+search_planner = _executable("search_planner.nodes.planners:main_search")
+simulated_sensor = _executable("search_planner.nodes.simulated_sensor:main")
+bringup = _executable("search_planner.nodes.bringup:main")
+command_line = _executable("search_planner.cli.main:main")
