@@ -15,8 +15,9 @@ the vehicle a few waypoints behind; its next pose moves it on, as in flight.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 from msg_adapters.paths import waypoints_to_path
 from search_planner.io.belief_file import BackgroundWriter, StateFileError, StateLock, leftover_writes
@@ -45,8 +46,8 @@ def path_cells_of(result: PlanResult, scenario) -> list[tuple[int, int]]:
 class FlightStore:
     """The ``state_file`` parameter of a planner node: declared, locked, restored and written."""
 
-    def __init__(self, node: PlannerNode) -> None:
-        self.node = node
+    def __init__(self, node: PlannerNode, flight: Callable[[PlanResult, PathTracker], Any]) -> None:
+        self.node, self._flight = node, flight  # flight: the node's Flight(result, tracker)
         self.path = node.declare("state_file", "", "where the planner's flight (published path, moves flown, "
                                  "progress) is persisted after every change and resumed from at start; empty: "
                                  "not persisted", read_only=True)
@@ -74,16 +75,14 @@ class FlightStore:
         self._writer = BackgroundWriter(path, model_fingerprint(node.scenario), self._on_error, FORMAT, VERSION)
 
     def _restore(self, state: PlannerState) -> None:
-        from .planners import Flight
-
         node = self.node
 
-        def flight(saved: SavedFlight | None) -> Flight | None:
+        def flight(saved: SavedFlight | None) -> Any:
             if saved is None:
                 return None
             tracker = PathTracker(path_cells_of(saved.result, node.scenario), node.scenario.cols)
             tracker.reached = saved.reached
-            return Flight(saved.result, tracker)
+            return self._flight(saved.result, tracker)
 
         node.flight, node.previous, node.passes = flight(state.flight), flight(state.previous), state.passes
         if node.flight is not None:

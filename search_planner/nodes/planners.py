@@ -103,7 +103,7 @@ class PlannerNode(ValidatedNode):
         self._planning = threading.Lock()  # one plan at a time
         self._replan = threading.Event()
         self._closing = False
-        self._store = FlightStore(self)  # state_file: restores the flight of a planner restarted mid-mission
+        self._store = FlightStore(self, Flight)  # state_file: restores the flight of a planner restarted mid-mission
         self.pub_path = self.create_publisher(Path, f"{self.prefix}/path", LATCHED_QOS)
         self.pub_diag = self.create_publisher(DiagnosticArray, "diagnostics", 10)
         self.create_timer(1.0, self._report, callback_group=MutuallyExclusiveCallbackGroup())
