@@ -27,7 +27,7 @@ from search_planner.model.scenario import load_scenario  # noqa: E402
 from search_planner.nodes.common import DETECTION_QOS  # noqa: E402
 from test.diagnostics_helpers import counters, until_counted  # noqa: E402
 from test.processes import BIN, sigkill, start, stop  # noqa: E402
-from test.ros_helpers import Probe, wait_for  # noqa: E402
+from test.ros_helpers import Probe, unique_namespace, wait_for  # noqa: E402
 
 SMALL = load_scenario("small")
 N = 600
@@ -57,7 +57,8 @@ def expected_evidence(detections) -> CellEvidence:
 def test_sigkill_mid_stream_then_resend_applies_each_detection_once(ros, tmp_path):
     detections = stream()
     state_file = tmp_path / "belief.npz"
-    probe = ros.add(Probe(ros.context))
+    ns = unique_namespace("crash")  # this test's server and probe only
+    probe = ros.add(Probe(ros.context, namespace=ns))
     probe.listen(DiagnosticArray, "diagnostics", latched=False)
     beliefs = probe.listen(Float64MultiArray, "belief/objects")
     pubs = {k: probe.create_publisher(PointStamped, f"detections/{k}", DETECTION_QOS)
@@ -70,7 +71,8 @@ def test_sigkill_mid_stream_then_resend_applies_each_detection_once(ros, tmp_pat
         first = {kind: next(m for k, m in msgs if k == kind) for kind in pubs}
         for kill_at in (*KILL_POINTS, None):
             since = len(probe.received["diagnostics"])  # this server's reports only
-            server = start(BIN / "belief_server", "scenario:=small", f"state_file:={state_file}", log=log)
+            server = start(BIN / "belief_server", "scenario:=small", f"state_file:={state_file}", log=log,
+                           namespace=ns)
             for kind, pub in pubs.items():  # both subscriptions live: a resent (or first) message is counted
                 until_counted(probe, pub, first[kind], since)
             for i, (kind, msg) in enumerate(msgs):  # the whole stream, every time

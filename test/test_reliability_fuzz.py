@@ -22,7 +22,7 @@ from search_planner.model.scenario import load_scenario  # noqa: E402
 from search_planner.nodes.common import DETECTION_QOS  # noqa: E402
 from test.diagnostics_helpers import counted, counters, until_counted  # noqa: E402
 from test.processes import BIN, start, stop  # noqa: E402
-from test.ros_helpers import Probe, wait_for  # noqa: E402
+from test.ros_helpers import Probe, unique_namespace, wait_for  # noqa: E402
 
 PAPER = load_scenario("paper")
 N = 100_000
@@ -109,7 +109,8 @@ def test_fuzzed_detections_are_all_counted_and_only_valid_ones_applied_once(ros,
     want, evidence = expected(stream)
     # the stream exercises every outcome in quantity
     assert min(want.values()) > 5_000 and sum(want.values()) == N
-    probe = ros.add(Probe(ros.context))
+    ns = unique_namespace("fuzz")  # this test's server and probe only
+    probe = ros.add(Probe(ros.context, namespace=ns))
     probe.listen(DiagnosticArray, "diagnostics", latched=False)
     beliefs = probe.listen(Float64MultiArray, "belief/objects")
     env_beliefs = probe.listen(Float64MultiArray, "belief/environment")
@@ -117,7 +118,7 @@ def test_fuzzed_detections_are_all_counted_and_only_valid_ones_applied_once(ros,
             for k in ("search", "environment")}
     # a window larger than the stream: nothing is evicted, so duplicates are exactly the resends
     log = open(tmp_path / "server.log", "w")  # noqa: SIM115 - closed below
-    server = start(BIN / "belief_server", "scenario:=paper", "dedup_window:=200000", log=log)
+    server = start(BIN / "belief_server", "scenario:=paper", "dedup_window:=200000", log=log, namespace=ns)
     try:
         msgs = [message(*m) for m in stream]
         # readiness: an invalid message on each topic is counted (then subtracted from the totals)

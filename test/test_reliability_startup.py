@@ -20,6 +20,7 @@ from search_planner.model.fingerprint import model_fingerprint  # noqa: E402
 from search_planner.model.scenario import load_scenario, parse_scenario, scenario_text  # noqa: E402
 from search_planner.nodes.common import wait_until  # noqa: E402
 from test.processes import BIN, start, stop  # noqa: E402
+from test.ros_helpers import unique_namespace  # noqa: E402
 from test.test_reliability_state import unlockable_state_file, write_earlier_release_file  # noqa: E402
 
 SMALL = load_scenario("small")
@@ -80,7 +81,8 @@ def test_reset_state_starts_over_and_keeps_the_old_file(tmp_path):
     path = tmp_path / "belief.npz"
     BeliefState(other_scenario()).save(path)
     old = path.read_bytes()
-    server = start(BIN / "belief_server", "scenario:=small", f"state_file:={path}", "reset_state:=true")
+    server = start(BIN / "belief_server", "scenario:=small", f"state_file:={path}", "reset_state:=true",
+                   namespace=unique_namespace("startup"))
     try:
         assert wait_until(lambda: path.exists() and path.read_bytes() != old, 30)
     finally:
@@ -93,7 +95,8 @@ def test_reset_state_starts_over_and_keeps_the_old_file(tmp_path):
 
 def test_a_second_server_on_the_same_state_file_refuses(tmp_path):
     path = tmp_path / "belief.npz"
-    first = start(BIN / "belief_server", "scenario:=small", f"state_file:={path}")
+    first = start(BIN / "belief_server", "scenario:=small", f"state_file:={path}",
+                  namespace=unique_namespace("startup"))
     try:
         assert wait_until(path.exists, 30)
         second = run_server(f"state_file:={path}")
