@@ -129,12 +129,13 @@ def test_mission_replanned_in_flight_by_separate_processes(ros):
 
     Each path is checked against the poses *published before it* (header stamps: one clock on one
     machine), not against the poses this test had received when the path arrived. The test used to
-    take its arrival order as the planner's view, and failed about once a suite run ("path 26 (from
-    (2, 0)) is not the way the vehicle flew from there"): when the test process stalls (a long GC
-    pause of the suite's process; reproduced by holding its GIL for 1.2 s), rclpy's executor drains
-    the backlog one message per subscription per wait, so the latest path is recorded after only
-    the first of the poses queued behind it. The captured runs showed the path stamped after every
-    pose recorded behind it, and simulated_sensor took up every path (none refused in 34 runs): the
+    take its arrival order for the planner's view, and failed now and then in suite runs ("path 26
+    (from (2, 0)) is not the way the vehicle flew from there"). Cause, from recordings of every
+    message: when the test process stalls (a long GC pause of the suite's big process; reproduced
+    by holding its GIL for 1.2-1.3 s, which failed 2 of 2 runs with the same message), poses and a
+    path queue up, and rclpy's executor drains them one message per subscription per wait, so the
+    path is recorded after only the first of the poses published before it (their stamps are
+    earlier). simulated_sensor took up every path in all 37 recorded runs (none refused): the
     planner was right, the test misread the delivery order (docs/reliability.md "Test suite
     reliability").
     """
