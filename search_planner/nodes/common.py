@@ -153,8 +153,7 @@ class ManagedNode(ValidatedNode, LifecycleNode, metaclass=_StartsWhenBuilt):
         self.failure: Exception | None = None
         self.finalized = Future()  # done once shut down: the executable exits (``run``)
         super().__init__(name, **kwargs)
-        self.declare("autostart", True, "configure and activate at start; false: wait for a lifecycle manager "
-                     "(<node>/change_state, docs/ros.md \"Managed nodes\")", read_only=True)
+        self.declare("autostart")
 
     # ------------------------------------------------------------------ per-node hooks
 
@@ -363,12 +362,14 @@ def run(node_factory: type[ValidatedNode], args: Sequence[str] | None = None, th
             executor.spin()
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
-    except Exception:
-        if nodes or rclpy.ok():
+    except Exception as exc:
+        if rclpy.ok() or (nodes and not isinstance(exc, RCLError)):
             raise
         # SIGINT/SIGTERM while the node was being built: rclpy shut the context down under it, so
         # its next publisher or timer failed. That is a stop, not a crash (what the node had
-        # written by then, e.g. belief_server's first state file, is complete).
+        # written by then, e.g. belief_server's first state file, is complete). Likewise once it
+        # spins: a signal between two waits makes the executor's next wait set fail with RCLError
+        # ("the given context is not valid") instead of ExternalShutdownException.
     finally:
         for node in nodes:
             node.destroy_node()

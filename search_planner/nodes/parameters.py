@@ -23,9 +23,12 @@ class Param:
 
 SEED_RANGE = {"low": 0, "high": 2**63 - 1}
 SCENARIO = {"scenario": Param("paper", "path to a scenario YAML file or a packaged scenario's name", read_only=True)}
+MANAGED = {"autostart": Param(True, "configure and activate at start; false: wait for a lifecycle manager "
+                              "(<node>/change_state, docs/ros.md \"Managed nodes\")", read_only=True)}
 
 BELIEF_SERVER = {
     **SCENARIO,
+    **MANAGED,
     "state_file": Param("", "where the belief is persisted (atomically, after each batch) and restored from at "
                         "start; empty: not persisted", read_only=True),
     "publish_period": Param(0.02, "seconds between publications of a batch of detections", read_only=True,
@@ -41,6 +44,9 @@ BELIEF_SERVER = {
 def _planner(prefix: str) -> dict[str, Param]:
     return {
         **SCENARIO,
+        **MANAGED,
+        "state_file": Param("", "where the planner's flight (published path, moves flown, progress) is persisted "
+                            "after every change and resumed from at start; empty: not persisted", read_only=True),
         "method": Param("proposed", "planning method: proposed, entropy, lawnmower, no-env or calibrated"),
         "replan_on_update": Param(False, "re-plan in flight whenever the belief changes or the vehicle completes "
                                   f"a pass (otherwise only on {prefix}/plan); never before the first {prefix}/plan "
@@ -65,6 +71,7 @@ SEARCH_PLANNER = {
 
 SIMULATED_SENSOR = {
     **SCENARIO,
+    **MANAGED,
     "seed": Param(None, "seed of the ground truth and of every detection", read_only=True,
                   shown="the scenario's seed", **SEED_RANGE),
     "mode": Param("separate", "separate: a search path yields z; combined: z and y at each cell"),

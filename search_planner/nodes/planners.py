@@ -37,6 +37,7 @@ from search_planner.planning.path_tracking import PathTracker
 from search_planner.planning.planner import METHODS_OF, MethodError, Planner, PlanResult, load_kernels
 
 from .common import LATCHED_QOS, POSE_QOS, ManagedNode, Throttle, at_least, one_of, run
+from .flight_store import FlightStore
 from .parameters import CHARACTERIZATION_PLANNER, SEARCH_PLANNER
 
 
@@ -110,6 +111,7 @@ class PlannerNode(ManagedNode):
         self._planning = threading.Lock()  # one plan at a time
         self._replan = threading.Event()
         self._closing = False
+        self._store = FlightStore(self, Flight)  # state_file: restores the flight of a planner restarted mid-mission
         self.pub_path = self.create_publisher(Path, f"{self.prefix}/path", LATCHED_QOS)
         self.pub_markers = self.create_publisher(MarkerArray, f"{self.prefix}/markers", LATCHED_QOS)
         self.pub_diag = self.create_publisher(DiagnosticArray, "diagnostics", 10)
@@ -125,6 +127,7 @@ class PlannerNode(ManagedNode):
         # re-planning on update runs on its own thread: beliefs keep arriving while it plans
         self._worker = threading.Thread(target=self._replan_loop, name=f"{name}_replan", daemon=True)
         self._worker.start()
+        self.triggered = self._store.restored  # a resumed mission counts as triggered (see may_replan)
 
     # ------------------------------------------------------------------ per vehicle
 
@@ -217,11 +220,14 @@ class PlannerNode(ManagedNode):
             elif completed:
                 self.passes += completed
                 replan = True
+            if completed is not None:
+                replan |= self._store.placed()  # the first pose after a resume: re-plan from there
+                self._store.save()
         if replan and self.may_replan():
             self._replan.set()
 
     def _updated(self) -> None:
-        if self.may_replan():
+        if self.may_replan() and not self._store.waiting:
             self._replan.set()
 
     def may_replan(self) -> bool:
@@ -273,6 +279,7 @@ class PlannerNode(ManagedNode):
                 pass  # logged; the node keeps running
 
     def _activate(self) -> None:
+        self._store.resume()  # a restored flight's path, from where the vehicle had reached
         self.log_ready()
         if self._missed:
             self._missed = False
@@ -284,6 +291,9 @@ class PlannerNode(ManagedNode):
             self._replan.set()
         if getattr(self, "_worker", None):
             self._worker.join(timeout=5.0)
+        store = self.__dict__.pop("_store", None)
+        if store is not None:
+            store.close()
 
     def _on_trigger(self, _request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
         self.triggered = True
@@ -360,8 +370,10 @@ class PlannerNode(ManagedNode):
                     self.previous, self.flight, self.last = self.flight, Flight(result, tracker), result
                     self.replans.append(record)
                     ahead = tracker.reached
+                    self._store.save()
                 break
             self.planned_on = (belief, evidence)  # what _publish_extra reports on
+            self._store.flush()  # on disk before any vehicle can fly it
             stamp = self.get_clock().now().to_msg()
             # published from the vehicle's latest pose: the moves it has already flown are left out
             path = waypoints_to_path(waypoints[ahead:], self.scenario.frame_id, stamp)
