@@ -27,7 +27,7 @@ from diagnostic_msgs.msg import DiagnosticArray
 from lifecycle_msgs.msg import Transition
 from lifecycle_msgs.srv import ChangeState
 from rclpy.client import Client
-from rclpy.executors import Executor
+from rclpy.executors import Executor, ExternalShutdownException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from std_srvs.srv import Trigger
@@ -38,7 +38,17 @@ from search_planner.model.units import moves_text
 from search_planner.planning.planner import PlanResult
 
 from .belief_server import BeliefServer
-from .common import STARTUP_ERRORS, ManagedNode, ValidatedNode, at_least, init_ros, make_executor, one_of, wait_until
+from .common import (
+    STARTUP_ERRORS,
+    ManagedNode,
+    RCLError,
+    ValidatedNode,
+    at_least,
+    init_ros,
+    make_executor,
+    one_of,
+    wait_until,
+)
 from .parameters import BRINGUP, help_text, wants_help
 from .planners import CharacterizationPlanner, PlannerNode, SearchPlanner
 from .simulated_sensor import SimulatedSensor
@@ -251,8 +261,19 @@ def _spin(node: Node, threads: int, executors: list[Executor], spinning: list[th
     executor = make_executor(threads)
     executor.add_node(node)
     executors.append(executor)
-    spinning.append(threading.Thread(target=executor.spin, name=f"{node.get_name()}_spin", daemon=True))
+    spinning.append(threading.Thread(target=_spin_until_stopped, args=(executor,), name=f"{node.get_name()}_spin",
+                                     daemon=True))
     spinning[-1].start()
+
+
+def _spin_until_stopped(executor: Executor) -> None:
+    """``executor.spin()`` that ends quietly when a signal shuts ROS down (docs/reliability.md "Signals at
+    start-up"): the executor then raises ExternalShutdownException, or RCLError between two waits."""
+    try:
+        executor.spin()
+    except (ExternalShutdownException, RCLError):
+        if rclpy.ok():
+            raise
 
 
 def main(args: Sequence[str] | None = None) -> int:
