@@ -16,6 +16,7 @@ need("rclpy")
 
 from search_planner.nodes.parameters import TABLES  # noqa: E402
 from test.processes import BIN, start, stop  # noqa: E402
+from test.ros_helpers import unique_namespace  # noqa: E402
 
 EXECUTABLES = ("belief_server", "characterization_planner", "search_planner", "simulated_sensor", "bringup")
 
@@ -47,22 +48,24 @@ def test_help_prints_the_parameter_table_without_starting_ros(executable):
 
 def test_planner_waits_for_a_trigger_then_completes_once(tmp_path):
     logs = {name: tmp_path / f"{name}.log" for name in ("belief_server", "search_planner", "simulated_sensor")}
-    processes = [start(BIN / "belief_server", "scenario:=small", log=logs["belief_server"].open("w")),
+    ns = unique_namespace("shell")  # no other test's nodes (nor a killed one's, still in the graph) are seen
+    processes = [start(BIN / "belief_server", "scenario:=small", log=logs["belief_server"].open("w"), namespace=ns),
                  start(BIN / "search_planner", "scenario:=small", "replan_on_update:=true",
-                       log=logs["search_planner"].open("w")),
+                       log=logs["search_planner"].open("w"), namespace=ns),
                  start(BIN / "simulated_sensor", "scenario:=small", "speed:=20.0",
-                       log=logs["simulated_sensor"].open("w"))]
+                       log=logs["simulated_sensor"].open("w"), namespace=ns)]
+    graph = ("--ros-args", "-r", f"__ns:={ns}")
     try:
         for name, log in logs.items():
             text = wait_log(log, r"ready: scenario small \(3x4\)")
             assert re.search(r"ready: .*publishes .*/(belief/evidence|search/path|detections/search)", text), name
         time.sleep(2.0)  # beliefs arrive: with replan_on_update but no trigger, no plan
-        status = json.loads(cli("status", "--json", "--wait", "1.5").stdout)
+        status = json.loads(cli("status", "--json", "--wait", "1.5", *graph).stdout)
         assert status["nodes"] == {"belief_server": "active", "characterization_planner": "down",
                                    "search_planner": "active", "simulated_sensor": "active"}
         assert "search" not in status["paths"]
         assert "search/path search/proposed" not in logs["search_planner"].read_text()
-        run = cli("trigger", "search")
+        run = cli("trigger", "search", *graph)
         assert run.returncode == 0, run.stderr
         assert run.stdout.startswith("search/path search/proposed: after pass 0, at move 0")
         text = wait_log(logs["search_planner"], "mission complete", timeout=30)
@@ -73,20 +76,21 @@ def test_planner_waits_for_a_trigger_then_completes_once(tmp_path):
         assert not re.search(r"budget left 0\b", text)  # no re-plan once the budget is spent
         # every plan's readable accuracy is logged with its log accuracy, which the topic carries
         last_log = float(re.findall(r"log accuracy (-?\d+\.\d+)", text)[-1])
-        status = json.loads(cli("status", "--json", "--wait", "1.0").stdout)
+        status = json.loads(cli("status", "--json", "--wait", "1.0", *graph).stdout)
         assert status["log_accuracy"] == pytest.approx(last_log, abs=5e-5)
         assert status["paths"]["search"]["waypoints"] >= 1
-        refused = cli("trigger", "characterization", "--wait", "1")
-        assert refused.returncode == 2 and "/characterization/plan: no such service" in refused.stderr
+        refused = cli("trigger", "characterization", "--wait", "1", *graph)
+        assert refused.returncode == 2 and f"{ns}/characterization/plan: no such service" in refused.stderr
     finally:
         assert stop(processes) == [0, 0, 0]
 
 
 def test_plan_on_start_plans_without_a_trigger(tmp_path):
     log = tmp_path / "planner.log"
-    processes = [start(BIN / "belief_server", "scenario:=small"),
+    ns = unique_namespace("on_start")
+    processes = [start(BIN / "belief_server", "scenario:=small", namespace=ns),
                  start(BIN / "search_planner", "scenario:=small", "replan_on_update:=true", "plan_on_start:=true",
-                       log=log.open("w"))]
+                       log=log.open("w"), namespace=ns)]
     try:
         wait_log(log, r"search/path search/proposed: after pass 0, at move 0", timeout=40)
     finally:
@@ -97,7 +101,7 @@ def test_plan_on_start_plans_without_a_trigger(tmp_path):
 def test_simulated_sensor_stops_cleanly_at_any_moment(delay):
     """Stopped while importing (before rclpy takes the signals), while starting or while flying:
     exit 0 and no traceback (the first ~0.1 s, the interpreter's own start-up, is out of reach)."""
-    sensor = start(BIN / "simulated_sensor", "scenario:=paper", "speed:=50.0")
+    sensor = start(BIN / "simulated_sensor", "scenario:=paper", "speed:=50.0", namespace=unique_namespace("stop"))
     time.sleep(delay)
     code = stop([sensor])[0]
     output = sensor.stdout.read()
