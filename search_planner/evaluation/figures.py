@@ -40,7 +40,7 @@ def _draw_grid(ax, scenario: Scenario, image: np.ndarray, title: str) -> None:
 
 def _draw_path(ax, result: PlanResult, colour: str = "black", offset: float = 0.0, style: str = "-") -> None:
     lanes = result.lanes
-    start = (lanes.start_row, lanes.outside_col(lanes.start_side))
+    start = (lanes.start_row, lanes.edge_col(lanes.start_row, lanes.start_side))
     _draw_cells(ax, [start, *result.positions], result.visit_counts(), colour, offset, style)
 
 

@@ -37,20 +37,32 @@ def state_on_path(lanes: LanesModel, plan: LanePlan, moves: int, visits: np.ndar
         raise PlanError(f"moves flown = {moves}: the path has {len(positions)} moves")
     base = initial_state(lanes)
     flown = positions[:moves]
+    measuring = lanes.measuring(plan)[:moves]  # only moves along a pass measure (edge cells may be grid cells)
     if visits is None:
         visits = np.zeros((lanes.rows, lanes.cols), dtype=np.int64) if base.visits is None else base.visits.copy()
-        for r, c in flown:
-            if 0 <= c < lanes.cols:
+        for (r, c), measures in zip(flown, measuring, strict=True):
+            if measures:
                 visits[r, c] += 1
     if moves == 0:
         return replace(base, visits=visits)
     row, col = flown[-1]
-    if 0 <= col < lanes.cols:
-        previous = flown[-2][1] if moves >= 2 else (base.col if base.col is not None else lanes.outside_col(base.side))
+    if measuring[-1]:
+        previous = flown[-2][1] if moves >= 2 else lanes.start_cell()[1]
         return LaneState(base.used + moves, row, col, EAST if col > previous else WEST, None, visits)
-    in_grid = [r for r, c in flown if 0 <= c < lanes.cols]
+    in_grid = [r for (r, _), measures in zip(flown, measuring, strict=True) if measures]
     last = in_grid[-1] if in_grid else (base.row if base.col is not None else base.last_pass_row)
-    return LaneState(base.used + moves, row, None, WEST if col < 0 else EAST, last, visits)
+    side = _edge_side(lanes, row, col)
+    if side is None:
+        raise PlanError(f"moves flown = {moves}: ({row}, {col}) is on an edge move or the recovery route, "
+                        "not on an edge cell a re-plan can start from")
+    return LaneState(base.used + moves, row, None, side, last, visits)
+
+
+def _edge_side(lanes: LanesModel, row: int, col: int) -> int | None:
+    """The side of which ``(row, col)`` is ``row``'s edge cell, or None."""
+    if not lanes.area.has_run(row):
+        return None
+    return next((side for side in (WEST, EAST) if lanes.edge_col(row, side) == col), None)
 
 
 def same_position(a: LaneState, b: LaneState) -> bool:

@@ -25,6 +25,7 @@ outside cell.
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 import math
 import os
@@ -37,6 +38,7 @@ import numpy as np
 
 from search_planner.planning.base import LanePlan, Pass, PlanError, plan_value
 from search_planner.planning.exhaustive import best_plan
+from search_planner.planning.ladder_dp import LadderDP
 from search_planner.planning.maxplus import best_within, best_within_each, lane_step
 from search_planner.planning.measured_cells import choose_batch
 
@@ -358,16 +360,61 @@ def optimise_lanes(model: LanesModel, values: np.ndarray) -> Solution:
     """The plan maximising ``sum_i values[r, c, k_i]`` for ``model`` (proven optimal).
 
     ``values`` has shape ``[rows, cols, max_visits + 1]``. Raises :class:`PlanError` when the
-    budget cannot measure a single cell.
+    budget cannot measure a single cell (or, with a recovery cell, cannot reach it).
+
+    The whole rectangle, or an area whose runs all span the same columns flown without recovery,
+    is the fast case (every edge step 1 move on both sides: the row walk of :class:`_LaneDP` on the
+    runs' box); any other area takes the ladder DP (:mod:`.ladder_dp`), whose edge steps may differ
+    between the sides and which adds the recovery route.
     """
+    values = _check_values(model, values)
+    if model.state is None and model.end is None:
+        _check(model, values)
+    box = _box(model)
+    if box is not None and box != (0, model.rows - 1, 0, model.cols - 1):
+        return _on_box(model, values, box)
     if model.state is not None:
-        return _optimise_continuation(model, _check_values(model, values))
-    values = _check(model, values)
-    if model.rows == 1:
-        plan, value = best_plan(model, values)
-        return Solution(plan, value, True)
+        return _optimise_continuation(model, values)
+    if box is None or model.rows == 1:
+        plan, value = _from_outside(model, values, model.start_row, model.start_side, model.budget, False)
+        return _verified(model, values, plan, value)
     solution = _LaneDP(model, *row_tables(values)).solve()
     return _verified(model, values, solution.plan, solution.value)
+
+
+def _box(model: LanesModel) -> tuple[int, int, int, int] | None:
+    """``(first row, last row, first col, last col)`` of the runs when they all span the same columns
+    and the path ends at its last measured cell (the fast case), else None."""
+    if model.end is not None:
+        return None
+    area = model.area
+    if area.is_full:
+        return 0, model.rows - 1, 0, model.cols - 1
+    first, last = area.run_rows
+    starts, ends = area.run_start[first: last + 1], area.run_end[first: last + 1]
+    if (starts == starts[0]).all() and (ends == ends[0]).all():
+        return first, last, int(starts[0]), int(ends[0])
+    return None
+
+
+def _on_box(model: LanesModel, values: np.ndarray, box: tuple[int, int, int, int]) -> Solution:
+    """The fast case on the runs' box: the same DP on the box as a grid of its own, the cells outside
+    it unmeasured, the plan's rows shifted back."""
+    r0, r1, c0, c1 = box
+    state = model.state
+    if state is not None:
+        visits = None if state.visits is None else np.asarray(state.visits)[r0: r1 + 1, c0: c1 + 1]
+        state = dataclasses.replace(state, row=state.row - r0, col=None if state.col is None else state.col - c0,
+                                    last_pass_row=None if state.last_pass_row is None else state.last_pass_row - r0,
+                                    visits=visits)
+    inner = dataclasses.replace(model, rows=r1 - r0 + 1, cols=c1 - c0 + 1, start_row=model.start_row - r0,
+                                state=state, geometry=None)
+    outside = np.ones(values.shape[:2], bool)
+    outside[r0: r1 + 1, c0: c1 + 1] = False
+    constant = float(values[..., 0][outside].sum())
+    solution = optimise_lanes(inner, values[r0: r1 + 1, c0: c1 + 1])
+    plan = LanePlan(tuple(Pass(p.row + r0, p.cells) for p in solution.plan.passes), solution.plan.lead)
+    return _verified(model, values, plan, solution.value + constant)
 
 
 def _verified(model: LanesModel, values: np.ndarray, plan: LanePlan, value: float) -> Solution:
@@ -388,17 +435,38 @@ def _capped(values: np.ndarray, past: np.ndarray, max_visits: int) -> np.ndarray
 
 def _from_outside(model: LanesModel, capped: np.ndarray, row: int, side: int, budget: int,
                   no_start_pass: bool) -> tuple[LanePlan, float]:
-    """Best passes from outside cell ``(row, side)`` within ``budget`` for capped values (rows >= 2)."""
-    if budget < 1:
-        return LanePlan(), float(capped[..., 0].sum())
-    fresh = type(model)(model.rows, model.cols, row, side, budget, model.max_visits)
-    solution = _LaneDP(fresh, *row_tables(capped), no_start_pass=no_start_pass).solve()
-    return solution.plan, solution.value
+    """Best plan from edge cell ``(row, side)`` within ``budget`` for capped values: enumeration on
+    one row with a run, the row walk on the rectangle, the ladder DP on any other area."""
+    from search_planner.planning.lanes import LaneState  # lanes imports this module
+
+    fresh = dataclasses.replace(model, start_row=row, start_side=side, budget=budget, state=None)
+    first, last = fresh.area.run_rows
+    if first == last:  # every plan is short: enumerate them
+        start = LaneState(0, row, None, side, row if no_start_pass else None)
+        return best_plan(fresh.continuation(start), capped)
+    if _box(fresh) is not None:
+        if budget < 1:
+            return LanePlan(), float(capped[..., 0].sum())
+        solution = _LaneDP(fresh, *row_tables(capped), no_start_pass=no_start_pass).solve()
+        return solution.plan, solution.value
+    plan, value, dp_cost = LadderDP(fresh, capped, row, side, budget, no_start_pass).solve()
+    best = None
+    if fresh.cost(LanePlan()) <= budget:
+        best = (LanePlan(), float(capped[..., 0].sum()))
+    if plan is not None:
+        if fresh.cost(plan) > dp_cost:  # the trail's walks are never shorter than the model's moves
+            raise RuntimeError(f"ladder optimiser: plan costs {fresh.cost(plan)} moves, the DP counted {dp_cost}")
+        if best is None or value > best[1]:
+            best = (plan, value)
+    if best is None:
+        raise PlanError(f"budget {budget} cannot reach the recovery cell {model.end}")
+    return best
 
 
 def _optimise_continuation(model: LanesModel, values: np.ndarray) -> Solution:
     """The best continuation from ``model.state``: ``values[..., k]``, ``k`` = further visits."""
-    if model.rows == 1:  # every continuation is short: enumerate them
+    first, last = model.area.run_rows
+    if first == last:  # every continuation is short: enumerate them
         plan, value = best_plan(model, values)
         return Solution(plan, value, True)
     state = model.state
@@ -410,23 +478,31 @@ def _optimise_continuation(model: LanesModel, values: np.ndarray) -> Solution:
         return _verified(model, values, plan, value)
     left = model.cells_left()
     lead_cells = model.lead_cells(left)
-    # stop within the row after p = 0..left cells ahead
+    # stop within the row after p = 0..left cells ahead (and fly to the recovery cell, if any)
     steps = [float(capped[..., 0].sum())]
-    for r, c in lead_cells[: model.remaining]:
+    for r, c in lead_cells:
         if not np.isfinite(capped[r, c, 1]):  # the cell is at its cap: the pass cannot go on
             break
         steps.append(steps[-1] + float(capped[r, c, 1] - capped[r, c, 0]))
-    best_lead = int(np.argmax(steps))
-    best = (LanePlan((), best_lead), steps[best_lead])
-    # finish the row, step out, go on as from the far outside cell (last pass = this row)
+    feasible = [p for p in range(len(steps)) if model.cost(LanePlan((), p)) <= model.remaining]
+    best = None
+    if feasible:
+        best_lead = max(feasible, key=lambda p: (steps[p], -p))
+        best = (LanePlan((), best_lead), steps[best_lead])
+    # finish the row, step out, go on as from the far edge cell (last pass = this row)
     budget = model.remaining - left - 1
     if budget >= 1 and len(steps) == left + 1:
         shifted = capped.copy()
         for r, c in lead_cells:
             shifted[r, c] = np.concatenate([capped[r, c, 1:], [NEG]])
-        plan, value = _from_outside(model, shifted, state.row, state.side, budget, no_start_pass=True)
-        if plan.passes and value > best[1]:
+        try:
+            plan, value = _from_outside(model, shifted, state.row, state.side, budget, no_start_pass=True)
+        except PlanError:  # the recovery cell is out of reach from there
+            plan, value = LanePlan(), NEG
+        if plan.passes and (best is None or value > best[1]):
             best = (LanePlan(plan.passes, left), value)
+    if best is None:
+        raise PlanError(f"state: the {model.remaining} moves left cannot reach the recovery cell {model.end}")
     return _verified(model, values, *best)
 
 

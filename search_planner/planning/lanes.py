@@ -1,9 +1,11 @@
-"""The ``lanes`` motion model of a side-scan AUV (docs/planning.md §Motion, paper §VII).
+"""The ``lanes`` motion model of a side-scan AUV (docs/planning.md §Motion, paper §VII), on a
+survey area's runs (docs/survey-areas.md; the whole rectangle without an area).
 
-A plan is a sequence of passes over rows. A full pass enters a row from the side the vehicle is
-on, measures every cell once and steps onto the far outside cell; between passes the vehicle
-moves along the outside column (``|r - r'|`` moves; a U-turn of 2 to re-run the same row). Only
-the last pass may be partial, and a path ends at its last measured cell.
+A plan is a sequence of passes over rows. A full pass enters a row's run from the edge cell on the
+vehicle's side, measures the run's cells once and steps onto the far edge cell; between passes the
+vehicle follows the area's edge (:class:`~search_planner.model.lane_geometry.LaneGeometry`: edge
+steps between adjacent rows, a U-turn to re-run the same row). Only the last pass may be partial;
+a path ends at its last measured cell, or, with a recovery cell ``end``, flies on to it.
 
 A model may start from a :class:`LaneState` (a vehicle in flight, docs/replanning.md
 "Continuations"); every method then speaks of the continuation from that state.
@@ -17,6 +19,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from search_planner.model.lane_geometry import LaneGeometry
 from search_planner.model.scenario import Mission, Scenario
 from search_planner.planning.base import LanePlan, MotionModel, Pass, PlanError, plan_value
 from search_planner.planning.lane_optimizer import Solution, optimise_lanes
@@ -54,9 +57,12 @@ class LaneState:
 
 @dataclass(frozen=True)
 class LanesModel:
-    """The lanes motion model (docs/planning.md §Motion) for one mission: grid size, start outside
+    """The lanes motion model (docs/planning.md §Motion) for one mission: grid size, start edge
     cell, budget and visit cap; with ``state``, the continuation of that mission from a vehicle's
-    state (docs/replanning.md "Continuations")."""
+    state (docs/replanning.md "Continuations"); ``geometry`` the survey area's runs (None: the whole
+    rectangle) and ``end`` the recovery cell (None: the path ends at its last measured cell).
+
+    Rebuild a model with :func:`dataclasses.replace`, never from its fields by position."""
 
     rows: int
     cols: int
@@ -65,6 +71,8 @@ class LanesModel:
     budget: int
     max_visits: int
     state: LaneState | None = None
+    geometry: LaneGeometry | None = None
+    end: tuple[int, int] | None = None
 
     def __post_init__(self) -> None:
         if self.state is not None:
@@ -75,19 +83,29 @@ class LanesModel:
         """The mission's lanes; a visit cap above the budget is the budget (a path of ``budget`` moves
         visits a cell at most that often, so no plan changes, and the DP's visit axis stays small)."""
         return cls(scenario.rows, scenario.cols, mission.start_row, SIDE_INDEX[mission.start_side],
-                   mission.budget, min(mission.max_visits, max(mission.budget, 1)))
+                   mission.budget, min(mission.max_visits, max(mission.budget, 1)), None,
+                   None if scenario.lanes is None or scenario.lanes.is_full else scenario.lanes,
+                   None if mission.end is None else tuple(mission.end))
 
     def continuation(self, state: LaneState) -> LanesModel:
         """The same mission, continued from ``state``."""
         return dataclasses.replace(self, state=state)
+
+    @property
+    def area(self) -> LaneGeometry:
+        """The runs the passes fly (the whole rectangle without a survey area)."""
+        return LaneGeometry.full(self.rows, self.cols) if self.geometry is None else self.geometry
 
     def _check_state(self, state: LaneState) -> None:
         if not 0 <= state.used <= self.budget:
             raise PlanError(f"state: used {state.used} outside 0..{self.budget} (the budget)")
         if not 0 <= state.row < self.rows:
             raise PlanError(f"state: row {state.row} outside 0..{self.rows - 1}")
-        if state.col is not None and not 0 <= state.col < self.cols:
-            raise PlanError(f"state: col {state.col} outside 0..{self.cols - 1}")
+        if not self.area.has_run(state.row):
+            raise PlanError(f"state: row {state.row} has no survey cell (off the lanes)")
+        first, last = int(self.area.run_start[state.row]), int(self.area.run_end[state.row])
+        if state.col is not None and not first <= state.col <= last:
+            raise PlanError(f"state: col {state.col} outside {first}..{last} (row {state.row}'s survey cells)")
         if state.side not in (WEST, EAST):
             raise PlanError(f"state: side {state.side} is neither WEST ({WEST}) nor EAST ({EAST})")
         if state.last_pass_row is not None and not 0 <= state.last_pass_row < self.rows:
@@ -117,10 +135,13 @@ class LanesModel:
         return self.state is not None and self.state.col is not None
 
     def cells_left(self) -> int:
-        """Cells an in-grid state's pass has still ahead of it in its row (0 for outside states)."""
+        """Cells an in-grid state's pass has still ahead of it in its run (0 for outside states)."""
         if not self.in_grid:
             return 0
-        return self.cols - 1 - self.state.col if self.state.side == EAST else self.state.col
+        row = self.state.row
+        if self.state.side == EAST:
+            return int(self.area.run_end[row]) - self.state.col
+        return self.state.col - int(self.area.run_start[row])
 
     def lead_cells(self, lead: int) -> list[tuple[int, int]]:
         """The first ``lead`` cells ahead of an in-grid state, in order."""
@@ -129,68 +150,82 @@ class LanesModel:
         step = 1 if self.state.side == EAST else -1
         return [(self.state.row, self.state.col + step * i) for i in range(1, lead + 1)]
 
-    def _origin(self) -> tuple[int, int, bool]:
-        """(row, side, U-turn needed to re-run that row) of the outside cell the passes start from."""
+    def origin(self) -> tuple[int, int, bool]:
+        """(row, side, U-turn needed to re-run that row) of the edge cell the passes start from."""
         if self.state is None:
             return self.start_row, self.start_side, False
-        # in-grid: after the lead's exit move the vehicle is on the far outside cell of its row
+        # in-grid: after the lead's exit move the vehicle is on the far edge cell of its row
         row, side = self.state.row, self.state.side
         return row, side, self.in_grid or self.state.last_pass_row == row
 
-    def _position(self) -> tuple[int, int]:
+    def start_cell(self) -> tuple[int, int]:
         """The cell the plan starts at: the mission's start or the state's position."""
         if self.in_grid:
             return self.state.row, self.state.col
-        row, side, _ = self._origin()
-        return row, self.outside_col(side)
+        row, side, _ = self.origin()
+        return row, self.edge_col(row, side)
 
     # ------------------------------------------------------------------ geometry
 
-    def outside_col(self, side: int) -> int:
-        return -1 if side == WEST else self.cols
+    def edge_col(self, row: int, side: int) -> int:
+        """The column of ``row``'s edge cell on ``side`` (the outside column on the rectangle)."""
+        return self.area.edge_col(row, side)
+
+    def run_length(self, row: int) -> int:
+        """Cells a full pass over ``row`` measures."""
+        return self.area.run_length(row)
+
+    def side_after(self, plan: LanePlan) -> int:
+        """The side the vehicle is on after ``plan``'s passes: full passes alternate the side."""
+        side = self.origin()[1]
+        for p in plan.passes:
+            if p.cells == self.run_length(p.row):
+                side = 1 - side
+        return side
 
     def entering_sides(self, plan: LanePlan) -> list[int]:
-        """The side each pass enters from: full passes alternate the side."""
-        sides, side = [], self._origin()[1]
-        for p in plan.passes:
-            sides.append(side)
-            if p.cells == self.cols:
-                side = 1 - side
-        return sides
+        """The side each pass enters from."""
+        return [self.side_after(LanePlan(plan.passes[:i])) for i in range(len(plan.passes))]
 
     def pass_cells(self, row: int, side: int, cells: int) -> list[tuple[int, int]]:
         """The cells a pass entering ``row`` from ``side`` measures, in order."""
-        cols = range(cells) if side == WEST else range(self.cols - 1, self.cols - 1 - cells, -1)
-        return [(row, c) for c in cols]
+        return self.area.pass_cells(row, side, cells)
 
     def _transit(self, row: int, to_row: int, side: int, first: bool) -> list[tuple[int, int]]:
-        """Outside-column moves from ``row`` to ``to_row``: direct, or a U-turn of 2 to re-run a row."""
-        col = self.outside_col(side)
+        """Edge moves from ``row`` to ``to_row``: row by row, or a U-turn to re-run a row."""
         if row == to_row:
-            if first:
-                return []
-            if self.rows == 1:
-                return [(row, col), (row, col)]
-            via = row + 1 if row + 1 < self.rows else row - 1
-            return [(via, col), (row, col)]
-        step = 1 if to_row > row else -1
-        return [(r, col) for r in range(row + step, to_row + step, step)]
+            return [] if first else self.area.uturn_route(row, side)
+        return self.area.transit_route(row, to_row, side)
 
-    def positions(self, plan: LanePlan) -> list[tuple[int, int]]:
-        """Every position after the start (or the state's position), outside cells included
-        (docs/cli.md ``positions``)."""
+    def _moves(self, plan: LanePlan) -> list[tuple[int, int]]:
+        """The positions of the lead and the passes (the recovery route left out)."""
         out: list[tuple[int, int]] = self.lead_cells(plan.lead)
-        row, side, uturn = self._origin()
+        row, side, uturn = self.origin()
         if plan.passes and self.in_grid:
-            out.append((row, self.outside_col(side)))  # the lead's exit move
+            out.append((row, self.edge_col(row, side)))  # the lead's exit move
         for index, p in enumerate(plan.passes):
             out += self._transit(row, p.row, side, first=index == 0 and not uturn)
             out += self.pass_cells(p.row, side, p.cells)
             row = p.row
-            if p.cells == self.cols and index < len(plan.passes) - 1:
+            if p.cells == self.run_length(row) and index < len(plan.passes) - 1:
                 side = 1 - side
-                out.append((row, self.outside_col(side)))
+                out.append((row, self.edge_col(row, side)))
         return out
+
+    def positions(self, plan: LanePlan) -> list[tuple[int, int]]:
+        """Every position after the start (or the state's position), edge cells and the recovery
+        route to ``end`` included (docs/cli.md ``positions``)."""
+        out = self._moves(plan)
+        if self.end is not None:
+            out += self.area.recovery_route(out[-1] if out else self.start_cell(), self.end)
+        return out
+
+    def recovery_moves(self, plan: LanePlan) -> int:
+        """Moves of the recovery route that ends ``plan`` (0 without ``end``)."""
+        if self.end is None:
+            return 0
+        moves = self._moves(plan)
+        return self.area.recovery_cost(moves[-1] if moves else self.start_cell(), self.end)
 
     def measured(self, plan: LanePlan) -> list[tuple[int, int]]:
         """The measured cells in order, with repeats (the continuation's only, with a state)."""
@@ -198,6 +233,22 @@ class LanesModel:
         for p, side in zip(plan.passes, self.entering_sides(plan), strict=True):
             out += self.pass_cells(p.row, side, p.cells)
         return out
+
+    def measuring(self, plan: LanePlan) -> list[bool]:
+        """Per position of :meth:`positions`: whether the move into it measures that cell (only
+        moves along a pass do; edge moves and the recovery route never, docs/planning.md §Motion)."""
+        flags = [True] * plan.lead
+        row, side, uturn = self.origin()
+        if plan.passes and self.in_grid:
+            flags.append(False)
+        for index, p in enumerate(plan.passes):
+            flags += [False] * len(self._transit(row, p.row, side, first=index == 0 and not uturn))
+            flags += [True] * p.cells
+            row = p.row
+            if p.cells == self.run_length(row) and index < len(plan.passes) - 1:
+                side = 1 - side
+                flags.append(False)
+        return flags + [False] * (self.cost(plan) - len(flags))
 
     def visit_counts(self, plan: LanePlan) -> np.ndarray:
         """New visits per cell ``[rows, cols]`` (past visits of a state not included)."""
@@ -221,10 +272,14 @@ class LanesModel:
         for index, p in enumerate(plan.passes):
             if not 0 <= p.row < self.rows:
                 raise PlanError(f"pass {index}: row {p.row} outside 0..{self.rows - 1}")
-            if not 1 <= p.cells <= self.cols:
-                raise PlanError(f"pass {index}: {p.cells} cells, must be 1..{self.cols}")
-            if p.cells < self.cols and index != len(plan.passes) - 1:
+            if not self.area.has_run(p.row):
+                raise PlanError(f"pass {index}: row {p.row} has no survey cell")
+            if not 1 <= p.cells <= self.run_length(p.row):
+                raise PlanError(f"pass {index}: {p.cells} cells, must be 1..{self.run_length(p.row)}")
+            if p.cells < self.run_length(p.row) and index != len(plan.passes) - 1:
                 raise PlanError(f"pass {index}: only the last pass may be partial")
+        if self.end is not None and self.recovery_moves(plan) < 0:
+            raise PlanError(f"end: the recovery cell {self.end} cannot be reached over unblocked cells")
         cost = self.cost(plan)
         if cost > self.remaining:
             left_note = "" if self.state is None else f" left ({self.budget} - {self.state.used} used)"
@@ -241,13 +296,14 @@ class LanesModel:
     # ------------------------------------------------------------------ map frame
 
     def waypoints(self, plan: LanePlan, scenario: Scenario) -> list[tuple[float, float, float]]:
-        """``(x, y, yaw)`` of the start (or the state's position) and of every position, at cell
-        centres (docs/ros.md).
+        """``(x, y, yaw)`` of the start (or the state's position) and of every position, at the
+        (rotated) cell centres, in the map frame (docs/ros.md).
 
-        yaw is the heading of the move into the pose (0 east, pi west, +-pi/2 along the outside
-        column); a move in place keeps the previous heading; the start takes the first move's.
+        yaw is the heading of the move into the pose in the map frame (the grid's heading plus the
+        grid rotation: 0 along the columns, pi against them, +-pi/2 along the edge); a move in place
+        keeps the previous heading; the start takes the first move's.
         """
-        cells = [self._position(), *self.positions(plan)]
+        cells = [self.start_cell(), *self.positions(plan)]
         yaws: list[float] = []
         for (r0, c0), (r1, c1) in zip(cells, cells[1:], strict=False):
             if (r0, c0) == (r1, c1):
@@ -255,10 +311,18 @@ class LanesModel:
             else:
                 yaws.append(math.atan2(r1 - r0, c1 - c0))
         yaws.insert(0, yaws[0] if yaws else self._inward_yaw())
-        return [(*scenario.cell_centre(r, c), yaw) for (r, c), yaw in zip(cells, yaws, strict=True)]
+        turn = math.radians(scenario.rotation)
+        return [(*scenario.cell_centre(r, c), _wrap(yaw + turn)) for (r, c), yaw in zip(cells, yaws, strict=True)]
 
     def _inward_yaw(self) -> float:
-        """Into the grid from an outside cell; along the heading from an in-grid state."""
+        """Into the run from an edge cell; along the heading from an in-grid state."""
         if self.in_grid:
             return 0.0 if self.state.side == EAST else math.pi
-        return 0.0 if self._origin()[1] == WEST else math.pi
+        return 0.0 if self.origin()[1] == WEST else math.pi
+
+
+def _wrap(angle: float) -> float:
+    """``angle`` in ``(-pi, pi]`` (exactly ``angle`` when it already lies there)."""
+    if -math.pi < angle <= math.pi:
+        return angle
+    return math.pi - (math.pi - angle) % (2 * math.pi)

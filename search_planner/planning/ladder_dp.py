@@ -1,0 +1,420 @@
+"""Exact optimiser for survey areas whose edge moves differ between the sides (docs/planning.md
+"Survey areas: the ladder DP").
+
+A plan is a walk over the **ladder** of edge cells: node ``(r, side)`` is row ``r``'s edge cell on
+that side, a vertical edge joins the edge cells of adjacent rows on one side (cost
+``step_cost(r, r + 1, side)``), a rung is a full pass over row ``r`` (cost ``run_length(r) + 1``),
+and the walk ends with a (partial or full) last pass of ``p`` cells and the recovery route (cost
+``p + recovery``). Every such walk is a trail through a multigraph whose edge multiplicities are
+the DP's choices; the trail exists when the support is connected, every node's degree is even (the
+walk's two ends counted as virtual edges) and each node's incidences can be paired without two
+passes in a row at one edge cell (the vehicle must turn between them) and without a bounce back
+down at a row (``r + 1 -> r -> r + 1``), which only the last row's U-turn may make. The chain DP
+over rows holds, per side, the multiplicity of the vertical edge to the next row, whether the two
+sides' parts above are joined, whether the last pass is placed, and the cost; so it is exact.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import itertools
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from search_planner.planning.base import LanePlan, Pass
+
+if TYPE_CHECKING:
+    from search_planner.planning.lanes import LanesModel
+
+NEG = -np.inf
+WEST, EAST = 0, 1
+BEFORE, DONE = 0, 1  # the join flag of a boundary no edge crosses: the walk has not begun / has ended
+
+
+def _increments(values: np.ndarray) -> np.ndarray:
+    with np.errstate(invalid="ignore"):
+        inc = values[..., 1:] - values[..., :-1]
+    return np.where(np.isneginf(values[..., 1:]), NEG, inc)
+
+
+@dataclasses.dataclass
+class _Rows:
+    """The DP's per-row tables over the rows with a run (index ``i`` = row ``first + i``)."""
+
+    first: int
+    length: np.ndarray  # [R] run lengths
+    full: np.ndarray  # [R, M+1] the run's value with n visits
+    gain: list  # gain[i][side, n, p], p = 0..L: what a last pass of p cells adds on top of n
+    term_cost: list  # term_cost[i][side, p]: moves of a last pass of p cells plus the recovery route
+    step: np.ndarray  # [R-1, 2] vertical edge costs per side
+    constant: float  # the value of the cells no pass measures
+
+
+def _tables(model: LanesModel, values: np.ndarray) -> _Rows:
+    area = model.area
+    first, last = area.run_rows
+    rows = range(first, last + 1)
+    survey = area.survey
+    constant = float(np.where(survey, 0.0, values[..., 0]).sum())
+    length, full, gain, term_cost = [], [], [], []
+    for r in rows:
+        cells = values[r, area.run_start[r]: area.run_end[r] + 1]  # [L, M+1]
+        length.append(cells.shape[0])
+        with np.errstate(invalid="ignore"):
+            full.append(cells.sum(axis=0))
+        inc = _increments(cells)  # [L, M]
+        zero = np.zeros((1, inc.shape[1]))
+        west = np.concatenate([zero, np.cumsum(inc, axis=0)])
+        east = np.concatenate([zero, np.cumsum(inc[::-1], axis=0)])
+        gain.append(np.stack([west.T, east.T]))  # [2, M, L+1]
+        cost = np.zeros((2, cells.shape[0] + 1), dtype=np.int64)
+        for side in (WEST, EAST):
+            for p, cell in enumerate(area.pass_cells(r, side), start=1):
+                back = 0 if model.end is None else area.recovery_cost(cell, model.end)
+                cost[side, p] = p + back if back >= 0 else np.iinfo(np.int64).max // 4
+        term_cost.append(cost)
+    step = np.array([[area.step_cost(r, r + 1, s) for s in (WEST, EAST)] for r in rows[:-1]], dtype=np.int64)
+    return _Rows(first, np.array(length), np.array(full), gain, term_cost, step.reshape(-1, 2), constant)
+
+
+def _groups(links: list[tuple[str, str]], nodes: list[str]) -> dict[str, str]:
+    """Each of ``nodes``'s component representative under ``links`` (a tiny union-find)."""
+    parent = {x: x for x in "uvWE"}
+
+    def find(x: str) -> str:
+        while parent[x] != x:
+            x = parent[x]
+        return x
+
+    for x, y in links:
+        parent[find(x)] = find(y)
+    return {x: find(x) for x in nodes}
+
+
+def _join_table() -> dict:
+    """``(up_w, up_e, flag, down_w, down_e, rung, act_w, act_e) -> new flag`` (absent: not allowed).
+
+    ``u``/``v`` are the parts above on the west/east side, ``W``/``E`` this row's edge cells; every
+    part must reach the next row, unless it is the whole walk, which then ends here (DONE)."""
+    table = {}
+    for key in itertools.product((0, 1), repeat=8):
+        up_w, up_e, flag, down_w, down_e, rung, act_w, act_e = key
+        if (up_w and not act_w) or (up_e and not act_e) or (down_w and not act_w) or (down_e and not act_e):
+            continue
+        if rung and not (act_w and act_e):
+            continue
+        if not up_w and not up_e and flag == DONE:
+            if not (act_w or act_e):
+                table[key] = DONE
+            continue
+        links = [link for link, on in ((("u", "W"), up_w), (("v", "E"), up_e), (("u", "v"), up_w and up_e and flag),
+                                       (("W", "E"), rung)) if on]
+        present = [x for x, on in (("u", up_w), ("v", up_e), ("W", act_w), ("E", act_e)) if on]
+        root = _groups(links, [*present, "W", "E"])
+        groups = {root[x] for x in present}
+        if not groups:
+            table[key] = BEFORE
+            continue
+        ported = {root[x] for x, on in (("W", down_w), ("E", down_e)) if on}
+        if groups - ported:
+            if len(groups) == 1 and not ported:
+                table[key] = DONE
+            continue
+        table[key] = int(down_w and down_e and root["W"] == root["E"])
+    return table
+
+
+JOIN = _join_table()
+
+
+class LadderDP:
+    """The ladder DP for ``model``'s area from edge cell ``(row, side)`` within ``budget`` moves, on
+    ``values[r, c, k]`` (``-inf``: past a cell's cap). ``no_start_pass``: the vehicle has just ended
+    a pass over ``row`` there, so re-running it needs a U-turn."""
+
+    def __init__(self, model: LanesModel, values: np.ndarray, row: int, side: int, budget: int,
+                 no_start_pass: bool = False) -> None:
+        self.model, self.values = model, values
+        self.t = _tables(model, values)
+        self.n_rows = len(self.t.length)
+        self.start = (row - self.t.first, side)
+        self.budget = budget
+        self.no_start_pass = no_start_pass
+        self.max_visits = values.shape[-1] - 1
+        self.k = self.max_visits + 3  # enough: a larger multiplicity can drop two moves (docs/planning.md)
+        self.history: list[np.ndarray] = []
+
+    # ------------------------------------------------------------------ node rules
+
+    def _node_ok(self, i: int, side: int, up: int, down: int, n: int, term: bool) -> bool:
+        """Whether edge cell ``(i, side)`` with ``up``/``down`` vertical edges, ``n`` passes and the
+        last pass (``term``) has an even degree and a pairing of its incidences."""
+        here = int(self.start == (i, side))
+        passes = n + int(term) + (here if self.no_start_pass else 0)
+        degree = up + down + n + int(term) + here
+        if degree % 2 or 2 * passes > degree:
+            return False
+        bounce_ok = i + 1 == self.n_rows - 1  # r + 1 -> r -> r + 1: only the last row's U-turn
+        return bounce_ok or 2 * down <= degree
+
+    def _active(self, i: int, side: int, up: int, down: int, n: int, term: bool) -> bool:
+        return up + down + n + int(term) + int(self.start == (i, side)) > 0
+
+    # ------------------------------------------------------------------ forward
+
+    def _options(self, i: int):
+        """(n, terminal side or None) of row ``i``."""
+        for n in range(self.max_visits + 1):
+            yield n, None
+            if n < self.max_visits:
+                yield n, WEST
+                yield n, EAST
+
+    def _terminal(self, i: int, source: np.ndarray, side: int, n: int) -> np.ndarray:
+        """``max_p source[..., c - cost(p)] + gain(p)``: a last pass of ``p`` cells from ``side``."""
+        out = np.full(source.shape, NEG)
+        gains = self.t.gain[i][side, n]
+        costs = self.t.term_cost[i][side]
+        width = source.shape[-1]
+        for p in range(1, self.t.length[i] + 1):
+            cost = int(costs[p])
+            if cost >= width or not np.isfinite(gains[p]):
+                continue
+            np.maximum(out[..., cost:], source[..., : width - cost] + gains[p], out=out[..., cost:])
+        return out
+
+    def step(self, i: int, state: np.ndarray) -> np.ndarray:
+        """The state ``[a, b, flag, placed, cost]`` after row ``i`` from the one before it."""
+        k, width = self.k, self.budget + 1
+        new = np.full(state.shape, NEG)
+        last = i == self.n_rows - 1
+        outs = range(1) if last else range(k + 1)
+        step = self.t.step[i] if not last else np.zeros(2, dtype=np.int64)
+        length = int(self.t.length[i])
+        for n, term in self._options(i):
+            value = float(self.t.full[i, n])
+            if not np.isfinite(value):
+                continue
+            src = state[:, :, :, 0:1] if term is not None else state
+            if term is not None:
+                src = self._terminal(i, src, term, n)
+            if not np.isfinite(src).any():
+                continue
+            ok_w = np.array([[self._node_ok(i, WEST, a, a2, n, term == WEST) for a2 in outs] for a in range(k + 1)])
+            ok_e = np.array([[self._node_ok(i, EAST, b, b2, n, term == EAST) for b2 in outs] for b in range(k + 1)])
+            shift = n * (length + 1)
+            for za, zb in itertools.product((0, 1), repeat=2):
+                a_cls = np.arange(k + 1) > 0 if za else np.arange(k + 1) == 0
+                b_cls = np.arange(k + 1) > 0 if zb else np.arange(k + 1) == 0
+                mask_w = ok_w & a_cls[:, None]  # [a, a2]
+                mask_e = ok_e & b_cls[:, None]
+                if not mask_w.any() or not mask_e.any():
+                    continue
+                # over a: m1[a2, b, flag, placed, c]
+                m1 = np.where(mask_w.T[:, :, None, None, None, None], src[None], NEG).max(axis=1)
+                # over b: m2[a2, b2, flag, placed, c]
+                m2 = np.where(mask_e.T[None, :, :, None, None, None], m1[:, None], NEG).max(axis=2)
+                for a2, b2 in itertools.product(outs, outs):
+                    if not (mask_w[:, a2].any() and mask_e[:, b2].any()):
+                        continue
+                    move = shift + a2 * int(step[0]) + b2 * int(step[1])
+                    if move >= width:
+                        continue
+                    act_w = bool(za) or self._active(i, WEST, 0, a2, n, term == WEST)
+                    act_e = bool(zb) or self._active(i, EAST, 0, b2, n, term == EAST)
+                    for flag in (0, 1):
+                        key = (za, zb, flag, int(a2 > 0), int(b2 > 0), int(n > 0), int(act_w), int(act_e))
+                        if key not in JOIN:
+                            continue
+                        flag2 = JOIN[key]
+                        for placed in range(src.shape[3]):
+                            placed2 = 1 if term is not None else placed
+                            block = m2[a2, b2, flag, placed]
+                            dst = new[a2, b2, flag2, placed2]
+                            np.maximum(dst[move:], block[: width - move] + value, out=dst[move:])
+        return new
+
+    def run(self) -> np.ndarray:
+        state = np.full((self.k + 1, self.k + 1, 2, 2, self.budget + 1), NEG)
+        state[0, 0, BEFORE, 0, 0] = 0.0
+        self.history = []
+        for i in range(self.n_rows):
+            self.history.append(state)
+            state = self.step(i, state)
+        return state
+
+    # ------------------------------------------------------------------ back-tracking
+
+    def solve(self) -> tuple[LanePlan | None, float, int]:
+        """The best non-empty plan, its value and the DP's cost of it (None, -inf, 0 if none)."""
+        final = self.run()[0, 0, DONE, 1]
+        c = int(np.argmax(final))
+        value = float(final[c])
+        if not np.isfinite(value):
+            return None, NEG, 0
+        choices = self._backtrack(c, value)
+        return self._plan(choices), value + self.t.constant, c
+
+    def _backtrack(self, c: int, value: float) -> list[tuple]:
+        """Per row: (n, terminal side, p, up_w, up_e, down_w, down_e)."""
+        a2, b2, flag2, placed2 = 0, 0, DONE, 1
+        out = []
+        for i in range(self.n_rows - 1, -1, -1):
+            found = self._predecessor(i, self.history[i], a2, b2, flag2, placed2, c, value)
+            if found is None:
+                raise RuntimeError(f"ladder optimiser: no predecessor at row {i}")  # a bug, never bad input
+            n, term, p, a, b, flag, placed, c, value = found
+            out.append((n, term, p, a, b, a2, b2))
+            a2, b2, flag2, placed2 = a, b, flag, placed
+        out.reverse()
+        return out
+
+    def _predecessor(self, i: int, state: np.ndarray, a2: int, b2: int, flag2: int, placed2: int, c: int,
+                     value: float):
+        k = self.k
+        last = i == self.n_rows - 1
+        step = self.t.step[i] if not last else np.zeros(2, dtype=np.int64)
+        length = int(self.t.length[i])
+        for n, term in self._options(i):
+            if term is not None and placed2 != 1:
+                continue
+            row_value = float(self.t.full[i, n])
+            if not np.isfinite(row_value):
+                continue
+            move = n * (length + 1) + a2 * int(step[0]) + b2 * int(step[1])
+            for a, b in itertools.product(range(k + 1), range(k + 1)):
+                if not (self._node_ok(i, WEST, a, a2, n, term == WEST)
+                        and self._node_ok(i, EAST, b, b2, n, term == EAST)):
+                    continue
+                act_w = self._active(i, WEST, a, a2, n, term == WEST)
+                act_e = self._active(i, EAST, b, b2, n, term == EAST)
+                for flag in (0, 1):
+                    key = (int(a > 0), int(b > 0), flag, int(a2 > 0), int(b2 > 0), int(n > 0), int(act_w), int(act_e))
+                    if JOIN.get(key) != flag2:
+                        continue
+                    if term is None:
+                        prev = c - move
+                        if prev >= 0 and state[a, b, flag, placed2, prev] + row_value == value:
+                            return n, None, 0, a, b, flag, placed2, prev, state[a, b, flag, placed2, prev]
+                        continue
+                    gains, costs = self.t.gain[i][term, n], self.t.term_cost[i][term]
+                    for p in range(1, length + 1):
+                        prev = c - move - int(costs[p])
+                        if prev < 0 or not np.isfinite(gains[p]):
+                            continue
+                        source = state[a, b, flag, 0, prev]
+                        if (source + gains[p]) + row_value == value:
+                            return n, term, p, a, b, flag, 0, prev, source
+        return None
+
+    # ------------------------------------------------------------------ the trail
+
+    def _plan(self, choices: list[tuple]) -> LanePlan:
+        """The passes of a trail through the chosen multigraph (a pairing at every node, the closed
+        trails it makes joined at shared nodes)."""
+        edges: list[tuple] = []  # (node_u, node_v, kind, payload)
+        start_v, term_v = ("start",), ("term",)
+        node_start = self.start
+        edges.append((start_v, node_start, "S", None))
+        for i, (n, term, p, _a, _b, down_w, down_e) in enumerate(choices):
+            for _ in range(n):
+                edges.append(((i, WEST), (i, EAST), "R", i))
+            if term is not None:
+                edges.append(((i, term), term_v, "T", (i, p)))
+            for side, down in ((WEST, down_w), (EAST, down_e)):
+                for _ in range(down):
+                    edges.append(((i, side), (i + 1, side), "V", None))
+        edges.append((term_v, start_v, "X", None))
+        trail = _euler(edges, self._kind_at)
+        passes = []
+        for index, _forward in trail:
+            _u, _v, kind, payload = edges[index]
+            if kind == "R":
+                passes.append(Pass(self.t.first + payload, int(self.t.length[payload])))
+            elif kind == "T":
+                i, p = payload
+                passes.append(Pass(self.t.first + i, int(p)))
+        return LanePlan(tuple(passes))
+
+    def _kind_at(self, node: tuple, edge: tuple, end: int) -> str:
+        """The pairing type of an incidence: 'N' (a pass), 'B' (down, restricted), 'free'."""
+        kind = edge[2]
+        if kind in ("R", "T"):
+            return "N"
+        if kind == "S":
+            return "N" if self.no_start_pass else "free"
+        if kind == "V" and node == edge[0] and edge[0][0] + 1 != self.n_rows - 1:
+            return "B"  # the edge goes down from this node
+        return "free"
+
+
+def _euler(edges: list[tuple], kind_at) -> list[tuple[int, bool]]:
+    """An Euler circuit of ``edges`` starting with edge 0, pairing incidences at every node so that
+    no two of one restricted type meet ('N' with 'N', 'B' with 'B'): ``(edge index, forward)``."""
+    at: dict = {}
+    for index, (u, v, _kind, _payload) in enumerate(edges):
+        at.setdefault(u, []).append((index, 0))
+        at.setdefault(v, []).append((index, 1))
+    partner: dict = {}
+    for node, items in at.items():
+        def rank(item, node=node):
+            edge = edges[item[0]]
+            kind = kind_at(node, edge, item[1])
+            return {"N": 0, "B": 1}.get(kind, 2)
+        ordered = sorted(items, key=rank)
+        half = len(ordered) // 2
+        for j in range(half):
+            partner[ordered[j]] = ordered[j + half]
+            partner[ordered[j + half]] = ordered[j]
+
+    def cycles() -> dict:
+        label, count = {}, 0
+        for start in partner:
+            if start in label:
+                continue
+            item = start
+            while item not in label:
+                label[item] = count
+                other = (item[0], 1 - item[1])
+                label[other] = count
+                item = partner[other]
+            count += 1
+        return label
+
+    def allowed(node, x, y) -> bool:
+        kx = kind_at(node, edges[x[0]], x[1])
+        ky = kind_at(node, edges[y[0]], y[1])
+        return not (kx == ky and kx in ("N", "B"))
+
+    while True:
+        label = cycles()
+        if len(set(label.values())) <= 1:
+            break
+        merged = False
+        for node, items in at.items():
+            seen = {}
+            for item in items:
+                seen.setdefault(label[item], item)
+            if len(seen) < 2:
+                continue
+            (x1, x2) = list(seen.values())[:2]
+            y1, y2 = partner[x1], partner[x2]
+            if allowed(node, x1, x2) and allowed(node, y1, y2):
+                pairs = ((x1, x2), (y1, y2))
+            else:
+                pairs = ((x1, y2), (x2, y1))
+            for p, q in pairs:
+                partner[p], partner[q] = q, p
+            merged = True
+            break
+        if not merged:
+            raise RuntimeError("ladder optimiser: the chosen edges are not connected")  # a bug
+    # walk from edge 0 leaving the start node (its end 0)
+    trail = []
+    item = (0, 0)
+    for _ in range(len(edges)):
+        trail.append((item[0], item[1] == 0))
+        other = (item[0], 1 - item[1])
+        item = partner[other]
+    return trail
