@@ -14,8 +14,13 @@ def test_the_path_under_test():
     assert CELLS == [(0, -1), (0, 0), (0, 1), (0, 2), (0, 3), (0, 4), (1, 4), (0, 4), (0, 3), (0, 2)]
 
 
+def test_the_measuring_flags_under_test():
+    # by hand: the 4 cells of the first pass and the 2 of the second measure, the exit and U-turn not
+    assert [False, *LANES.measuring(PLAN)] == [False, True, True, True, True, False, False, False, True, True]
+
+
 def test_progress_counts_passes_and_moves_forward_only():
-    tracker = PathTracker(CELLS, cols=4)
+    tracker = PathTracker(CELLS, [False, *LANES.measuring(PLAN)])
     assert tracker.advance((0, 1)) == 0 and tracker.reached == 2
     assert tracker.advance((0, 4)) == 1 and tracker.reached == 5  # stepped out of the grid: pass 1 done
     assert tracker.advance((1, 4)) == 0 and tracker.reached == 6
@@ -25,7 +30,7 @@ def test_progress_counts_passes_and_moves_forward_only():
 
 
 def test_skipped_poses_still_count_the_passes_between():
-    tracker = PathTracker(CELLS, cols=4)
+    tracker = PathTracker(CELLS, [False, *LANES.measuring(PLAN)])
     assert tracker.advance((1, 4)) == 1 and tracker.reached == 6 and tracker.remaining == 3
 
 

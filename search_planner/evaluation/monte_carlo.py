@@ -25,7 +25,6 @@ from search_planner.model.posterior import mixture_object_posterior
 from search_planner.model.scenario import Scenario, ScenarioError
 from search_planner.parallel import map_chunks
 from search_planner.planning.flight_state import past_visits, state_on_path
-from search_planner.planning.path_tracking import completes_pass
 from search_planner.planning.planner import Planner, PlanResult
 
 MODES = {"separate": ("proposed", "entropy", "none"), "combined": ("proposed", "entropy", "lawnmower", "no-env")}
@@ -283,13 +282,12 @@ def scores(counts: np.ndarray, anticipated: np.ndarray, actual: np.ndarray,
 
 def first_pass_end(result: PlanResult, positions: list[tuple[int, int]] | None = None) -> int:
     """Moves up to the end of the first completed pass of ``result``'s path (its ``positions``):
-    the move that steps out of the grid onto a far outside cell; the whole path if it completes no
-    pass before it ends."""
-    lanes = result.lanes
+    the move that steps off the run onto the far edge cell, the path going on; the whole path if it
+    completes no pass before its last (which the recovery route, if any, follows)."""
     positions = result.positions if positions is None else positions
-    cells = [(0, 0) if lanes.in_grid else (0, -1), *positions]  # only the start's column matters
-    return next((t for t in range(1, len(cells)) if completes_pass(cells[t - 1], cells[t], lanes.cols)),
-                len(positions))
+    measuring = [False, *result.lanes.measuring(result.plan)]
+    last = max((t for t, m in enumerate(measuring) if m), default=0)
+    return next((t for t in range(1, last) if measuring[t - 1] and not measuring[t]), len(positions))
 
 
 @dataclass
@@ -313,7 +311,9 @@ def fly_replanning(planner: Planner, result: PlanResult, method: str, evidence: 
         positions = result.positions
         stop = first_pass_end(result, positions)
         flight.positions += positions[:stop]
-        cells = np.array([r * s.cols + c for r, c in positions[:stop] if 0 <= c < s.cols], dtype=np.int64)
+        measuring = result.lanes.measuring(result.plan)[:stop]  # only moves along a pass measure
+        cells = np.array([r * s.cols + c for (r, c), m in zip(positions[:stop], measuring, strict=True) if m],
+                         dtype=np.int64)
         if cells.size:
             order = visits[cells] + _occurrence(cells)
             np.add.at(visits, cells, 1)

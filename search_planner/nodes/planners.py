@@ -293,7 +293,7 @@ class PlannerNode(ValidatedNode):
                 record = Replan(result.vehicle, result.method, passes, used, result.lanes.budget - used,
                                 result.cost, result.objective, result.seconds * 1e3, cells[0])
                 with self._lock:
-                    tracker = PathTracker(cells, self.scenario.cols)
+                    tracker = PathTracker(cells, [False, *result.lanes.measuring(result.plan)])
                     retry = attempt < REPLAN_TRIES
                     if flight is not None and self.flight is not flight and retry:
                         continue  # it went back to the path before the one planned from: plan from there

@@ -27,6 +27,7 @@ from msg_adapters.detections import detection_msg
 from msg_adapters.grids import probability_grid
 from msg_adapters.paths import path_cells
 from search_planner.evaluation.simulation import draw_environment, draw_search, draw_truth
+from search_planner.planning.path_decoding import measuring_moves
 from search_planner.planning.path_tracking import resume_index
 
 from .common import DETECTION_QOS, LATCHED_QOS, POSE_QOS, ValidatedNode, at_least, one_of, run
@@ -40,6 +41,7 @@ class Vehicle:
 
     poses: list[PoseStamped]
     cells: list[tuple[int, int]]
+    measures: list[bool]  # per cell: whether the move into it measures (only moves along a pass do)
     index: int = 0
     moves: int = 0  # moves flown over every path
     trajectory: list[tuple[int, int]] = field(default_factory=list)  # every cell it has been at, in order
@@ -98,6 +100,12 @@ class SimulatedSensor(ValidatedNode):
             self.get_logger().warning(f"{kind}/path refused: {exc} ({self.paths_refused} refused)",
                                       throttle_duration_sec=1.0)
             return
+        measures = self._measures(kind, cells)
+        if measures is None:
+            self.paths_refused += 1
+            self.get_logger().warning(f"{kind}/path refused: its cells do not follow the survey area's lanes "
+                                      f"({self.paths_refused} refused)", throttle_duration_sec=1.0)
+            return
         with self._lock:
             vehicle = self.vehicles.get(kind)
             if self.speed == 0 or vehicle is None:
@@ -110,7 +118,7 @@ class SimulatedSensor(ValidatedNode):
                                               f"(at {vehicle.cells[vehicle.index]}) has not just passed "
                                               f"({self.paths_refused} refused)", throttle_duration_sec=1.0)
                     return
-            fresh = Vehicle(list(msg.poses), cells, index, vehicle.moves if vehicle else 0,
+            fresh = Vehicle(list(msg.poses), cells, measures, index, vehicle.moves if vehicle else 0,
                             vehicle.trajectory if vehicle else [])
             self.vehicles[kind] = fresh
             self.paths_flown += 1
@@ -141,7 +149,7 @@ class SimulatedSensor(ValidatedNode):
         row, col = vehicle.cells[vehicle.index]
         vehicle.trajectory.append((row, col))
         self._publish_pose(kind, vehicle)
-        if not s.contains(row, col):
+        if not vehicle.measures[vehicle.index]:
             return
         cell = np.array([row * s.cols + col])
         stamp = self.get_clock().now().to_msg()
@@ -151,6 +159,18 @@ class SimulatedSensor(ValidatedNode):
         if kind == "characterization" or self.param("mode") == "combined":
             y = int(draw_environment(self.rng, s, self.truth, cell)[0])
             self.queue.append(("environment", detection_msg(s, row, col, y, stamp)))
+
+    def _measures(self, kind: str, cells: list[tuple[int, int]]) -> list[bool] | None:
+        """Which moves of a path measure: decoded into passes with the motion model (docs/planning.md
+        "Which poses measure"); on the whole rectangle a path that is no lanes path measures at its
+        grid cells, as before survey areas."""
+        s = self.scenario
+        name = "combined" if kind == "search" and self.param("mode") == "combined" else kind
+        mission = s.missions.get(name)
+        measures = measuring_moves(s.geometry, cells, None if mission is None else mission.end)
+        if measures is None and s.geometry.is_full:
+            measures = [False, *(s.contains(*cell) for cell in cells[1:])]
+        return measures
 
     def _publish_pose(self, kind: str, vehicle: Vehicle) -> None:
         pose = vehicle.poses[vehicle.index]

@@ -538,6 +538,9 @@ def decompose_rows(model: LanesModel, values: np.ndarray) -> list[RowDecompositi
     values = _check(model, values)
     if model.rows == 1:
         raise PlanError("row decomposition needs at least two rows")
+    if not model.area.is_full or model.end is not None:  # the row walk's tables assume whole rows
+        raise PlanError("the characterization gain's row decomposition is not available on a survey area or "
+                        "with a recovery cell yet (use the entropy method or the rectangle)")
     full, gains = row_tables(values)
     down = _LaneDP(model, full, gains)
     mirrored = type(model)(model.rows, model.cols, model.rows - 1 - model.start_row, model.start_side,

@@ -1,7 +1,10 @@
 """The mowing-the-lawn baseline (docs/planning.md §Objectives decision): no optimisation.
 
 Full passes over rows ``start, start+1, ..., rows-1``, then ``start-1, ..., 0``, then the same
-order again while ``max_visits`` allows; the last pass is partial where the budget runs out.
+order again while ``max_visits`` allows; the last pass is partial where the budget runs out. On a
+survey area the rows are those with a run, flown with the area's edge moves, and with a recovery
+cell the path stops (after a full or a partial pass) where one more cell would leave too little
+budget for the route to it (docs/survey-areas.md).
 """
 
 from __future__ import annotations
@@ -10,14 +13,15 @@ from search_planner.planning.lanes import LanePlan, LanesModel, LaneState, Pass,
 
 
 def lawnmower_plan(model: LanesModel) -> LanePlan:
-    order = [*range(model.start_row, model.rows), *range(model.start_row - 1, -1, -1)] * model.max_visits
+    first, last = model.area.run_rows
+    order = [*range(model.start_row, last + 1), *range(model.start_row - 1, first - 1, -1)] * model.max_visits
     passes: tuple[Pass, ...] = ()
     for row in order:
-        full = LanePlan((*passes, Pass(row, model.cols)))
+        full = LanePlan((*passes, Pass(row, model.run_length(row))))
         if model.cost(full) <= model.budget:
             passes = full.passes
             continue
-        for cells in range(model.cols - 1, 0, -1):
+        for cells in range(model.run_length(row) - 1, 0, -1):
             partial = LanePlan((*passes, Pass(row, cells)))
             if model.cost(partial) <= model.budget:
                 return partial
@@ -40,7 +44,7 @@ def lawnmower_rest(mission: LanesModel, continuation: LanesModel, state: LaneSta
                         f"which is at {describe(on_path)}")
     rest = mission.positions(full)[state.used:]
     for first in range(len(full.passes) + 1):
-        for lead in range(mission.cols + 1):
+        for lead in range(continuation.cells_left() + 1):
             candidate = LanePlan(full.passes[first:], lead)
             try:
                 if continuation.positions(candidate) == rest:

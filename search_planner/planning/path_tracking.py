@@ -12,20 +12,17 @@ from collections.abc import Sequence
 Cell = tuple[int, int]
 
 
-def completes_pass(before: Cell, after: Cell, cols: int) -> bool:
-    """Whether the move ``before -> after`` completes a pass: it steps from an in-grid cell onto an
-    outside lane cell (docs/planning.md §Motion)."""
-    return 0 <= before[1] < cols and not 0 <= after[1] < cols
-
-
 class PathTracker:
-    """Progress of one vehicle along ``cells`` (the start first) of a grid ``cols`` wide."""
+    """Progress of one vehicle along ``cells`` (the start first); ``measures[i]``: whether the move
+    into ``cells[i]`` measures it (only moves along a pass do, docs/planning.md "Which poses measure")."""
 
-    def __init__(self, cells: Sequence[Cell], cols: int) -> None:
+    def __init__(self, cells: Sequence[Cell], measures: Sequence[bool]) -> None:
         if not cells:
             raise ValueError("a path holds at least its start position")
+        if len(measures) != len(cells):
+            raise ValueError(f"{len(measures)} measuring flags for {len(cells)} cells")
         self.cells = [tuple(c) for c in cells]
-        self.cols = cols
+        self.measures = list(measures)
         self.reached = 0  # index of the latest waypoint reached = moves flown on this path
 
     def locate(self, cell: Cell) -> int | None:
@@ -37,13 +34,13 @@ class PathTracker:
 
     def advance(self, cell: Cell) -> int | None:
         """Move on to the vehicle's pose at ``cell``; the number of passes it completed on the way
-        (a pass is complete when the vehicle steps from an in-grid cell onto an outside one), or
+        (a pass is complete when the vehicle steps from a measured cell onto one it does not measure), or
         None when the pose is not on the rest of the path (progress unchanged)."""
         index = self.locate(cell)
         if index is None:
             return None
         completed = sum(1 for i in range(self.reached + 1, index + 1)
-                        if completes_pass(self.cells[i - 1], self.cells[i], self.cols))
+                        if self.measures[i - 1] and not self.measures[i])
         self.reached = index
         return completed
 
