@@ -100,12 +100,6 @@ class SimulatedSensor(ValidatedNode):
             self.get_logger().warning(f"{kind}/path refused: {exc} ({self.paths_refused} refused)",
                                       throttle_duration_sec=1.0)
             return
-        measures = self._measures(kind, cells)
-        if measures is None:
-            self.paths_refused += 1
-            self.get_logger().warning(f"{kind}/path refused: its cells do not follow the survey area's lanes "
-                                      f"({self.paths_refused} refused)", throttle_duration_sec=1.0)
-            return
         with self._lock:
             vehicle = self.vehicles.get(kind)
             if self.speed == 0 or vehicle is None:
@@ -118,6 +112,12 @@ class SimulatedSensor(ValidatedNode):
                                               f"(at {vehicle.cells[vehicle.index]}) has not just passed "
                                               f"({self.paths_refused} refused)", throttle_duration_sec=1.0)
                     return
+            measures = self._measures(kind, cells, vehicle, index)
+            if measures is None:
+                self.paths_refused += 1
+                self.get_logger().warning(f"{kind}/path refused: its cells do not follow the survey area's lanes "
+                                          f"({self.paths_refused} refused)", throttle_duration_sec=1.0)
+                return
             fresh = Vehicle(list(msg.poses), cells, measures, index, vehicle.moves if vehicle else 0,
                             vehicle.trajectory if vehicle else [])
             self.vehicles[kind] = fresh
@@ -160,14 +160,18 @@ class SimulatedSensor(ValidatedNode):
             y = int(draw_environment(self.rng, s, self.truth, cell)[0])
             self.queue.append(("environment", detection_msg(s, row, col, y, stamp)))
 
-    def _measures(self, kind: str, cells: list[tuple[int, int]]) -> list[bool] | None:
+    def _measures(self, kind: str, cells: list[tuple[int, int]], vehicle: Vehicle | None,
+                  index: int) -> list[bool] | None:
         """Which moves of a path measure: decoded into passes with the motion model (docs/planning.md
-        "Which poses measure"); on the whole rectangle a path that is no lanes path measures at its
-        grid cells, as before survey areas."""
+        "Which poses measure"), knowing whether the vehicle, where the path starts (``index`` moves
+        back on its current path), has just ended a pass; on the whole rectangle a path that is no
+        lanes path measures at its grid cells, as before survey areas."""
         s = self.scenario
         name = "combined" if kind == "search" and self.param("mode") == "combined" else kind
         mission = s.missions.get(name)
-        measures = measuring_moves(s.geometry, cells, None if mission is None else mission.end)
+        start = 0 if vehicle is None else vehicle.index - index
+        after_pass = start >= 1 and vehicle.measures[start - 1] and not vehicle.measures[start]
+        measures = measuring_moves(s.geometry, cells, None if mission is None else mission.end, after_pass)
         if measures is None and s.geometry.is_full:
             measures = [False, *(s.contains(*cell) for cell in cells[1:])]
         return measures

@@ -2,10 +2,11 @@
 
 A path message carries cells, not passes, and on a survey area an edge step re-routed through the
 other row, or the recovery route, crosses survey cells without measuring them. The path is decoded
-with the motion model: read as (lead,) passes, edge moves and a recovery route, it is the one
-sequence of moves these rules produce. Where two readings give the same cells (rare: a re-routed
-step along a run that a partial last pass followed by the recovery route would also fly), the one
-with the longer edge moves wins, i.e. fewer cells are taken as measured.
+with the motion model: read as (lead,) passes, edge moves and a recovery route. Without blocked
+cells next to the runs and without a recovery cell the reading is unique. Otherwise two readings
+may give the same cells (a re-routed step through a one-cell run, or a short last pass whose
+recovery route runs on along the run); then, deterministically, at an edge cell the longest edge
+move that leads to a reading wins, and a last pass is read as long as the cells allow.
 """
 
 from __future__ import annotations
@@ -18,9 +19,11 @@ from search_planner.model.lane_geometry import EAST, WEST, LaneGeometry
 Cell = tuple[int, int]
 
 
-def measuring_moves(area: LaneGeometry, cells: Sequence[Cell], end: Cell | None = None) -> list[bool] | None:
+def measuring_moves(area: LaneGeometry, cells: Sequence[Cell], end: Cell | None = None,
+                    after_pass: bool = False) -> list[bool] | None:
     """Per cell of ``cells`` (the start first): whether the move into it measures it (the start:
-    False); None when no reading of the cells follows the lanes."""
+    False); None when no reading of the cells follows the lanes. ``after_pass``: the start is the
+    edge cell at which the vehicle has just ended a pass over its row (a re-plan in flight)."""
     path = [tuple(c) for c in cells]
     if not path:
         return None
@@ -39,17 +42,20 @@ def measuring_moves(area: LaneGeometry, cells: Sequence[Cell], end: Cell | None 
         return path[i + 1:] == route
 
     @functools.cache
-    def at_edge(i: int, row: int, side: int) -> tuple[bool, ...] | None:
-        """Flags for path[i + 1:], the vehicle on ``row``'s edge cell on ``side`` at ``path[i]``."""
+    def at_edge(i: int, row: int, side: int, after_pass: bool) -> tuple[bool, ...] | None:
+        """Flags for path[i + 1:], the vehicle on ``row``'s edge cell on ``side`` at ``path[i]``
+        (``after_pass``: it has just ended a pass over ``row``, so re-running it needs the U-turn)."""
         first, last = area.run_rows
         options = []
         for to in range(first, last + 1):
             if to == row:
-                options.append((to, area.uturn_route(row, side)))
+                if after_pass:  # only a vehicle that has just flown this row turns to re-run it
+                    options.append((to, area.uturn_route(row, side)))
             else:
                 options.append((to, area.transit_route(row, to, side)))
         options.sort(key=lambda o: -len(o[1]))
-        options.append((row, []))  # a pass straight from here
+        if not after_pass:
+            options.append((row, []))  # a pass straight from here
         for to, route in options:
             if not matches(i, route):
                 continue
@@ -72,7 +78,7 @@ def measuring_moves(area: LaneGeometry, cells: Sequence[Cell], end: Cell | None 
         if length == run and i + 1 + run < n:
             far = 1 - side
             if path[i + 1 + run] == (row, area.edge_col(row, far)):
-                rest = at_edge(i + 1 + run, row, far)
+                rest = at_edge(i + 1 + run, row, far, True)
                 if rest is not None:
                     return (True,) * run + (False,) + rest
         for p in range(length, least - 1, -1):
@@ -86,7 +92,7 @@ def measuring_moves(area: LaneGeometry, cells: Sequence[Cell], end: Cell | None 
         return None
     for side in (WEST, EAST):
         if start[1] == area.edge_col(row, side):
-            flags = at_edge(0, row, side)
+            flags = at_edge(0, row, side, after_pass)
             return None if flags is None else [False, *flags]
     if not (0 <= start[1] < area.cols and area.survey[row, start[1]]):
         return None
