@@ -23,6 +23,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from search_planner.planning.base import LanePlan, Pass
+from search_planner.planning.ladder_kernel import ladder_step
 
 if TYPE_CHECKING:
     from search_planner.planning.lanes import LanesModel
@@ -75,6 +76,10 @@ def _tables(model: LanesModel, values: np.ndarray) -> _Rows:
                 cost[side, p] = p + back if back >= 0 else np.iinfo(np.int64).max // 4
         term_cost.append(cost)
     step = np.array([[area.step_cost(r, r + 1, s) for s in (WEST, EAST)] for r in rows[:-1]], dtype=np.int64)
+    widest = max(length) + 1
+    gain = [np.pad(g, ((0, 0), (0, 0), (0, widest - g.shape[2])), constant_values=NEG) for g in gain]
+    term_cost = [np.pad(c, ((0, 0), (0, widest - c.shape[1])), constant_values=np.iinfo(np.int64).max // 4)
+                 for c in term_cost]
     return _Rows(first, np.array(length), np.array(full), gain, term_cost, step.reshape(-1, 2), constant)
 
 
@@ -126,6 +131,10 @@ def _join_table() -> dict:
 
 
 JOIN = _join_table()
+JOIN_ARRAY = np.full(256, -1, dtype=np.int8)
+for _key, _flag in JOIN.items():
+    JOIN_ARRAY[int("".join(map(str, _key)), 2)] = _flag
+HISTORY_LIMIT_BYTES = 192 * 2**20  # states kept for back-tracking; beyond, every K-th and recomputed
 
 
 class LadderDP:
@@ -142,8 +151,9 @@ class LadderDP:
         self.budget = budget
         self.no_start_pass = no_start_pass
         self.max_visits = values.shape[-1] - 1
-        self.k = self.max_visits + 3  # enough: a larger multiplicity can drop two moves (docs/planning.md)
-        self.history: list[np.ndarray] = []
+        # enough: an edge used more often can drop two crossings and stay a walk (docs/planning.md)
+        self.k = self.max_visits + 1 + int(no_start_pass)
+        self.history: dict[int, np.ndarray] = {}
 
     # ------------------------------------------------------------------ node rules
 
@@ -161,88 +171,49 @@ class LadderDP:
     def _active(self, i: int, side: int, up: int, down: int, n: int, term: bool) -> bool:
         return up + down + n + int(term) + int(self.start == (i, side)) > 0
 
-    # ------------------------------------------------------------------ forward
-
     def _options(self, i: int):
-        """(n, terminal side or None) of row ``i``."""
+        """(n, terminal side or None) of row ``i``: the rows without the last pass first."""
         for n in range(self.max_visits + 1):
             yield n, None
-            if n < self.max_visits:
-                yield n, WEST
-                yield n, EAST
-
-    def _terminal(self, i: int, source: np.ndarray, side: int, n: int) -> np.ndarray:
-        """``max_p source[..., c - cost(p)] + gain(p)``: a last pass of ``p`` cells from ``side``."""
-        out = np.full(source.shape, NEG)
-        gains = self.t.gain[i][side, n]
-        costs = self.t.term_cost[i][side]
-        width = source.shape[-1]
-        for p in range(1, self.t.length[i] + 1):
-            cost = int(costs[p])
-            if cost >= width or not np.isfinite(gains[p]):
-                continue
-            np.maximum(out[..., cost:], source[..., : width - cost] + gains[p], out=out[..., cost:])
-        return out
+        for n in range(self.max_visits):
+            yield n, WEST
+            yield n, EAST
 
     def step(self, i: int, state: np.ndarray) -> np.ndarray:
-        """The state ``[a, b, flag, placed, cost]`` after row ``i`` from the one before it."""
-        k, width = self.k, self.budget + 1
+        """The state ``[a, b, flag, placed, cost]`` after row ``i`` from the one before it (compiled:
+        :func:`~.ladder_kernel.ladder_step`)."""
         new = np.full(state.shape, NEG)
         last = i == self.n_rows - 1
-        outs = range(1) if last else range(k + 1)
         step = self.t.step[i] if not last else np.zeros(2, dtype=np.int64)
-        length = int(self.t.length[i])
-        for n, term in self._options(i):
-            value = float(self.t.full[i, n])
-            if not np.isfinite(value):
-                continue
-            src = state[:, :, :, 0:1] if term is not None else state
-            if term is not None:
-                src = self._terminal(i, src, term, n)
-            if not np.isfinite(src).any():
-                continue
-            ok_w = np.array([[self._node_ok(i, WEST, a, a2, n, term == WEST) for a2 in outs] for a in range(k + 1)])
-            ok_e = np.array([[self._node_ok(i, EAST, b, b2, n, term == EAST) for b2 in outs] for b in range(k + 1)])
-            shift = n * (length + 1)
-            for za, zb in itertools.product((0, 1), repeat=2):
-                a_cls = np.arange(k + 1) > 0 if za else np.arange(k + 1) == 0
-                b_cls = np.arange(k + 1) > 0 if zb else np.arange(k + 1) == 0
-                mask_w = ok_w & a_cls[:, None]  # [a, a2]
-                mask_e = ok_e & b_cls[:, None]
-                if not mask_w.any() or not mask_e.any():
-                    continue
-                # over a: m1[a2, b, flag, placed, c]
-                m1 = np.where(mask_w.T[:, :, None, None, None, None], src[None], NEG).max(axis=1)
-                # over b: m2[a2, b2, flag, placed, c]
-                m2 = np.where(mask_e.T[None, :, :, None, None, None], m1[:, None], NEG).max(axis=2)
-                for a2, b2 in itertools.product(outs, outs):
-                    if not (mask_w[:, a2].any() and mask_e[:, b2].any()):
-                        continue
-                    move = shift + a2 * int(step[0]) + b2 * int(step[1])
-                    if move >= width:
-                        continue
-                    act_w = bool(za) or self._active(i, WEST, 0, a2, n, term == WEST)
-                    act_e = bool(zb) or self._active(i, EAST, 0, b2, n, term == EAST)
-                    for flag in (0, 1):
-                        key = (za, zb, flag, int(a2 > 0), int(b2 > 0), int(n > 0), int(act_w), int(act_e))
-                        if key not in JOIN:
-                            continue
-                        flag2 = JOIN[key]
-                        for placed in range(src.shape[3]):
-                            placed2 = 1 if term is not None else placed
-                            block = m2[a2, b2, flag, placed]
-                            dst = new[a2, b2, flag2, placed2]
-                            np.maximum(dst[move:], block[: width - move] + value, out=dst[move:])
+        ladder_step(new, state, self.t.full[i], self.t.gain[i], self.t.term_cost[i], int(self.t.length[i]),
+                    int(step[0]), int(step[1]), int(self.start == (i, WEST)), int(self.start == (i, EAST)),
+                    self.no_start_pass, i + 1 == self.n_rows - 1, last, JOIN_ARRAY)
         return new
+
+    def every(self) -> int:
+        """Keep every row's state if they fit in ``HISTORY_LIMIT_BYTES``, else every ``K``-th."""
+        state_bytes = (self.k + 1) ** 2 * 4 * (self.budget + 1) * 8
+        return 1 if self.n_rows * state_bytes <= HISTORY_LIMIT_BYTES else int(np.sqrt(self.n_rows - 1)) + 1
 
     def run(self) -> np.ndarray:
         state = np.full((self.k + 1, self.k + 1, 2, 2, self.budget + 1), NEG)
         state[0, 0, BEFORE, 0, 0] = 0.0
-        self.history = []
+        self.history = {}
+        every = self.every()
         for i in range(self.n_rows):
-            self.history.append(state)
+            if i % every == 0:
+                self.history[i] = state
             state = self.step(i, state)
         return state
+
+    def states_backwards(self):
+        """The state before each row, last row first (recomputed block by block from the kept ones)."""
+        every = self.every()
+        for start in range((self.n_rows - 1) // every * every, -1, -every):
+            block = [self.history[start]]
+            for i in range(start, min(start + every, self.n_rows) - 1):
+                block.append(self.step(i, block[-1]))
+            yield from reversed(block)
 
     # ------------------------------------------------------------------ back-tracking
 
@@ -260,8 +231,8 @@ class LadderDP:
         """Per row: (n, terminal side, p, up_w, up_e, down_w, down_e)."""
         a2, b2, flag2, placed2 = 0, 0, DONE, 1
         out = []
-        for i in range(self.n_rows - 1, -1, -1):
-            found = self._predecessor(i, self.history[i], a2, b2, flag2, placed2, c, value)
+        for i, state in zip(range(self.n_rows - 1, -1, -1), self.states_backwards(), strict=True):
+            found = self._predecessor(i, state, a2, b2, flag2, placed2, c, value)
             if found is None:
                 raise RuntimeError(f"ladder optimiser: no predecessor at row {i}")  # a bug, never bad input
             n, term, p, a, b, flag, placed, c, value = found

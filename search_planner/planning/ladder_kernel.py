@@ -1,0 +1,129 @@
+"""The ladder DP's row step (:mod:`.ladder_dp`), compiled with numba like :mod:`.maxplus`.
+
+``state[a, b, flag, placed, c]``: ``a``/``b`` vertical edges to the next row on the west/east side,
+``flag`` whether the two sides' parts are joined (``BEFORE``/``DONE`` when no edge crosses),
+``placed`` whether the last pass is placed, ``c`` the cost. A node's rule (an even degree, a pairing
+without two passes or, except for the last row's U-turn, two down-edges meeting) is ``a >= lo`` of
+one parity for each ``a2``, so the maxima over ``a`` and ``b`` are suffix maxima by parity.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+from search_planner.planning.maxplus import FAST, _add_max
+
+
+@njit(cache=True, nogil=True, fastmath=FAST)
+def terminal_convolve(row: np.ndarray, gains: np.ndarray, costs: np.ndarray, length: int, out: np.ndarray) -> None:
+    """``out[c] = max_{p=1..length} row[c - costs[p]] + gains[p]`` (the last pass and the route home)."""
+    n_c = row.shape[0]
+    out[:] = -np.inf
+    for p in range(1, length + 1):
+        cost = costs[p]
+        if cost >= n_c or gains[p] == -np.inf:
+            continue
+        _add_max(out[cost:], row[: n_c - cost], gains[p])
+
+
+@njit(cache=True, nogil=True, fastmath=FAST)
+def _bounds(out: int, n: int, term: int, here: int, nsp: bool, bounce_ok: bool) -> tuple[int, int, bool, bool]:
+    """For ``out`` edges down at a node with ``n`` passes, the last pass (``term``) and the start
+    (``here``): (least positive in-degree of the right parity, its parity, whether 0 in is allowed,
+    whether the node is in the walk with 0 in)."""
+    passes = n + term + (here if nsp else 0)
+    base = out + n + term + here
+    parity = base % 2
+    lo = 2 * passes - base
+    if not bounce_ok:
+        lo = max(lo, out - n - term - here)
+    zero_ok = lo <= 0 and parity == 0
+    u = max(lo, 1)
+    if u % 2 != parity:
+        u += 1
+    return u, parity, zero_ok, base > 0
+
+
+@njit(cache=True, nogil=True, fastmath=FAST)
+def _suffix(src: np.ndarray, out: np.ndarray) -> None:
+    """``out[u] = max_{x >= u, x = u mod 2, x >= 1} src[x]`` along the first axis (``out`` -inf past it)."""
+    k = src.shape[0] - 1
+    out[:] = -np.inf
+    for u in range(k, 0, -1):
+        out[u] = src[u]
+        if u + 2 <= k:
+            np.maximum(out[u], out[u + 2], out[u])
+
+
+@njit(cache=True, nogil=True, fastmath=FAST)
+def ladder_step(new: np.ndarray, state: np.ndarray, full_r: np.ndarray, gain_r: np.ndarray, cost_r: np.ndarray,
+                length: int, step_w: int, step_e: int, start_w: int, start_e: int, nsp: bool, bounce_ok: bool,
+                last: bool, join: np.ndarray) -> None:
+    """One row of the ladder DP: ``state`` before the row -> ``new`` (``-inf`` on entry).
+
+    ``full_r[n]``: the run's value with ``n`` passes; ``gain_r[side, n, p]``/``cost_r[side, p]``:
+    what a last pass of ``p`` cells from ``side`` adds and costs (with the route home); ``join``:
+    the flag table of :func:`.ladder_dp._join_table` (``-1``: not allowed)."""
+    k1 = state.shape[0]
+    k = k1 - 1
+    n_c = state.shape[4]
+    max_visits = full_r.shape[0] - 1
+    outs = 1 if last else k1
+    suf_a = np.empty((k1 + 2, k1, 2, 2, n_c))
+    suf_b = np.empty((k1 + 2, 2, 2, n_c))
+    term_src = np.empty((k1, k1, 2, 1, n_c))
+    _suffix(state, suf_a)
+    for tv in range(3):
+        for n in range(max_visits + 1 - (1 if tv else 0)):
+            w = full_r[n]
+            if w == -np.inf:
+                continue
+            t_w = 1 if tv == 1 else 0
+            t_e = 1 if tv == 2 else 0
+            if tv == 0:
+                src = state
+            else:
+                side = tv - 1
+                alive = False
+                for a in range(k1):
+                    for b in range(k1):
+                        for g in range(2):
+                            terminal_convolve(state[a, b, g, 0], gain_r[side, n], cost_r[side], length,
+                                              term_src[a, b, g, 0])
+                            alive = alive or term_src[a, b, g, 0].max() > -np.inf
+                if not alive:
+                    continue
+                src = term_src
+                _suffix(src, suf_a[:, :, :, :1])  # (the terminal variants come after every tv = 0 one)
+            n_e = src.shape[3]
+            for a2 in range(outs):
+                u_a, _, zero_a, act0_w = _bounds(a2, n, t_w, start_w, nsp, bounce_ok)
+                for za in range(2):
+                    if za == 0 and not zero_a or za == 1 and u_a > k:
+                        continue
+                    if za == 0:
+                        upper = src[0, :, :, :n_e]
+                    else:
+                        upper = suf_a[u_a, :, :, :n_e]
+                    act_w = 1 if (za == 1 or act0_w) else 0
+                    _suffix(upper, suf_b[:, :, :n_e])
+                    for b2 in range(outs):
+                        move = n * (length + 1) + a2 * step_w + b2 * step_e
+                        if move >= n_c:
+                            continue
+                        u_b, _, zero_b, act0_e = _bounds(b2, n, t_e, start_e, nsp, bounce_ok)
+                        for zb in range(2):
+                            if zb == 0 and not zero_b or zb == 1 and u_b > k:
+                                continue
+                            block = upper[0] if zb == 0 else suf_b[u_b, :, :n_e]
+                            act_e = 1 if (zb == 1 or act0_e) else 0
+                            for g in range(2):
+                                key = (za << 7 | zb << 6 | g << 5 | (1 if a2 > 0 else 0) << 4
+                                       | (1 if b2 > 0 else 0) << 3 | (1 if n > 0 else 0) << 2 | act_w << 1 | act_e)
+                                g2 = join[key]
+                                if g2 < 0:
+                                    continue
+                                for e in range(n_e):
+                                    e2 = 1 if tv else e
+                                    _add_max(new[a2, b2, g2, e2, move:], block[g, e, : n_c - move], w)
