@@ -24,6 +24,7 @@ import numpy as np
 
 from search_planner.planning.base import LanePlan, Pass
 from search_planner.planning.ladder_kernel import ladder_step
+from search_planner.planning.threads import THREADED_ROW_WORK, cpus, helper_thread
 
 if TYPE_CHECKING:
     from search_planner.planning.lanes import LanesModel
@@ -154,6 +155,7 @@ class LadderDP:
         # enough: an edge used more often can drop two crossings and stay a walk (docs/planning.md)
         self.k = self.max_visits + 1 + int(no_start_pass)
         self.history: dict[int, np.ndarray] = {}
+        self.threaded = int(self.t.length.max()) * (budget + 1) >= THREADED_ROW_WORK and cpus() >= 2
 
     # ------------------------------------------------------------------ node rules
 
@@ -185,10 +187,17 @@ class LadderDP:
         new = np.full(state.shape, NEG)
         last = i == self.n_rows - 1
         step = self.t.step[i] if not last else np.zeros(2, dtype=np.int64)
-        ladder_step(new, state, self.t.full[i], self.t.gain[i], self.t.term_cost[i], int(self.t.length[i]),
-                    int(step[0]), int(step[1]), int(self.start == (i, WEST)), int(self.start == (i, EAST)),
-                    self.no_start_pass, i + 1 == self.n_rows - 1, last, JOIN_ARRAY)
-        return new
+        args = (state, self.t.full[i], self.t.gain[i], self.t.term_cost[i], int(self.t.length[i]), int(step[0]),
+                int(step[1]), int(self.start == (i, WEST)), int(self.start == (i, EAST)), self.no_start_pass,
+                i + 1 == self.n_rows - 1, last, JOIN_ARRAY)
+        if not self.threaded:
+            ladder_step(new, *args, 0b111)
+            return new
+        other = np.full(state.shape, NEG)
+        job = helper_thread().submit(ladder_step, other, *args, 0b110)  # the last pass's variants
+        ladder_step(new, *args, 0b001)
+        job.result()
+        return np.maximum(new, other, out=new)
 
     def every(self) -> int:
         """Keep every row's state if they fit in ``HISTORY_LIMIT_BYTES``, else every ``K``-th."""

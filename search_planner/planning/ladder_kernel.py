@@ -16,15 +16,25 @@ from search_planner.planning.maxplus import FAST, _add_max
 
 
 @njit(cache=True, nogil=True, fastmath=FAST)
+def _first_finite(row: np.ndarray) -> int:
+    """Index of ``row``'s first entry above ``-inf`` (its length if none): no cost below it is reached."""
+    lo = 0
+    while lo < row.shape[0] and row[lo] == -np.inf:
+        lo += 1
+    return lo
+
+
+@njit(cache=True, nogil=True, fastmath=FAST)
 def terminal_convolve(row: np.ndarray, gains: np.ndarray, costs: np.ndarray, length: int, out: np.ndarray) -> None:
     """``out[c] = max_{p=1..length} row[c - costs[p]] + gains[p]`` (the last pass and the route home)."""
     n_c = row.shape[0]
     out[:] = -np.inf
+    lo = _first_finite(row)
     for p in range(1, length + 1):
         cost = costs[p]
-        if cost >= n_c or gains[p] == -np.inf:
+        if cost + lo >= n_c or gains[p] == -np.inf:
             continue
-        _add_max(out[cost:], row[: n_c - cost], gains[p])
+        _add_max(out[cost + lo:], row[lo: n_c - cost], gains[p])
 
 
 @njit(cache=True, nogil=True, fastmath=FAST)
@@ -59,8 +69,10 @@ def _suffix(src: np.ndarray, out: np.ndarray) -> None:
 @njit(cache=True, nogil=True, fastmath=FAST)
 def ladder_step(new: np.ndarray, state: np.ndarray, full_r: np.ndarray, gain_r: np.ndarray, cost_r: np.ndarray,
                 length: int, step_w: int, step_e: int, start_w: int, start_e: int, nsp: bool, bounce_ok: bool,
-                last: bool, join: np.ndarray) -> None:
-    """One row of the ladder DP: ``state`` before the row -> ``new`` (``-inf`` on entry).
+                last: bool, join: np.ndarray, variants: int) -> None:
+    """One row of the ladder DP: ``state`` before the row -> ``new`` (``-inf`` on entry), for the
+    variants in the bit mask ``variants`` (bit 0: no last pass on this row; bits 1, 2: the last
+    pass entering from the west / east), so that two threads can share a row.
 
     ``full_r[n]``: the run's value with ``n`` passes; ``gain_r[side, n, p]``/``cost_r[side, p]``:
     what a last pass of ``p`` cells from ``side`` adds and costs (with the route home); ``join``:
@@ -75,6 +87,8 @@ def ladder_step(new: np.ndarray, state: np.ndarray, full_r: np.ndarray, gain_r: 
     term_src = np.empty((k1, k1, 2, 1, n_c))
     _suffix(state, suf_a)
     for tv in range(3):
+        if not (variants >> tv) & 1:
+            continue
         for n in range(max_visits + 1 - (1 if tv else 0)):
             w = full_r[n]
             if w == -np.inf:
@@ -126,4 +140,5 @@ def ladder_step(new: np.ndarray, state: np.ndarray, full_r: np.ndarray, gain_r: 
                                     continue
                                 for e in range(n_e):
                                     e2 = 1 if tv else e
-                                    _add_max(new[a2, b2, g2, e2, move:], block[g, e, : n_c - move], w)
+                                    lo = _first_finite(block[g, e, : n_c - move])
+                                    _add_max(new[a2, b2, g2, e2, move + lo:], block[g, e, lo: n_c - move], w)

@@ -26,11 +26,8 @@ outside cell.
 from __future__ import annotations
 
 import dataclasses
-import functools
 import math
-import os
 from collections.abc import Iterator
-from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
@@ -41,6 +38,7 @@ from search_planner.planning.exhaustive import best_plan
 from search_planner.planning.ladder_dp import LadderDP
 from search_planner.planning.maxplus import best_within, best_within_each, lane_step
 from search_planner.planning.measured_cells import choose_batch
+from search_planner.planning.threads import THREADED_ROW_WORK, cpus, helper_thread
 
 if TYPE_CHECKING:
     from search_planner.planning.lanes import LanesModel
@@ -50,7 +48,6 @@ NONE, PARTIAL_EVEN, PARTIAL_ODD = 0, 1, 2  # modes: no partial pass / partial wi
 BEFORE = -1  # backtracking marker: the walk has not reached this row yet
 HISTORY_LIMIT_BYTES = 192 * 2**20  # per-row DP states kept for back-tracking; beyond, checkpoints
 ALL_MODES = 0b111
-THREADED_ROW_WORK = 100_000  # cols x budget from which a row's modes run on two threads
 
 
 @dataclass(frozen=True)
@@ -111,7 +108,7 @@ class _LaneDP:
         self.partial_side = {PARTIAL_EVEN: model.start_side, PARTIAL_ODD: 1 - model.start_side}
         sides = [self.partial_side[PARTIAL_EVEN], self.partial_side[PARTIAL_ODD]]
         self._partial_sides = np.array(sides)
-        self.threaded = self.cols * self.cap >= THREADED_ROW_WORK and _cpus() >= 2
+        self.threaded = self.cols * self.cap >= THREADED_ROW_WORK and cpus() >= 2
 
     # ------------------------------------------------------------------ forward pass
     #
@@ -154,7 +151,7 @@ class _LaneDP:
                 free_partial, r != self.s, float(self.base_before[r]) if has_before else 0.0, has_before,
                 self.no_start_pass)
         if modes == ALL_MODES and self.threaded:
-            other = _helper_thread().submit(lane_step, *args, 1 << PARTIAL_ODD)
+            other = helper_thread().submit(lane_step, *args, 1 << PARTIAL_ODD)
             lane_step(*args, (1 << NONE) | (1 << PARTIAL_EVEN))
             other.result()
         else:
@@ -221,7 +218,7 @@ class _LaneDP:
                 yield from reversed(block(start))
             return
         for i in range(0, len(starts), 2):  # blocks in pairs: this thread and the helper one each
-            second = _helper_thread().submit(block, starts[i + 1]) if i + 1 < len(starts) else None
+            second = helper_thread().submit(block, starts[i + 1]) if i + 1 < len(starts) else None
             yield from reversed(block(starts[i]))
             if second is not None:
                 yield from reversed(second.result())
@@ -296,17 +293,6 @@ class _LaneDP:
                 raise RuntimeError("lane optimiser: walk cannot host the passes")  # a bug
         events.sort(key=lambda ev: ev[0])
         return LanePlan(tuple(p for _, p in events))
-
-
-def _cpus() -> int:
-    """CPUs this process may run on."""
-    return len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1
-
-
-@functools.cache
-def _helper_thread() -> ThreadPoolExecutor:
-    """The one extra thread large DPs share (the kernels release the GIL)."""
-    return ThreadPoolExecutor(max_workers=1, thread_name_prefix="lane-dp")
 
 
 def _reaches(source: float, gain: float | None, row_value: float, value: float) -> bool:
