@@ -30,9 +30,11 @@ def measurement_predictive(env_belief: np.ndarray, env_sensor: np.ndarray) -> tu
     return p_y, post
 
 
-def _given_y(lanes: LanesModel, post: np.ndarray, v_table: np.ndarray, row: int) -> np.ndarray:
-    """The row's cells' search values given each ``y``: ``[cols, m(y), M+1]``."""
-    cells = slice(row * lanes.cols, (row + 1) * lanes.cols)
+def _given_y(lanes: LanesModel, post: np.ndarray, v_table: np.ndarray, row: int,
+             columns: range | None = None) -> np.ndarray:
+    """The row's cells' (``columns``': default all) search values given each ``y``: ``[cols, m(y), M+1]``."""
+    columns = range(lanes.cols) if columns is None else columns
+    cells = [row * lanes.cols + c for c in columns]
     with np.errstate(divide="ignore"):
         return np.log(np.maximum(post[cells] @ v_table[:, : lanes.max_visits + 1], 1e-300))
 
@@ -47,25 +49,35 @@ def _exclusive_products(prob: np.ndarray) -> np.ndarray:
 
 def measured_probability_exact(lanes: LanesModel, search_values: np.ndarray, p_y: np.ndarray,
                                post: np.ndarray, v_table: np.ndarray) -> np.ndarray:
-    """``Pbar_i(y)`` ``[K, m]`` by enumerating every measurement combination of each row (eq. Pbar_line)."""
-    cols, m = lanes.cols, p_y.shape[1]
-    if m**cols > EXACT_COMBINATION_LIMIT:
-        raise PlanError(f"exact Pbar needs m^cols = {m}^{cols} = {m**cols} search optima per row "
+    """``Pbar_i(y)`` ``[K, m]`` by enumerating every measurement combination of each row (eq. Pbar_line);
+    on a survey area over each row's run (the other cells are never measured: ``Pbar = 0``)."""
+    m = p_y.shape[1]
+    widest = max(lanes.run_length(r) for r in range(lanes.rows))
+    if m**widest > EXACT_COMBINATION_LIMIT:
+        raise PlanError(f"exact Pbar needs m^cols = {m}^{widest} = {m**widest} search optima per row "
                         f"(limit {EXACT_COMBINATION_LIMIT}); use sampling (characterization_trials > 0)")
-    pbar = np.zeros((lanes.rows * cols, m))
-    combos_all = np.stack(np.unravel_index(np.arange(m**cols), (m,) * cols), axis=1)  # [N, cols]
+    pbar = np.zeros((lanes.rows * lanes.cols, m))
+    combos_of: dict[int, np.ndarray] = {}
     for row, dec in enumerate(decompose_rows(lanes, search_values)):
-        given_y = _given_y(lanes, post, v_table, row)
-        py_row = p_y[row * cols : (row + 1) * cols]
+        columns = dec.columns(lanes.cols)
+        cols = len(columns)
+        if cols == 0:
+            continue
+        if cols not in combos_of:
+            combos_of[cols] = np.stack(np.unravel_index(np.arange(m**cols), (m,) * cols), axis=1)  # [N, cols]
+        combos_all = combos_of[cols]
+        given_y = _given_y(lanes, post, v_table, row, columns)
+        py_row = p_y[[row * lanes.cols + c for c in columns]]
         acc = np.zeros((cols, m))
+        full_row = RowDecomposition(dec.row, dec.rest_full, dec.rest_partial)  # over the run's cells only
         for start in range(0, combos_all.shape[0], BATCH):
             combos = combos_all[start : start + BATCH]
-            _, measured = dec.best(given_y[np.arange(cols), combos])
+            _, measured = full_row.best(given_y[np.arange(cols), combos])
             weight = _exclusive_products(py_row[np.arange(cols), combos])  # P(Y_{-i} = y_{-i})
             contrib = weight * measured
             for y in range(m):
                 acc[:, y] += np.sum(np.where(combos == y, contrib, 0.0), axis=0)
-        pbar[row * cols : (row + 1) * cols] = acc
+        pbar[[row * lanes.cols + c for c in columns]] = acc
     return pbar
 
 
@@ -88,14 +100,19 @@ def measured_probability_sampled(lanes: LanesModel, search_values: np.ndarray, p
     per_row = cols * m * trials * cols
     bits = rng.bit_generator
     decompositions = decompose_rows(lanes, search_values)
-    chunks = [(dec, _given_y(lanes, post, v_table, dec.row), p_y[dec.row * cols : (dec.row + 1) * cols], trials)
-              for dec in decompositions]
+    columns = [dec.columns(cols) for dec in decompositions]
+    chunks = [(dec, _given_y(lanes, post, v_table, dec.row, cells), p_y[[dec.row * cols + c for c in cells]], trials)
+              for dec, cells in zip(decompositions, columns, strict=True)]
     if not hasattr(bits, "advance"):  # a generator without jump-ahead: one sequential pass
-        return np.concatenate([_sampled_row((*chunk, rng)) for chunk in chunks])
-    chunks = [(*chunk, _advanced(bits, row * per_row)) for row, chunk in enumerate(chunks)]
-    rows = map_chunks(_sampled_row, chunks, jobs=jobs, scheduler=scheduler)
-    bits.advance(lanes.rows * per_row)
-    return np.concatenate(rows)
+        rows = [_sampled_row((*chunk, rng)) for chunk in chunks]
+    else:
+        chunks = [(*chunk, _advanced(bits, row * per_row)) for row, chunk in enumerate(chunks)]
+        rows = map_chunks(_sampled_row, chunks, jobs=jobs, scheduler=scheduler)
+        bits.advance(lanes.rows * per_row)
+    pbar = np.zeros((lanes.rows * cols, m))
+    for dec, cells, row_pbar in zip(decompositions, columns, rows, strict=True):
+        pbar[[dec.row * cols + c for c in cells]] = row_pbar  # cells off the run: never measured
+    return pbar
 
 
 def _advanced(bits: np.random.BitGenerator, draws: int) -> np.random.Generator:
@@ -110,6 +127,8 @@ def _sampled_row(chunk: tuple[RowDecomposition, np.ndarray, np.ndarray, int, np.
     """Sampled ``Pbar`` of one row's cells ``[cols, m]`` (module level: it runs in worker processes)."""
     dec, given_y, py_row, trials, rng = chunk
     cols, m = py_row.shape
+    if cols == 0:
+        return np.zeros((0, m))
     cdf = np.cumsum(py_row, axis=1)  # [cols, m]
     u = rng.random((cols, m, trials, cols))
     draws = np.minimum(np.sum(u[..., None] > cdf[None, None, None], axis=-1), m - 1)  # [i, y, t, j]

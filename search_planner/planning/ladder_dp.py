@@ -24,6 +24,7 @@ import numpy as np
 
 from search_planner.planning.base import LanePlan, Pass
 from search_planner.planning.ladder_kernel import ladder_step
+from search_planner.planning.maxplus import best_within, best_within_each
 from search_planner.planning.threads import THREADED_ROW_WORK, cpus, helper_thread
 
 if TYPE_CHECKING:
@@ -144,17 +145,24 @@ class LadderDP:
     a pass over ``row`` there, so re-running it needs a U-turn."""
 
     def __init__(self, model: LanesModel, values: np.ndarray, row: int, side: int, budget: int,
-                 no_start_pass: bool = False) -> None:
+                 no_start_pass: bool = False, reverse: bool = False) -> None:
         self.model, self.values = model, values
         self.t = _tables(model, values)
         self.n_rows = len(self.t.length)
         self.start = (row - self.t.first, side)
+        self.reverse = reverse  # the rows last first (the row decomposition's pass up)
+        if reverse:
+            t = self.t
+            self.t = _Rows(t.first, t.length[::-1].copy(), t.full[::-1].copy(), t.gain[::-1], t.term_cost[::-1],
+                           t.step[::-1].copy(), t.constant)
+            self.start = (self.n_rows - 1 - self.start[0], side)
         self.budget = budget
         self.no_start_pass = no_start_pass
         self.max_visits = values.shape[-1] - 1
         # enough: an edge used more often can drop two crossings and stay a walk (docs/planning.md)
         self.k = self.max_visits + 1 + int(no_start_pass)
         self.history: dict[int, np.ndarray] = {}
+        self.keep_all = False
         self.threaded = int(self.t.length.max()) * (budget + 1) >= THREADED_ROW_WORK and cpus() >= 2
 
     # ------------------------------------------------------------------ node rules
@@ -181,17 +189,22 @@ class LadderDP:
             yield n, WEST
             yield n, EAST
 
-    def step(self, i: int, state: np.ndarray) -> np.ndarray:
+    def step(self, i: int, state: np.ndarray, full: np.ndarray | None = None, gain: np.ndarray | None = None,
+             cost: np.ndarray | None = None, variants: int = 0b111) -> np.ndarray:
         """The state ``[a, b, flag, placed, cost]`` after row ``i`` from the one before it (compiled:
-        :func:`~.ladder_kernel.ladder_step`)."""
+        :func:`~.ladder_kernel.ladder_step`); ``full``/``gain``/``cost`` replace the row's tables, and
+        only the ``variants`` (bit 0: no last pass here, bits 1, 2: the last pass from west / east)."""
         new = np.full(state.shape, NEG)
         last = i == self.n_rows - 1
         step = self.t.step[i] if not last else np.zeros(2, dtype=np.int64)
-        args = (state, self.t.full[i], self.t.gain[i], self.t.term_cost[i], int(self.t.length[i]), int(step[0]),
-                int(step[1]), int(self.start == (i, WEST)), int(self.start == (i, EAST)), self.no_start_pass,
-                i + 1 == self.n_rows - 1, last, JOIN_ARRAY)
-        if not self.threaded:
-            ladder_step(new, *args, 0b111)
+        # the last row's U-turn via the row before it: two edges up meet there (in-edges when reversed)
+        out_ok, in_ok = (True, i == 1) if self.reverse else (i + 1 == self.n_rows - 1, True)
+        args = (state, self.t.full[i] if full is None else full, self.t.gain[i] if gain is None else gain,
+                self.t.term_cost[i] if cost is None else cost, int(self.t.length[i]), int(step[0]), int(step[1]),
+                int(self.start == (i, WEST)), int(self.start == (i, EAST)), self.no_start_pass, out_ok, in_ok, last,
+                JOIN_ARRAY)
+        if not self.threaded or variants != 0b111:
+            ladder_step(new, *args, variants)
             return new
         other = np.full(state.shape, NEG)
         job = helper_thread().submit(ladder_step, other, *args, 0b110)  # the last pass's variants
@@ -201,6 +214,8 @@ class LadderDP:
 
     def every(self) -> int:
         """Keep every row's state if they fit in ``HISTORY_LIMIT_BYTES``, else every ``K``-th."""
+        if self.keep_all:
+            return 1
         state_bytes = (self.k + 1) ** 2 * 4 * (self.budget + 1) * 8
         return 1 if self.n_rows * state_bytes <= HISTORY_LIMIT_BYTES else int(np.sqrt(self.n_rows - 1)) + 1
 
@@ -398,3 +413,94 @@ def _euler(edges: list[tuple], kind_at) -> list[tuple[int, bool]]:
         other = (item[0], 1 - item[1])
         item = partner[other]
     return trail
+
+
+# ---------------------------------------------------------------------- the row decomposition
+
+def decompose_area(model: LanesModel, values: np.ndarray) -> list[tuple[int, np.ndarray, np.ndarray, float]]:
+    """Per row with a run: ``(row, rest_full [M+1], rest_partial [M, 2, L+1], own)`` of
+    :class:`~.lane_optimizer.RowDecomposition`, ``p`` counting the run's cells from ``side``, and
+    ``own`` the value of the row's cells outside its run (never measured).
+
+    One pass down keeps the state before every row, one pass up (the rows in reverse order, whose
+    node rule mirrors the U-turn's) the state of the rows below it; each forced option of a row is
+    stepped from the state above and met with the state below, the edges across the boundary
+    counted once (both passes charge them) and the two parts' joins combined."""
+    row, side, budget = model.start_row, model.start_side, model.budget
+    down = LadderDP(model, values, row, side, budget)
+    up = LadderDP(model, values, row, side, budget, reverse=True)
+    down.keep_all = up.keep_all = True
+    down.run()
+    up.run()
+    t, n_rows, m = down.t, down.n_rows, down.max_visits
+    survey = model.area.survey
+    out = []
+    for i in range(n_rows):
+        r = t.first + i
+        above, below = down.history[i], up.history[n_rows - 1 - i]
+        below_best = np.maximum.accumulate(below, axis=-1)
+        extra = (0, 0) if i == n_rows - 1 else (int(t.step[i, 0]), int(t.step[i, 1]))
+        length = int(t.length[i])
+        own = float(np.where(survey[r], 0.0, values[r, :, 0]).sum())
+        constant = t.constant - own
+        rest_full = np.full(m + 1, NEG)
+        rest_partial = np.full((m, 2, length + 1), NEG)
+        for n in range(m + 1):
+            forced = np.full(m + 1, NEG)
+            forced[n] = 0.0
+            top = down.step(i, above, full=forced, variants=0b001)
+            rest_full[n] = _meet(top, below_best, budget, extra, placed_top=None) + constant
+            if n == m:
+                continue
+            for side in (WEST, EAST):
+                gain = np.full_like(t.gain[i], NEG)
+                gain[side, n, 1] = 0.0
+                cost = np.zeros_like(t.term_cost[i])
+                top = down.step(i, above, full=forced, gain=gain, cost=cost, variants=0b010 << side)
+                costs = t.term_cost[i][side, 1: length + 1]
+                limits = _meet_each(top, below_best, budget, extra, costs)
+                rest_partial[n, side, 1:] = limits + constant
+        out.append((r, rest_full, rest_partial, own))
+    return out
+
+
+def _pairs(top: np.ndarray, placed_top: int | None):
+    """``(a, b, flag top, placed top, flag below, placed below)`` that join into one walk with one last pass."""
+    k1 = top.shape[0]
+    for a, b in itertools.product(range(k1), range(k1)):
+        for g_top, g_below in itertools.product((0, 1), (0, 1)):
+            if a == 0 and b == 0:
+                if {g_top, g_below} != {BEFORE, DONE}:
+                    continue
+            elif a > 0 and b > 0:
+                if not (g_top or g_below):
+                    continue
+            elif g_top or g_below:
+                continue
+            for e_top in (0, 1) if placed_top is None else (placed_top,):
+                yield a, b, g_top, e_top, g_below, 1 - e_top
+
+
+def _meet(top: np.ndarray, below_best: np.ndarray, budget: int, extra: tuple[int, int],
+          placed_top: int | None) -> float:
+    """The best walk of a part above (``top``, the boundary's edges charged) and one below."""
+    best = NEG
+    for a, b, g_top, e_top, g_below, e_below in _pairs(top, placed_top):
+        limit = budget + a * extra[0] + b * extra[1]
+        best = max(best, best_within(top[a, b, g_top, e_top], below_best[a, b, g_below, e_below], limit))
+    return best
+
+
+def _meet_each(top: np.ndarray, below_best: np.ndarray, budget: int, extra: tuple[int, int],
+               costs: np.ndarray) -> np.ndarray:
+    """:func:`_meet` with the last pass in ``top``, once per length ``p`` of it costing ``costs[p - 1]``."""
+    out = np.full(costs.shape[0], NEG)
+    for a, b, g_top, e_top, g_below, e_below in _pairs(top, 1):
+        base = budget + a * extra[0] + b * extra[1]
+        limits = base - costs
+        low = int(max(limits.min(), 0))
+        by_limit = np.full(int(max(limits.max(), 0)) - low + 1, NEG)
+        best_within_each(top[a, b, g_top, e_top], below_best[a, b, g_below, e_below], low, by_limit)
+        ok = limits >= 0
+        out[ok] = np.maximum(out[ok], by_limit[limits[ok] - low])
+    return out

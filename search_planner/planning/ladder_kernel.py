@@ -38,21 +38,28 @@ def terminal_convolve(row: np.ndarray, gains: np.ndarray, costs: np.ndarray, len
 
 
 @njit(cache=True, nogil=True, fastmath=FAST)
-def _bounds(out: int, n: int, term: int, here: int, nsp: bool, bounce_ok: bool) -> tuple[int, int, bool, bool]:
-    """For ``out`` edges down at a node with ``n`` passes, the last pass (``term``) and the start
-    (``here``): (least positive in-degree of the right parity, its parity, whether 0 in is allowed,
-    whether the node is in the walk with 0 in)."""
+def _bounds(out: int, n: int, term: int, here: int, nsp: bool, bounce_out_ok: bool,
+            bounce_in_ok: bool) -> tuple[int, int, bool, bool]:
+    """For ``out`` edges to the next row at a node with ``n`` passes, the last pass (``term``) and
+    the start (``here``): (least and most positive in-degree, both of the right parity; whether 0 in
+    is allowed; whether the node is in the walk with 0 in). ``bounce_*_ok``: whether two out-edges
+    (in-edges) may meet at the node."""
     passes = n + term + (here if nsp else 0)
     base = out + n + term + here
     parity = base % 2
     lo = 2 * passes - base
-    if not bounce_ok:
+    hi = 1 << 20
+    if not bounce_out_ok:
         lo = max(lo, out - n - term - here)
-    zero_ok = lo <= 0 and parity == 0
+    if not bounce_in_ok:
+        hi = base
+    zero_ok = lo <= 0 <= hi and parity == 0
     u = max(lo, 1)
     if u % 2 != parity:
         u += 1
-    return u, parity, zero_ok, base > 0
+    if hi % 2 != parity:
+        hi -= 1
+    return u, hi, zero_ok, base > 0
 
 
 @njit(cache=True, nogil=True, fastmath=FAST)
@@ -67,16 +74,26 @@ def _suffix(src: np.ndarray, out: np.ndarray) -> None:
 
 
 @njit(cache=True, nogil=True, fastmath=FAST)
+def _span(src: np.ndarray, lo: int, hi: int, out: np.ndarray) -> None:
+    """``out = max_{x = lo, lo + 2, .., hi} src[x]`` along the first axis."""
+    out[:] = -np.inf
+    for x in range(lo, hi + 1, 2):
+        np.maximum(out, src[x], out)
+
+
+@njit(cache=True, nogil=True, fastmath=FAST)
 def ladder_step(new: np.ndarray, state: np.ndarray, full_r: np.ndarray, gain_r: np.ndarray, cost_r: np.ndarray,
-                length: int, step_w: int, step_e: int, start_w: int, start_e: int, nsp: bool, bounce_ok: bool,
-                last: bool, join: np.ndarray, variants: int) -> None:
+                length: int, step_w: int, step_e: int, start_w: int, start_e: int, nsp: bool, bounce_out_ok: bool,
+                bounce_in_ok: bool, last: bool, join: np.ndarray, variants: int) -> None:
     """One row of the ladder DP: ``state`` before the row -> ``new`` (``-inf`` on entry), for the
     variants in the bit mask ``variants`` (bit 0: no last pass on this row; bits 1, 2: the last
     pass entering from the west / east), so that two threads can share a row.
 
     ``full_r[n]``: the run's value with ``n`` passes; ``gain_r[side, n, p]``/``cost_r[side, p]``:
     what a last pass of ``p`` cells from ``side`` adds and costs (with the route home); ``join``:
-    the flag table of :func:`.ladder_dp._join_table` (``-1``: not allowed)."""
+    the flag table of :func:`.ladder_dp._join_table` (``-1``: not allowed). The DP over the rows in
+    reverse order (for the row decomposition) forbids meeting in-edges instead of out-edges: the
+    in-degree then has an upper bound too, and the maxima over it are taken over its range."""
     k1 = state.shape[0]
     k = k1 - 1
     n_c = state.shape[4]
@@ -84,6 +101,8 @@ def ladder_step(new: np.ndarray, state: np.ndarray, full_r: np.ndarray, gain_r: 
     outs = 1 if last else k1
     suf_a = np.empty((k1 + 2, k1, 2, 2, n_c))
     suf_b = np.empty((k1 + 2, 2, 2, n_c))
+    span_a = np.empty((k1, 2, 2, n_c))
+    span_b = np.empty((2, 2, n_c))
     term_src = np.empty((k1, k1, 2, 1, n_c))
     _suffix(state, suf_a)
     for tv in range(3):
@@ -112,25 +131,34 @@ def ladder_step(new: np.ndarray, state: np.ndarray, full_r: np.ndarray, gain_r: 
                 _suffix(src, suf_a[:, :, :, :1])  # (the terminal variants come after every tv = 0 one)
             n_e = src.shape[3]
             for a2 in range(outs):
-                u_a, _, zero_a, act0_w = _bounds(a2, n, t_w, start_w, nsp, bounce_ok)
+                u_a, hi_a, zero_a, act0_w = _bounds(a2, n, t_w, start_w, nsp, bounce_out_ok, bounce_in_ok)
                 for za in range(2):
-                    if za == 0 and not zero_a or za == 1 and u_a > k:
+                    if za == 0 and not zero_a or za == 1 and u_a > min(k, hi_a):
                         continue
                     if za == 0:
                         upper = src[0, :, :, :n_e]
-                    else:
+                    elif hi_a >= k:
                         upper = suf_a[u_a, :, :, :n_e]
+                    else:
+                        upper = span_a[:, :, :n_e]
+                        _span(src, u_a, hi_a, upper)
                     act_w = 1 if (za == 1 or act0_w) else 0
                     _suffix(upper, suf_b[:, :, :n_e])
                     for b2 in range(outs):
                         move = n * (length + 1) + a2 * step_w + b2 * step_e
                         if move >= n_c:
                             continue
-                        u_b, _, zero_b, act0_e = _bounds(b2, n, t_e, start_e, nsp, bounce_ok)
+                        u_b, hi_b, zero_b, act0_e = _bounds(b2, n, t_e, start_e, nsp, bounce_out_ok, bounce_in_ok)
                         for zb in range(2):
-                            if zb == 0 and not zero_b or zb == 1 and u_b > k:
+                            if zb == 0 and not zero_b or zb == 1 and u_b > min(k, hi_b):
                                 continue
-                            block = upper[0] if zb == 0 else suf_b[u_b, :, :n_e]
+                            if zb == 0:
+                                block = upper[0]
+                            elif hi_b >= k:
+                                block = suf_b[u_b, :, :n_e]
+                            else:
+                                block = span_b[:, :n_e]
+                                _span(upper, u_b, hi_b, block)
                             act_e = 1 if (zb == 1 or act0_e) else 0
                             for g in range(2):
                                 key = (za << 7 | zb << 6 | g << 5 | (1 if a2 > 0 else 0) << 4

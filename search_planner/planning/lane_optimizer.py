@@ -35,7 +35,7 @@ import numpy as np
 
 from search_planner.planning.base import LanePlan, Pass, PlanError, plan_value
 from search_planner.planning.exhaustive import best_plan
-from search_planner.planning.ladder_dp import LadderDP
+from search_planner.planning.ladder_dp import LadderDP, decompose_area
 from search_planner.planning.maxplus import best_within, best_within_each, lane_step
 from search_planner.planning.measured_cells import choose_batch
 from search_planner.planning.threads import THREADED_ROW_WORK, cpus, helper_thread
@@ -503,12 +503,29 @@ class RowDecomposition:
 
     row: int
     rest_full: np.ndarray  # [M+1]
-    rest_partial: np.ndarray  # [M, 2, cols+1]; p = 0 unused (-inf)
+    rest_partial: np.ndarray  # [M, 2, L+1]; p = 0 unused (-inf); L = the run's length
+    run: tuple[int, int] | None = None  # the row's survey cells first..last (None: the whole row)
+
+    def columns(self, cols: int) -> range:
+        """The columns a pass over the row measures."""
+        return range(cols) if self.run is None else range(self.run[0], self.run[1] + 1)
 
     def best(self, row_values: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Optimal objective and measured-cell mask for a batch of row value tables ``[N, cols, M+1]``
-        (compiled: :func:`~.measured_cells.choose_batch`)."""
-        return choose_batch(np.ascontiguousarray(row_values, dtype=float), self.rest_full, self.rest_partial)
+        (compiled: :func:`~.measured_cells.choose_batch`; on a survey area over the run's cells, the
+        others never measured)."""
+        row_values = np.asarray(row_values, dtype=float)
+        if self.run is None:
+            return choose_batch(np.ascontiguousarray(row_values), self.rest_full, self.rest_partial)
+        inside = np.zeros(row_values.shape[1], bool)
+        inside[self.run[0]: self.run[1] + 1] = True
+        own = row_values[:, ~inside, 0].sum(axis=1)
+        measured = np.zeros(row_values.shape[:2], bool)
+        if not inside.any():
+            return self.rest_full[0] + own, measured
+        best, measured[:, inside] = choose_batch(np.ascontiguousarray(row_values[:, inside]), self.rest_full,
+                                                 self.rest_partial)
+        return best + own, measured
 
 
 def decompose_rows(model: LanesModel, values: np.ndarray) -> list[RowDecomposition]:
@@ -522,11 +539,11 @@ def decompose_rows(model: LanesModel, values: np.ndarray) -> list[RowDecompositi
     above it and met with the state below it: ``O(rows)`` DP steps, not one DP per row and option.
     """
     values = _check(model, values)
-    if model.rows == 1:
-        raise PlanError("row decomposition needs at least two rows")
-    if not model.area.is_full or model.end is not None:  # the row walk's tables assume whole rows
-        raise PlanError("the characterization gain's row decomposition is not available on a survey area or "
-                        "with a recovery cell yet (use the entropy method or the rectangle)")
+    first, last = model.area.run_rows
+    if first == last:
+        raise PlanError("row decomposition needs at least two rows with survey cells")
+    if not model.area.is_full or model.end is not None:
+        return _decompose_area(model, values)
     full, gains = row_tables(values)
     down = _LaneDP(model, full, gains)
     mirrored = type(model)(model.rows, model.cols, model.rows - 1 - model.start_row, model.start_side,
@@ -541,6 +558,22 @@ def decompose_rows(model: LanesModel, values: np.ndarray) -> list[RowDecompositi
     for r, below in zip(range(model.rows), up._states_backwards(history, every), strict=True):
         out.append(_decompose_at(down, r, above, below, float(tail[r])))
         above = down._step(r, above)
+    return out
+
+
+def _decompose_area(model: LanesModel, values: np.ndarray) -> list[RowDecomposition]:
+    """:func:`decompose_rows` on a survey area (:func:`~.ladder_dp.decompose_area`); a row without a
+    run is never measured: its rest is the optimum without its own cells."""
+    by_row = {r: RowDecomposition(r, full, partial, (int(model.area.run_start[r]), int(model.area.run_end[r])))
+              for r, full, partial, _ in decompose_area(model, values)}
+    optimum = optimise_lanes(model, values).value
+    out = []
+    for r in range(model.rows):
+        if r not in by_row:
+            rest = np.full(model.max_visits + 1, NEG)
+            rest[0] = optimum - float(values[r, :, 0].sum())
+            by_row[r] = RowDecomposition(r, rest, np.full((model.max_visits, 2, 1), NEG), (0, -1))
+        out.append(by_row[r])
     return out
 
 
