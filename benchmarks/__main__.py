@@ -4,13 +4,13 @@ from __future__ import annotations
 
 import sys
 
-from . import bench_evaluate, bench_inspect, bench_planners, bench_replan, bench_survey
+from . import bench_areas, bench_evaluate, bench_inspect, bench_planners, bench_replan, bench_survey
 
 LONG = {"soak"}  # run only when named: `python -m benchmarks soak [--minutes 10]`
 
 SUITES = {"inspect": bench_inspect.main, "planners": bench_planners.main,
           "evaluate": bench_evaluate.main, "replan": bench_replan.main,
-          "scaling": bench_survey.scaling,
+          "scaling": bench_survey.scaling, "areas": bench_areas.main,
           "nodes": lambda: __import__("benchmarks.bench_nodes").bench_nodes.main(),
           "soak": lambda args=(): __import__("benchmarks.bench_soak").bench_soak.main(list(args))}
 

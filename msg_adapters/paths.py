@@ -10,6 +10,7 @@ from nav_msgs.msg import Path
 from std_msgs.msg import Header
 
 from search_planner.model.scenario import Scenario
+from search_planner.planning.path_decoding import measuring_moves
 
 
 def yaw_quaternion(yaw: float) -> Quaternion:
@@ -43,9 +44,20 @@ def path_cells(path: Path, scenario: Scenario) -> list[tuple[int, int]]:
     return cells
 
 
-def measured_cells(path: Path, scenario: Scenario) -> list[tuple[int, int]]:
-    """The in-grid cells the path measures, in order (every pose after the start inside the grid)."""
-    return scenario.measured_cells([(p.pose.position.x, p.pose.position.y) for p in path.poses])
+def measured_cells(path: Path, scenario: Scenario, end: tuple[int, int] | None = None,
+                   after_pass: bool = False) -> list[tuple[int, int]]:
+    """The cells the path measures, in order: its poses decoded into passes with the motion model
+    (docs/planning.md "Which poses measure"; ``end``: the vehicle's recovery cell, ``after_pass``: it
+    starts where the vehicle has just ended a pass). On the whole rectangle a path that is no lanes
+    path measures at every pose after the start inside the grid; on a survey area it is a
+    ``ValueError``."""
+    cells = path_cells(path, scenario)
+    flags = measuring_moves(scenario.geometry, cells, end, after_pass)
+    if flags is None:
+        if not scenario.geometry.is_full:
+            raise ValueError("the path's poses do not follow the survey area's lanes")
+        return scenario.measured_cells([(p.pose.position.x, p.pose.position.y) for p in path.poses])
+    return [cell for cell, measures in zip(cells, flags, strict=True) if measures]
 
 
 def pose_msg(scenario: Scenario, row: int, col: int, yaw: float, stamp: Time | None = None) -> PoseStamped:

@@ -157,10 +157,10 @@ def fly_vehicle(mission: Mission, planner: PlannerNode, sensor: SimulatedSensor)
     raise TimeoutError(f"the {prefix} vehicle did not finish its mission in {timeout} s")
 
 
-def measured_trajectory(scenario, trajectory: list[tuple[int, int]]) -> np.ndarray:
-    """Flat indices of the grid cells a flown trajectory (the start first) measured, in order."""
-    points = [scenario.cell_centre(r, c) for r, c in trajectory]
-    return np.array([r * scenario.cols + c for r, c in scenario.measured_cells(points)], dtype=np.int64)
+def measured_trajectory(scenario, measured: list[tuple[int, int]]) -> np.ndarray:
+    """Flat indices of the cells a vehicle measured (the simulated sensor's record: only moves along a
+    pass measure, docs/planning.md "Which poses measure"), in order."""
+    return np.array([r * scenario.cols + c for r, c in measured], dtype=np.int64)
 
 
 def fly_mission(mission: Mission, server: BeliefServer, characterization: CharacterizationPlanner,
@@ -176,7 +176,7 @@ def fly_mission(mission: Mission, server: BeliefServer, characterization: Charac
     char_cells = 0
     if mode == "separate":
         open_loop["characterization"] = fly_vehicle(mission, characterization, sensor)
-        char_cells = measured_trajectory(s, sensor.vehicles["characterization"].trajectory).size
+        char_cells = measured_trajectory(s, sensor.vehicles["characterization"].measured).size
         mission.wait_applied(char_cells)
         log.info(f"characterization done: belief updated with {char_cells} environment detections")
         target = server.state.environment()
@@ -185,7 +185,7 @@ def fly_mission(mission: Mission, server: BeliefServer, characterization: Charac
     replans_before = len(search.replans)
     open_loop["search"] = result = fly_vehicle(mission, search, sensor)
     trajectory = sensor.vehicles["search"].trajectory
-    cells = measured_trajectory(s, trajectory)
+    cells = measured_trajectory(s, sensor.vehicles["search"].measured)
     mission.wait_applied(char_cells + cells.size * (2 if mode == "combined" else 1))
     log.info(f"search done: belief updated with the search vehicle's {cells.size} measurements")
     with server.lock:

@@ -45,6 +45,7 @@ class Vehicle:
     index: int = 0
     moves: int = 0  # moves flown over every path
     trajectory: list[tuple[int, int]] = field(default_factory=list)  # every cell it has been at, in order
+    measured: list[tuple[int, int]] = field(default_factory=list)  # every cell it has measured, in order
 
     @property
     def finished(self) -> bool:
@@ -119,7 +120,7 @@ class SimulatedSensor(ValidatedNode):
                                           f"({self.paths_refused} refused)", throttle_duration_sec=1.0)
                 return
             fresh = Vehicle(list(msg.poses), cells, measures, index, vehicle.moves if vehicle else 0,
-                            vehicle.trajectory if vehicle else [])
+                            vehicle.trajectory if vehicle else [], vehicle.measured if vehicle else [])
             self.vehicles[kind] = fresh
             self.paths_flown += 1
             if vehicle is None or self.speed == 0:
@@ -151,6 +152,7 @@ class SimulatedSensor(ValidatedNode):
         self._publish_pose(kind, vehicle)
         if not vehicle.measures[vehicle.index]:
             return
+        vehicle.measured.append((row, col))
         cell = np.array([row * s.cols + col])
         stamp = self.get_clock().now().to_msg()
         if kind == "search":
