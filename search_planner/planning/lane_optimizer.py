@@ -423,13 +423,13 @@ def _from_outside(model: LanesModel, capped: np.ndarray, row: int, side: int, bu
                   no_start_pass: bool) -> tuple[LanePlan, float]:
     """Best plan from edge cell ``(row, side)`` within ``budget`` for capped values: enumeration on
     one row with a run, the row walk on the rectangle, the ladder DP on any other area."""
-    from search_planner.planning.lanes import LaneState  # lanes imports this module
-
     fresh = dataclasses.replace(model, start_row=row, start_side=side, budget=budget, state=None)
     first, last = fresh.area.run_rows
     if first == last:  # every plan is short: enumerate them
-        start = LaneState(0, row, None, side, row if no_start_pass else None)
-        return best_plan(fresh.continuation(start), capped)
+        if no_start_pass:  # (only continuations have just ended a pass) at the edge cell, visits capped
+            fresh = fresh.continuation(dataclasses.replace(model.state, used=0, row=row, col=None, side=side,
+                                                           last_pass_row=row, visits=None))
+        return best_plan(fresh, capped)
     if _box(fresh) is not None:
         if budget < 1:
             return LanePlan(), float(capped[..., 0].sum())
