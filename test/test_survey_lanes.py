@@ -85,15 +85,22 @@ def test_one_row_area_re_runs_with_two_moves_in_place():
     assert lanes.positions(plan) == [(1, 1), (1, 2), (1, 3), (1, 3), (1, 3), (1, 2), (1, 1)]
 
 
-def _random_case(rng: np.random.Generator, blocked_share: float, with_end: bool):
-    rows, cols = int(rng.integers(2, 5)), int(rng.integers(2, 6))
+def random_area(rng: np.random.Generator, rows: int, cols: int, blocked_share: float) -> LaneGeometry | None:
+    """An area of random runs with a share of the cells blocked (None: refused geometry)."""
     survey = np.zeros((rows, cols), bool)
     for r in range(rows):
         a = int(rng.integers(0, cols))
         survey[r, a: int(rng.integers(a, cols)) + 1] = True
     try:
-        geometry = LaneGeometry.from_masks(survey, rng.random((rows, cols + 2)) < blocked_share)
+        return LaneGeometry.from_masks(survey, rng.random((rows, cols + 2)) < blocked_share)
     except ValueError:
+        return None
+
+
+def _random_case(rng: np.random.Generator, blocked_share: float, with_end: bool):
+    rows, cols = int(rng.integers(2, 5)), int(rng.integers(2, 6))
+    geometry = random_area(rng, rows, cols, blocked_share)
+    if geometry is None:
         return None
     end = None
     if with_end:

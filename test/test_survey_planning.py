@@ -15,6 +15,7 @@ from search_planner.planning.exhaustive import best_plan
 from search_planner.planning.lane_optimizer import decompose_rows, optimise_lanes
 from search_planner.planning.lanes import LanePlan, LanesModel, Pass
 from search_planner.planning.planner import METHODS_OF, Planner
+from test.test_survey_lanes import random_area
 
 
 def small_area(end: tuple[int, int] | None = (2, 4)):
@@ -63,13 +64,8 @@ def test_row_decomposition_on_areas_against_the_optimiser():
     checked = 0
     while checked < 12:
         rows, cols = int(rng.integers(2, 5)), int(rng.integers(2, 5))
-        survey = np.zeros((rows, cols), bool)
-        for r in range(rows):
-            a = int(rng.integers(0, cols))
-            survey[r, a: int(rng.integers(a, cols)) + 1] = True
-        try:
-            geometry = LaneGeometry.from_masks(survey, rng.random((rows, cols + 2)) < 0.1)
-        except ValueError:
+        geometry = random_area(rng, rows, cols, 0.1)
+        if geometry is None:
             continue
         first, last = geometry.run_rows
         if first == last:
