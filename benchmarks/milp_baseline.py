@@ -39,7 +39,10 @@ class _Vars:
 
 
 def solve_milp(model: LanesModel, values: np.ndarray, time_limit: float = 600.0) -> tuple[float, bool]:
-    """Optimal objective (and whether HiGHS proved it) of the lane plan problem."""
+    """Optimal objective (and whether HiGHS proved it) of the lane plan problem (the whole rectangle
+    only: a survey area's runs, edge steps and recovery route are not formulated here)."""
+    if model.geometry is not None or model.end is not None:
+        raise ValueError("the MILP baseline formulates the whole rectangle only, not a survey area or a recovery cell")
     rows, cols, m_vis = model.rows, model.cols, model.max_visits
     mmax = 2 * m_vis + 1
     full, gains = row_tables(values)

@@ -12,6 +12,7 @@ from search_planner.model.lane_geometry import LaneGeometry
 from search_planner.model.scenario import load_scenario
 from search_planner.planning.base import plan_value
 from search_planner.planning.exhaustive import best_plan
+from search_planner.planning.flight_state import replan_point, state_on_path
 from search_planner.planning.lane_optimizer import decompose_rows, optimise_lanes
 from search_planner.planning.lanes import LanePlan, LanesModel, Pass
 from search_planner.planning.planner import METHODS_OF, Planner
@@ -123,3 +124,19 @@ def test_a_plan_value_is_what_the_optimiser_reports():
     result = planner.plan("search", "proposed")
     values = planner.cell_values("search", "proposed", scenario.env_prior).reshape(3, 4, -1)
     assert plan_value(result.lanes, values, result.plan) == pytest.approx(result.objective)
+
+
+def test_a_re_plan_starts_at_the_last_state_passed():
+    # (0, 3) blocked: the east step 0 -> 1 from (0, 2) is re-routed across to (1, 2) and along row 1
+    # over (1, 3) to its edge (1, 4). The moves into (1, 2) and (1, 3) end mid-step (neither is an
+    # edge cell), so a re-plan there starts at the exit (0, 2), the last state the vehicle passed
+    survey = np.array([[True, True, False, False], [True, True, True, True]])
+    blocked = np.zeros((2, 6), bool)
+    blocked[0, 4] = True
+    geometry = LaneGeometry.from_masks(survey, blocked)
+    lanes = LanesModel(2, 4, 0, 0, 12, 2, None, geometry)
+    plan = LanePlan((Pass(0, 2), Pass(1, 4)))
+    assert lanes.positions(plan)[:6] == [(0, 0), (0, 1), (0, 2), (1, 2), (1, 3), (1, 4)]
+    assert [replan_point(lanes, plan, m) for m in range(7)] == [0, 1, 2, 3, 3, 3, 6]
+    with pytest.raises(ValueError, match="edge move"):
+        state_on_path(lanes, plan, 4)

@@ -29,7 +29,7 @@ from msg_adapters.diagnostics import counters_status
 from msg_adapters.evidence import evidence_from_multiarray
 from msg_adapters.paths import pose_cell, waypoints_to_path
 from search_planner.model.cell_evidence import CellEvidence
-from search_planner.planning.flight_state import initial_state, past_visits
+from search_planner.planning.flight_state import initial_state, past_visits, replan_point
 from search_planner.planning.lanes import LaneState, PlanError
 from search_planner.planning.path_tracking import PathTracker
 from search_planner.planning.planner import METHODS_OF, MethodError, Planner, PlanResult, load_kernels
@@ -278,6 +278,8 @@ class PlannerNode(ValidatedNode):
                     belief = self.belief.copy()
                     evidence, flight, passes = self.evidence, self.flight, self.passes
                     moves = flight.tracker.reached if flight else 0
+                    if flight:  # mid edge step (a survey area): from the last state passed, flown on since
+                        moves = replan_point(flight.result.lanes, flight.result.plan, moves)
                 try:
                     state = self._state(flight, moves, evidence) if flight else self._start(evidence)
                     # with evidence the values are conditioned on it, from the prior (docs/replanning.md)

@@ -65,6 +65,20 @@ def _edge_side(lanes: LanesModel, row: int, col: int) -> int | None:
     return next((side for side in (WEST, EAST) if lanes.edge_col(row, side) == col), None)
 
 
+def replan_point(lanes: LanesModel, plan: LanePlan, moves: int) -> int:
+    """The latest ``m <= moves`` at which a re-plan can start on ``plan``'s path: the start, a cell
+    just measured, or an edge cell (docs/replanning.md "Continuations"); on a survey area a vehicle
+    in the middle of an edge step or a U-turn is not at such a state, so it re-plans from the last
+    one it passed."""
+    positions = lanes.positions(plan)
+    measuring = lanes.measuring(plan)
+    for m in range(min(moves, len(positions)), 0, -1):
+        row, col = positions[m - 1]
+        if measuring[m - 1] or _edge_side(lanes, row, col) is not None:
+            return m
+    return 0
+
+
 def same_position(a: LaneState, b: LaneState) -> bool:
     """Equal ``used``, position and heading (and ``last_pass_row`` for outside positions)."""
     if (a.used, a.row, a.col, a.side) != (b.used, b.row, b.col, b.side):
