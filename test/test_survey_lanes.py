@@ -248,3 +248,36 @@ def test_ambiguous_reading_the_longer_edge_move_wins():
     assert measuring_moves(geometry, cells, after_pass=True) == [False] * 7 + [True, False]
 
 
+
+
+def test_recovery_with_and_without_a_pass():
+    # 2 rows, runs 0..2; start (0, west) = (0, -1), recovery at (1, -1). Values: only (0, 0) is worth
+    # anything. One cell costs 1 move, and the route home from (0, 0) is 2 (south, west): 3 moves.
+    geometry = area([(0, 2), (0, 2)], 3)
+    values = np.zeros((2, 3, 2))
+    values[0, 0, 1] = 1.0
+    with_pass = model(geometry, budget=3, max_visits=1, end=(1, -1))
+    solution = optimise_lanes(with_pass, values)
+    assert solution.plan == LanePlan((Pass(0, 1),)) and solution.value == 1.0
+    assert with_pass.positions(solution.plan) == [(0, 0), (1, 0), (1, -1)]
+    # with 2 moves the pass does not fit: the empty plan flies home (1 move south)
+    without = model(geometry, budget=2, max_visits=1, end=(1, -1))
+    solution = optimise_lanes(without, values)
+    assert solution.plan == LanePlan() and solution.value == 0.0
+    assert without.positions(solution.plan) == [(1, -1)]
+    # with 0 moves not even that: no plan
+    with pytest.raises(ValueError, match="recovery"):
+        optimise_lanes(model(geometry, budget=0, max_visits=1, end=(1, -1)), values)
+
+
+@pytest.mark.parametrize("budget", [6, 9, 12])
+def test_one_row_area_optimum_against_enumeration(budget):
+    geometry = area([None, (1, 3), None], 5)
+    rng = np.random.default_rng(budget)
+    values = np.cumsum(rng.random((3, 5, 4)) - 0.2, axis=-1)
+    for end in (None, (2, 0)):
+        lanes = model(geometry, start_row=1, side=EAST, budget=budget, max_visits=3, end=end)
+        _, best = best_plan(lanes, values)
+        solution = optimise_lanes(lanes, values)
+        assert solution.value == pytest.approx(best)
+        assert not lanes.visit_counts(solution.plan)[[0, 2]].any()

@@ -80,7 +80,7 @@ class PlannerNode(ValidatedNode):
         self.scenario = self.declare_scenario()
         self.planner = Planner(self.scenario)
         # before any input arrives: the first plan answers as fast as the next ones
-        load_kernels(characterization=self.prefix == "characterization")
+        load_kernels(characterization=self.prefix == "characterization", area=not self.scenario.geometry.is_full)
         self._declare_own()
         self.declare("method", "proposed", "planning method: proposed, entropy, lawnmower or no-env",
                      self._check_method)

@@ -207,8 +207,8 @@ class LadderDP:
             ladder_step(new, *args, variants)
             return new
         other = np.full(state.shape, NEG)
-        job = helper_thread().submit(ladder_step, other, *args, 0b110)  # the last pass's variants
-        ladder_step(new, *args, 0b001)
+        job = helper_thread().submit(ladder_step, other, *args, 0b010)  # the last pass from the west
+        ladder_step(new, *args, 0b101)  # no last pass here, and the last pass from the east
         job.result()
         return np.maximum(new, other, out=new)
 

@@ -546,8 +546,7 @@ def decompose_rows(model: LanesModel, values: np.ndarray) -> list[RowDecompositi
         return _decompose_area(model, values)
     full, gains = row_tables(values)
     down = _LaneDP(model, full, gains)
-    mirrored = type(model)(model.rows, model.cols, model.rows - 1 - model.start_row, model.start_side,
-                           model.budget, model.max_visits)
+    mirrored = dataclasses.replace(model, start_row=model.rows - 1 - model.start_row)
     up = _LaneDP(mirrored, full[::-1].copy(), gains[::-1].copy())
     every = up.checkpoint_every()
     _, history = up.run(every)

@@ -9,6 +9,7 @@ from typing import Any
 import numpy as np
 
 from search_planner.model.cell_evidence import CellEvidence
+from search_planner.model.lane_geometry import LaneGeometry
 from search_planner.model.scenario import Scenario
 from search_planner.model.sensor_model import SensorModel
 from search_planner.planning.base import plan_value
@@ -172,13 +173,16 @@ class Planner:
                              None if evidence is None else past_visits(evidence, result.vehicle, result.lanes))
 
 
-def load_kernels(characterization: bool = False) -> None:
+def load_kernels(characterization: bool = False, area: bool = False) -> None:
     """Run the compiled kernels a planner uses once on a tiny problem, so that a node's first real
     plan does not pay for loading them from numba's cache (a few hundred ms in a fresh process);
-    ``characterization`` adds those of the characterization gains."""
+    ``characterization`` adds those of the characterization gains, ``area`` the survey areas' ones."""
     model = LanesModel(2, 2, 0, 0, 3, 1)
+    if area:  # runs 0..1 and 1..1: the ladder DP (docs/planning.md "Survey areas: the ladder DP")
+        model = replace(model, geometry=LaneGeometry.from_masks(np.array([[True, True], [False, True]]),
+                                                                np.zeros((2, 4), bool)))
     values = np.arange(8.0).reshape(2, 2, 2)
     optimise_lanes(model, values)
     if characterization:
-        row = decompose_rows(model, values)[0]
-        pooled_counts(np.zeros((2, 2, 1, 2), np.int64), np.zeros((2, 2, 2)), row.rest_full, row.rest_partial)
+        row = decompose_rows(model, values)[1]
+        pooled_counts(np.zeros((1, 2, 1, 1), np.int64), np.zeros((1, 2, 2)), row.rest_full, row.rest_partial)
