@@ -23,7 +23,7 @@ def format_plan(scenario: Scenario, result: PlanResult) -> str:
             lines.append(f"  first: {result.plan.lead} more cells of the current pass")
     for index, (p, side) in enumerate(zip(result.plan.passes, lanes.entering_sides(result.plan), strict=True), 1):
         heading = "west -> east" if side == WEST else "east -> west"
-        kind = "full" if p.cells == lanes.cols else f"partial, {p.cells} cells"
+        kind = "full" if p.cells == lanes.run_length(p.row) else f"partial, {p.cells} cells"
         lines.append(f"  pass {index}: row {p.row}, {heading} ({kind})")
     if not result.plan.passes:
         lines.append("  (no passes)")
