@@ -249,19 +249,27 @@ class LaneGeometry:
     def recovery_route(self, cell: Cell, end: Cell) -> list[Cell]:
         """The cells entered on a shortest route from ``cell`` to ``end`` (deterministic: at each step
         the first of north, south, west, east (rows -1, +1, cols -1, +1) that is one move nearer)."""
-        dist = self.recovery_distance(end)
-        if dist[cell[0], cell[1] + 1] < 0:
+        if self.recovery_distance(end)[cell[0], cell[1] + 1] < 0:
             raise GeometryError(f"no route over unblocked cells from {cell} to the recovery cell {end}")
         route: list[Cell] = []
-        r, c = cell
-        while (r, c) != tuple(end):
-            here = dist[r, c + 1]
-            for nr, nc in ((r - 1, c), (r + 1, c), (r, c - 1), (r, c + 1)):
-                if self.in_range(nr, nc) and dist[nr, nc + 1] == here - 1:
-                    r, c = nr, nc
-                    break
-            route.append((r, c))
+        here = tuple(cell)
+        while here != tuple(end):
+            here = self.recovery_step(here, end)
+            route.append(here)
         return route
+
+    def recovery_step(self, cell: Cell, end: Cell) -> Cell | None:
+        """The first cell of :meth:`recovery_route` from ``cell`` (None at ``end`` or where ``end``
+        cannot be reached)."""
+        dist = self.recovery_distance(end)
+        r, c = cell
+        here = dist[r, c + 1]
+        if here <= 0:
+            return None
+        for nr, nc in ((r - 1, c), (r + 1, c), (r, c - 1), (r, c + 1)):
+            if self.in_range(nr, nc) and dist[nr, nc + 1] == here - 1:
+                return nr, nc
+        return None  # unreachable: a cell nearer by one always neighbours one at distance > 0
 
 
 @lru_cache(maxsize=16)
