@@ -281,3 +281,16 @@ def test_one_row_area_optimum_against_enumeration(budget):
         solution = optimise_lanes(lanes, values)
         assert solution.value == pytest.approx(best)
         assert not lanes.visit_counts(solution.plan)[[0, 2]].any()
+
+
+def test_decoding_a_long_path():
+    # 600 one-cell rows flown in turn and home: 1801 poses decode (no recursion limit), exactly
+    rows = 600
+    survey = np.zeros((rows, 3), bool)
+    survey[:, 1] = True
+    geometry = LaneGeometry.from_masks(survey, np.zeros((rows, 5), bool))
+    lanes = model(geometry, budget=10**6, max_visits=1, end=(rows - 1, -1))
+    plan = LanePlan(tuple(Pass(r, 1) for r in range(rows)))
+    cells = [lanes.start_cell(), *lanes.positions(plan)]
+    assert len(cells) == 1 + 3 * rows
+    assert measuring_moves(geometry, cells, lanes.end) == [False, *lanes.measuring(plan)]
