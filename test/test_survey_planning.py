@@ -140,3 +140,18 @@ def test_a_re_plan_starts_at_the_last_state_passed():
     assert [replan_point(lanes, plan, m) for m in range(7)] == [0, 1, 2, 3, 3, 3, 6]
     with pytest.raises(ValueError, match="edge move"):
         state_on_path(lanes, plan, 4)
+
+
+def test_figure_visit_counts_of_a_flown_area_path():
+    # the re-routed step of test_a_re_plan_starts_at_the_last_state_passed crosses (1, 2), (1, 3)
+    # without measuring them: the figure counts the passes' cells only
+    from search_planner.evaluation.figures import visit_counts
+
+    survey = np.array([[True, True, False, False], [True, True, True, True]])
+    blocked = np.zeros((2, 6), bool)
+    blocked[0, 4] = True
+    scenario = dataclasses.replace(load_scenario("small"), rows=2, lanes=LaneGeometry.from_masks(survey, blocked))
+    lanes = LanesModel(2, 4, 0, 0, 12, 2, None, scenario.lanes)
+    plan = LanePlan((Pass(0, 2), Pass(1, 4)))
+    counts = visit_counts(scenario, [lanes.start_cell(), *lanes.positions(plan)])
+    assert counts.tolist() == [[1, 1, 0, 0], [1, 1, 1, 1]]

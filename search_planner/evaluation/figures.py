@@ -13,6 +13,7 @@ import numpy as np  # noqa: E402
 
 from search_planner.evaluation.monte_carlo import MODES, EvaluationResult  # noqa: E402
 from search_planner.model.scenario import Scenario  # noqa: E402
+from search_planner.planning.path_decoding import measuring_moves  # noqa: E402
 from search_planner.planning.planner import PlanResult  # noqa: E402
 
 ENV_COLOURS = np.array([[0.85, 0.35, 0.25], [0.95, 0.8, 0.3], [0.25, 0.55, 0.85], [0.4, 0.75, 0.4],
@@ -59,10 +60,17 @@ def _draw_cells(ax, cells: list[tuple[int, int]], counts: np.ndarray, colour: st
             ax.text(c + 0.3, r + 0.3, str(k), fontsize=5, color=colour)
 
 
-def visit_counts(scenario: Scenario, cells: list[tuple[int, int]]) -> np.ndarray:
-    """``[rows, cols]`` how often a flown trajectory (the start first) measured each grid cell."""
+def visit_counts(scenario: Scenario, cells: list[tuple[int, int]], end: tuple[int, int] | None = None) -> np.ndarray:
+    """``[rows, cols]`` how often a flown trajectory (the start first; ``end`` its recovery cell)
+    measured each grid cell: only along passes (docs/planning.md "Which poses measure"); a
+    trajectory that is no lanes path, on the whole rectangle, at every grid cell after the start."""
     counts = np.zeros((scenario.rows, scenario.cols), dtype=int)
-    for r, c in scenario.measured_cells([scenario.cell_centre(r, c) for r, c in cells]):
+    flags = measuring_moves(scenario.geometry, cells, end)
+    if flags is None:
+        measured = scenario.measured_cells([scenario.cell_centre(r, c) for r, c in cells])
+    else:
+        measured = [cell for cell, measures in zip(cells, flags, strict=True) if measures]
+    for r, c in measured:
         counts[r, c] += 1
     return counts
 
@@ -164,7 +172,9 @@ def plot_mission(scenario: Scenario, environment_belief: np.ndarray, object_beli
             axes[0].plot([], [], ":", color=colour, label=f"{name}, open loop")
             cells = flown.get(name)
             if cells:
-                _draw_cells(axes[0], cells, visit_counts(scenario, cells), colour, offset, "-", 1.6)
+                mission = scenario.missions.get(name)
+                counts = visit_counts(scenario, cells, None if mission is None else mission.end)
+                _draw_cells(axes[0], cells, counts, colour, offset, "-", 1.6)
                 axes[0].plot([], [], "-", color=colour, label=f"{name}, flown")
         else:
             _draw_path(axes[0], result, colour, offset, style)
