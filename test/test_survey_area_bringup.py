@@ -4,7 +4,6 @@ detection the simulated vehicle makes lies on a survey cell, so belief_server dr
 import re
 import subprocess
 
-import pytest
 import yaml
 
 from test.optional import need
@@ -15,8 +14,6 @@ from test.processes import BIN  # noqa: E402
 from test.test_survey_area_scenario import worked_example  # noqa: E402
 
 
-@pytest.mark.xfail(strict=True, reason="needs the survey-area motion model of branch i19b (lanes.py, "
-                   "simulated_sensor): remove this mark when it is merged")
 def test_bringup_flies_a_rotated_irregular_area(tmp_path):
     doc = worked_example()
     doc["missions"]["characterization"]["budget"] = 9
