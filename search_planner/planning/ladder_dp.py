@@ -201,8 +201,8 @@ class LadderDP:
         out_ok, in_ok = (True, i == 1) if self.reverse else (i + 1 == self.n_rows - 1, True)
         args = (state, self.t.full[i] if full is None else full, self.t.gain[i] if gain is None else gain,
                 self.t.term_cost[i] if cost is None else cost, int(self.t.length[i]), int(step[0]), int(step[1]),
-                int(self.start == (i, WEST)), int(self.start == (i, EAST)), self.no_start_pass, out_ok, in_ok, last,
-                JOIN_ARRAY)
+                int(self.start == (i, WEST)), int(self.start == (i, EAST)), self.no_start_pass, out_ok, in_ok,
+                0 if last else self._out_limit(i), JOIN_ARRAY)
         if not self.threaded or variants != 0b111:
             ladder_step(new, *args, variants)
             return new
@@ -211,6 +211,11 @@ class LadderDP:
         ladder_step(new, *args, 0b101)  # no last pass here, and the last pass from the east
         job.result()
         return np.maximum(new, other, out=new)
+
+    def _out_limit(self, i: int) -> int:
+        """The most edges between rows ``i`` and ``i + 1`` an optimum needs: ``max_visits + 1``, one
+        more next to a start that has just ended a pass (its start counts as a pass there)."""
+        return self.k if self.start[0] in (i, i + 1) else self.max_visits + 1
 
     def every(self) -> int:
         """Keep every row's state if they fit in ``HISTORY_LIMIT_BYTES``, else every ``K``-th."""

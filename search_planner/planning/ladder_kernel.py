@@ -84,7 +84,7 @@ def _span(src: np.ndarray, lo: int, hi: int, out: np.ndarray) -> None:
 @njit(cache=True, nogil=True, fastmath=FAST)
 def ladder_step(new: np.ndarray, state: np.ndarray, full_r: np.ndarray, gain_r: np.ndarray, cost_r: np.ndarray,
                 length: int, step_w: int, step_e: int, start_w: int, start_e: int, nsp: bool, bounce_out_ok: bool,
-                bounce_in_ok: bool, last: bool, join: np.ndarray, variants: int) -> None:
+                bounce_in_ok: bool, out_limit: int, join: np.ndarray, variants: int) -> None:
     """One row of the ladder DP: ``state`` before the row -> ``new`` (``-inf`` on entry), for the
     variants in the bit mask ``variants`` (bit 0: no last pass on this row; bits 1, 2: the last
     pass entering from the west / east), so that two threads can share a row.
@@ -98,7 +98,7 @@ def ladder_step(new: np.ndarray, state: np.ndarray, full_r: np.ndarray, gain_r: 
     k = k1 - 1
     n_c = state.shape[4]
     max_visits = full_r.shape[0] - 1
-    outs = 1 if last else k1
+    outs = out_limit + 1
     suf_a = np.empty((k1 + 2, k1, 2, 2, n_c))
     suf_b = np.empty((k1 + 2, 2, 2, n_c))
     span_a = np.empty((k1, 2, 2, n_c))
