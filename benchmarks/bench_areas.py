@@ -53,9 +53,10 @@ def _replan(vehicle: str) -> dict:
 
 def _row(label: str, ours: dict, against: dict, target: float) -> list[str]:
     ratio = ours["seconds"] / against["seconds"]
+    cpu_ratio = ours["cpu"] / against["cpu"]
     return [label, f"{ours['seconds']:.3f} s ({ours['cpu']:.3f})", f"{against['seconds']:.3f} s ({against['cpu']:.3f})",
-            f"{ratio:.2f}x", f"<= {target:g}x", f"{ours['peak_rss_mib']:.0f} MiB", f"{against['peak_rss_mib']:.0f} MiB",
-            "yes" if ratio <= target else "NO"]
+            f"{ratio:.2f}x ({cpu_ratio:.2f}x)", f"<= {target:g}x", f"{ours['peak_rss_mib']:.0f} MiB",
+            f"{against['peak_rss_mib']:.0f} MiB", "yes" if ratio <= target else "NO"]
 
 
 def main() -> None:
@@ -67,8 +68,8 @@ def main() -> None:
                          _replan(vehicle), area, 1.0))
     print(table("benchmark: survey areas (issue 19), survey_box (100x100 rotated 30 deg, irregular area, no-go "
                 "zone, recovery cell) vs the full 100x100 rectangle paper100, same run",
-                ["case", "ours wall (cpu)", "against wall (cpu)", "ratio", "target", "ours RSS", "against RSS",
-                 "met"], rows))
+                ["case", "ours wall (cpu)", "against wall (cpu)", "ratio wall (cpu)", "target", "ours RSS",
+                 "against RSS", "met"], rows))
 
 
 if __name__ == "__main__":
