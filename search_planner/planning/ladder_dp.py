@@ -146,7 +146,6 @@ class LadderDP:
 
     def __init__(self, model: LanesModel, values: np.ndarray, row: int, side: int, budget: int,
                  no_start_pass: bool = False, reverse: bool = False) -> None:
-        self.model, self.values = model, values
         self.t = _tables(model, values)
         self.n_rows = len(self.t.length)
         self.start = (row - self.t.first, side)
@@ -169,7 +168,9 @@ class LadderDP:
 
     def _node_ok(self, i: int, side: int, up: int, down: int, n: int, term: bool) -> bool:
         """Whether edge cell ``(i, side)`` with ``up``/``down`` vertical edges, ``n`` passes and the
-        last pass (``term``) has an even degree and a pairing of its incidences."""
+        last pass (``term``) has an even degree and a pairing of its incidences (the rule of the
+        pass down, which back-tracking follows; the kernel's :func:`~.ladder_kernel._bounds` is the
+        same rule as bounds)."""
         here = int(self.start == (i, side))
         passes = n + int(term) + (here if self.no_start_pass else 0)
         degree = up + down + n + int(term) + here
