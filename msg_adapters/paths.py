@@ -10,7 +10,7 @@ from nav_msgs.msg import Path
 from std_msgs.msg import Header
 
 from search_planner.model.scenario import Scenario
-from search_planner.planning.path_decoding import measuring_moves
+from search_planner.planning.path_decoding import measured_along
 
 
 def yaw_quaternion(yaw: float) -> Quaternion:
@@ -51,13 +51,12 @@ def measured_cells(path: Path, scenario: Scenario, end: tuple[int, int] | None =
     starts where the vehicle has just ended a pass). On the whole rectangle a path that is no lanes
     path measures at every pose after the start inside the grid; on a survey area it is a
     ``ValueError``."""
-    cells = path_cells(path, scenario)
-    flags = measuring_moves(scenario.geometry, cells, end, after_pass)
-    if flags is None:
+    measured = measured_along(scenario.geometry, path_cells(path, scenario), end, after_pass)
+    if measured is None:
         if not scenario.geometry.is_full:
             raise ValueError("the path's poses do not follow the survey area's lanes")
         return scenario.measured_cells([(p.pose.position.x, p.pose.position.y) for p in path.poses])
-    return [cell for cell, measures in zip(cells, flags, strict=True) if measures]
+    return measured
 
 
 def pose_msg(scenario: Scenario, row: int, col: int, yaw: float, stamp: Time | None = None) -> PoseStamped:

@@ -13,7 +13,7 @@ import numpy as np  # noqa: E402
 
 from search_planner.evaluation.monte_carlo import MODES, EvaluationResult  # noqa: E402
 from search_planner.model.scenario import Scenario  # noqa: E402
-from search_planner.planning.path_decoding import measuring_moves  # noqa: E402
+from search_planner.planning.path_decoding import measured_along  # noqa: E402
 from search_planner.planning.planner import PlanResult  # noqa: E402
 
 ENV_COLOURS = np.array([[0.85, 0.35, 0.25], [0.95, 0.8, 0.3], [0.25, 0.55, 0.85], [0.4, 0.75, 0.4],
@@ -89,11 +89,9 @@ def visit_counts(scenario: Scenario, cells: list[tuple[int, int]], end: tuple[in
     measured each grid cell: only along passes (docs/planning.md "Which poses measure"); a
     trajectory that is no lanes path, on the whole rectangle, at every grid cell after the start."""
     counts = np.zeros((scenario.rows, scenario.cols), dtype=int)
-    flags = measuring_moves(scenario.geometry, cells, end)
-    if flags is None:
+    measured = measured_along(scenario.geometry, cells, end, after_pass=False)
+    if measured is None:
         measured = scenario.measured_cells([scenario.cell_centre(r, c) for r, c in cells])
-    else:
-        measured = [cell for cell, measures in zip(cells, flags, strict=True) if measures]
     for r, c in measured:
         counts[r, c] += 1
     return counts

@@ -19,6 +19,7 @@ import yaml
 
 from search_planner.model.belief import ENVIRONMENT, SEARCH, BeliefState, DetectionError
 from search_planner.model.scenario import Scenario, ScenarioError, parse_scenario
+from search_planner.planning.path_decoding import measured_along
 from search_planner.planning.planner import Planner, PlanResult
 
 # (relative topic, ROS 2 type, latched): what a mission recording holds
@@ -149,6 +150,7 @@ def replay_bag(path: str | Path, scenario: Scenario | None = None, method: str =
         raise BagError(f"bag {path}: no scenario recorded in it; give one with --scenario")
     mode = custom_data(path).get(MODE_KEY, "separate")
     search_vehicle = "combined" if mode == "combined" else "search"
+    mission_of = {"search": search_vehicle}
     store = typestore()
     state = BeliefState(scenario)
     flown: list[tuple[str, str, list[tuple[int, int]], np.ndarray]] = []  # paths and the belief then
@@ -172,7 +174,7 @@ def replay_bag(path: str | Path, scenario: Scenario | None = None, method: str =
                     except DetectionError:
                         pass  # counted as dropped (a resent one as a duplicate), like the live belief server
                 else:
-                    measured = scenario.measured_cells([(p.pose.position.x, p.pose.position.y) for p in msg.poses])
+                    measured = _measured(scenario, mission_of.get(vehicle, vehicle), msg.poses)
                     flown.append((connection.topic, search_vehicle if vehicle == "search" else vehicle, measured,
                                   state.environment()))
     except BagError:
@@ -184,6 +186,16 @@ def replay_bag(path: str | Path, scenario: Scenario | None = None, method: str =
                 for topic, vehicle, measured, belief in flown]
     search_plan = planner.plan(search_vehicle, method, env_belief=state.environment())
     return ReplayResult(scenario, state, search_plan, recorded)
+
+
+def _measured(scenario: Scenario, vehicle: str, poses) -> list[tuple[int, int]]:
+    """What a recorded path measures: its poses decoded into passes (docs/planning.md "Which poses
+    measure"); a path no reading of which follows the lanes, at its grid cells after the start."""
+    points = [(p.pose.position.x, p.pose.position.y) for p in poses]
+    mission = scenario.missions.get(vehicle)
+    measured = measured_along(scenario.geometry, [scenario.cell_of(x, y) for x, y in points],
+                              None if mission is None else mission.end)
+    return scenario.measured_cells(points) if measured is None else measured
 
 
 def detection_messages(path: str | Path) -> list[tuple[str, int, bytes]]:

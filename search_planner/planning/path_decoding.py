@@ -145,3 +145,15 @@ class _Decoder:
         if reading is None:
             return None
         return out + [False] * (self.n - len(out))
+
+
+def measured_along(area: LaneGeometry, cells: Sequence[Cell], end: Cell | None = None,
+                   after_pass: bool | None = None) -> list[Cell] | None:
+    """The cells a path (the start first) measures, in order (None: no reading follows the lanes).
+    ``after_pass`` None: not known, a start just after a pass is tried second."""
+    path = [tuple(c) for c in cells]
+    for flag in (False, True) if after_pass is None else (after_pass,):
+        flags = measuring_moves(area, path, end, flag)
+        if flags is not None:
+            return [cell for cell, measures in zip(path, flags, strict=True) if measures]
+    return None
