@@ -23,7 +23,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from search_planner.planning.base import LanePlan, Pass
-from search_planner.planning.ladder_kernel import ladder_step
+from search_planner.planning.ladder_kernel import ladder_step, scratch_size
 from search_planner.planning.maxplus import best_within, best_within_each
 from search_planner.planning.threads import THREADED_ROW_WORK, cpus, helper_thread
 
@@ -162,6 +162,7 @@ class LadderDP:
         self.k = self.max_visits + 1 + int(no_start_pass)
         self.history: dict[int, np.ndarray] = {}
         self.keep_all = False
+        self._work: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
         self.threaded = int(self.t.length.max()) * (budget + 1) >= THREADED_ROW_WORK and cpus() >= 2
 
     # ------------------------------------------------------------------ node rules
@@ -204,14 +205,22 @@ class LadderDP:
                 self.t.term_cost[i] if cost is None else cost, int(self.t.length[i]), int(step[0]), int(step[1]),
                 int(self.start == (i, WEST)), int(self.start == (i, EAST)), self.no_start_pass, out_ok, in_ok,
                 0 if last else self._out_limit(i), JOIN_ARRAY)
+        mine, helper, other = self._buffers(state.shape)
         if not self.threaded or variants != 0b111:
-            ladder_step(new, *args, variants)
+            ladder_step(new, *args, variants, mine)
             return new
-        other = np.full(state.shape, NEG)
-        job = helper_thread().submit(ladder_step, other, *args, 0b010)  # the last pass from the west
-        ladder_step(new, *args, 0b101)  # no last pass here, and the last pass from the east
+        other.fill(NEG)
+        job = helper_thread().submit(ladder_step, other, *args, 0b010, helper)  # the last pass from the west
+        ladder_step(new, *args, 0b101, mine)  # no last pass here, and the last pass from the east
         job.result()
         return np.maximum(new, other, out=new)
+
+    def _buffers(self, shape: tuple) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The kernel's work buffers (one per thread) and the helper thread's output, made once."""
+        if self._work is None or self._work[2].shape != shape:
+            size = scratch_size(shape[0], shape[-1])
+            self._work = (np.empty(size), np.empty(size), np.empty(shape))
+        return self._work
 
     def _out_limit(self, i: int) -> int:
         """The most edges between rows ``i`` and ``i + 1`` an optimum needs: ``max_visits + 1``, one

@@ -81,10 +81,29 @@ def _span(src: np.ndarray, lo: int, hi: int, out: np.ndarray) -> None:
         np.maximum(out, src[x], out)
 
 
+def scratch_size(k1: int, n_c: int) -> int:
+    """Floats of the work arrays :func:`ladder_step` needs for states ``[k1, k1, 2, 2, n_c]``."""
+    return ((k1 + 2) * k1 * 4 + (k1 + 2) * 4 + k1 * 4 + 4 + k1 * k1 * 2) * n_c
+
+
+@njit(cache=True, nogil=True, fastmath=FAST)
+def _scratch(scratch: np.ndarray, k1: int, n_c: int):
+    """The work arrays, views of one buffer allocated once per DP (fresh large arrays every row would
+    cost their page faults each time)."""
+    sizes = ((k1 + 2) * k1 * 4 * n_c, (k1 + 2) * 4 * n_c, k1 * 4 * n_c, 4 * n_c, k1 * k1 * 2 * n_c)
+    at = 0
+    parts = []
+    for size in sizes:
+        parts.append(scratch[at: at + size])
+        at += size
+    return (parts[0].reshape((k1 + 2, k1, 2, 2, n_c)), parts[1].reshape((k1 + 2, 2, 2, n_c)),
+            parts[2].reshape((k1, 2, 2, n_c)), parts[3].reshape((2, 2, n_c)), parts[4].reshape((k1, k1, 2, 1, n_c)))
+
+
 @njit(cache=True, nogil=True, fastmath=FAST)
 def ladder_step(new: np.ndarray, state: np.ndarray, full_r: np.ndarray, gain_r: np.ndarray, cost_r: np.ndarray,
                 length: int, step_w: int, step_e: int, start_w: int, start_e: int, nsp: bool, bounce_out_ok: bool,
-                bounce_in_ok: bool, out_limit: int, join: np.ndarray, variants: int) -> None:
+                bounce_in_ok: bool, out_limit: int, join: np.ndarray, variants: int, scratch: np.ndarray) -> None:
     """One row of the ladder DP: ``state`` before the row -> ``new`` (``-inf`` on entry), for the
     variants in the bit mask ``variants`` (bit 0: no last pass on this row; bits 1, 2: the last
     pass entering from the west / east), so that two threads can share a row.
@@ -99,11 +118,7 @@ def ladder_step(new: np.ndarray, state: np.ndarray, full_r: np.ndarray, gain_r: 
     n_c = state.shape[4]
     max_visits = full_r.shape[0] - 1
     outs = out_limit + 1
-    suf_a = np.empty((k1 + 2, k1, 2, 2, n_c))
-    suf_b = np.empty((k1 + 2, 2, 2, n_c))
-    span_a = np.empty((k1, 2, 2, n_c))
-    span_b = np.empty((2, 2, n_c))
-    term_src = np.empty((k1, k1, 2, 1, n_c))
+    suf_a, suf_b, span_a, span_b, term_src = _scratch(scratch, k1, n_c)
     _suffix(state, suf_a)
     for tv in range(3):
         if not (variants >> tv) & 1:
