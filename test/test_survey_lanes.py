@@ -294,3 +294,27 @@ def test_decoding_a_long_path():
     cells = [lanes.start_cell(), *lanes.positions(plan)]
     assert len(cells) == 1 + 3 * rows
     assert measuring_moves(geometry, cells, lanes.end) == [False, *lanes.measuring(plan)]
+
+
+def test_continuations_with_three_visits_match_enumeration():
+    # max_visits 3 and budgets that allow many edge crossings: the multiplicity bound is tight here
+    rng = np.random.default_rng(13)
+    checked = 0
+    while checked < 12:
+        rows, cols = int(rng.integers(3, 5)), int(rng.integers(1, 4))
+        geometry = random_area(rng, rows, cols, 0.1)
+        if geometry is None or geometry.run_rows[0] == geometry.run_rows[1]:
+            continue
+        runs = [r for r in range(rows) if geometry.has_run(r)]
+        lanes = model(geometry, int(rng.choice(runs)), int(rng.integers(0, 2)), int(rng.integers(12, 22)), 3)
+        values = np.cumsum(rng.random((rows, cols, 4)) ** 3 * 3, axis=-1)
+        plan, _ = best_plan(lanes, values)
+        if lanes.cost(plan) < 3:
+            continue
+        try:
+            state = state_on_path(lanes, plan, int(rng.integers(1, lanes.cost(plan))))
+        except ValueError:
+            continue
+        flying = lanes.continuation(state)
+        assert optimise_lanes(flying, values).value == pytest.approx(best_plan(flying, values)[1], abs=1e-9)
+        checked += 1

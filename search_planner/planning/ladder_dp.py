@@ -99,6 +99,12 @@ def _groups(links: list[tuple[str, str]], nodes: list[str]) -> dict[str, str]:
     return {x: find(x) for x in nodes}
 
 
+def _further_visits(area, values: np.ndarray, row: int) -> int:
+    """The most further visits any cell of ``row``'s run may have (values past a cap are ``-inf``)."""
+    cells = values[row, area.run_start[row]: area.run_end[row] + 1]
+    return int(np.isfinite(cells).sum(axis=-1).max()) - 1
+
+
 def _join_table() -> dict:
     """``(up_w, up_e, flag, down_w, down_e, rung, act_w, act_e) -> new flag`` (absent: not allowed).
 
@@ -158,8 +164,11 @@ class LadderDP:
         self.budget = budget
         self.no_start_pass = no_start_pass
         self.max_visits = values.shape[-1] - 1
-        # enough: an edge used more often can drop two crossings and stay a walk (docs/planning.md)
-        self.k = self.max_visits + 1 + int(no_start_pass)
+        # enough: an edge used more often can drop two crossings and stay a walk (docs/planning.md);
+        # next to a start that has just ended a pass, the start counts as one more pass there
+        self.k = self.max_visits + 1
+        if no_start_pass:
+            self.k = max(self.k, _further_visits(model.area, values, row) + 2)
         self.history: dict[int, np.ndarray] = {}
         self.keep_all = False
         self._work: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
@@ -223,8 +232,8 @@ class LadderDP:
         return self._work
 
     def _out_limit(self, i: int) -> int:
-        """The most edges between rows ``i`` and ``i + 1`` an optimum needs: ``max_visits + 1``, one
-        more next to a start that has just ended a pass (its start counts as a pass there)."""
+        """The most edges between rows ``i`` and ``i + 1`` an optimum needs: ``max_visits + 1``, up
+        to one more next to a start that has just ended a pass (its start counts as a pass there)."""
         return self.k if self.start[0] in (i, i + 1) else self.max_visits + 1
 
     def every(self) -> int:
