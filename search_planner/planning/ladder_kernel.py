@@ -83,21 +83,23 @@ def _span(src: np.ndarray, lo: int, hi: int, out: np.ndarray) -> None:
 
 def scratch_size(k1: int, n_c: int) -> int:
     """Floats of the work arrays :func:`ladder_step` needs for states ``[k1, k1, 2, 2, n_c]``."""
-    return ((k1 + 2) * k1 * 4 + (k1 + 2) * 4 + k1 * 4 + 4 + k1 * k1 * 2) * n_c
+    return ((k1 + 2) * k1 * 4 + (k1 + 2) * 4 + k1 * 4 + 4 + k1 * k1 * 2 + (k1 + 2) * (k1 + 2) * 4) * n_c
 
 
 @njit(cache=True, nogil=True, fastmath=FAST)
 def _scratch(scratch: np.ndarray, k1: int, n_c: int):
     """The work arrays, views of one buffer allocated once per DP (fresh large arrays every row would
     cost their page faults each time)."""
-    sizes = ((k1 + 2) * k1 * 4 * n_c, (k1 + 2) * 4 * n_c, k1 * 4 * n_c, 4 * n_c, k1 * k1 * 2 * n_c)
+    sizes = ((k1 + 2) * k1 * 4 * n_c, (k1 + 2) * 4 * n_c, k1 * 4 * n_c, 4 * n_c, k1 * k1 * 2 * n_c,
+             (k1 + 2) * (k1 + 2) * 4 * n_c)
     at = 0
     parts = []
     for size in sizes:
         parts.append(scratch[at: at + size])
         at += size
     return (parts[0].reshape((k1 + 2, k1, 2, 2, n_c)), parts[1].reshape((k1 + 2, 2, 2, n_c)),
-            parts[2].reshape((k1, 2, 2, n_c)), parts[3].reshape((2, 2, n_c)), parts[4].reshape((k1, k1, 2, 1, n_c)))
+            parts[2].reshape((k1, 2, 2, n_c)), parts[3].reshape((2, 2, n_c)), parts[4].reshape((k1, k1, 2, 1, n_c)),
+            parts[5].reshape((k1 + 2, k1 + 2, 2, 2, n_c)))
 
 
 @njit(cache=True, nogil=True, fastmath=FAST)
@@ -118,8 +120,12 @@ def ladder_step(new: np.ndarray, state: np.ndarray, full_r: np.ndarray, gain_r: 
     n_c = state.shape[4]
     max_visits = full_r.shape[0] - 1
     outs = out_limit + 1
-    suf_a, suf_b, span_a, span_b, term_src = _scratch(scratch, k1, n_c)
+    suf_a, suf_b, span_a, span_b, term_src, suf_by_key = _scratch(scratch, k1, n_c)
     _suffix(state, suf_a)
+    # the suffix over b of each distinct W-side aggregate (0: a = 0, u: a >= u), built once per
+    # (variant, n), and the first reachable cost of each of its blocks (-1: not looked at yet)
+    have = np.zeros(k1 + 2, np.bool_)
+    first = np.full((k1 + 2, k1 + 2, 2, 2), -1, np.int64)
     for tv in range(3):
         if not (variants >> tv) & 1:
             continue
@@ -137,6 +143,9 @@ def ladder_step(new: np.ndarray, state: np.ndarray, full_r: np.ndarray, gain_r: 
                 for a in range(k1):
                     for b in range(k1):
                         for g in range(2):
+                            if _first_finite(state[a, b, g, 0]) >= n_c:  # nothing reaches it
+                                term_src[a, b, g, 0] = -np.inf
+                                continue
                             terminal_convolve(state[a, b, g, 0], gain_r[side, n], cost_r[side], length,
                                               term_src[a, b, g, 0])
                             alive = alive or term_src[a, b, g, 0].max() > -np.inf
@@ -145,11 +154,14 @@ def ladder_step(new: np.ndarray, state: np.ndarray, full_r: np.ndarray, gain_r: 
                 src = term_src
                 _suffix(src, suf_a[:, :, :, :1])  # (the terminal variants come after every tv = 0 one)
             n_e = src.shape[3]
+            have[:] = False
+            first[:] = -1
             for a2 in range(outs):
                 u_a, hi_a, zero_a, act0_w = _bounds(a2, n, t_w, start_w, nsp, bounce_out_ok, bounce_in_ok)
                 for za in range(2):
                     if za == 0 and not zero_a or za == 1 and u_a > min(k, hi_a):
                         continue
+                    agg = 0 if za == 0 else (u_a if hi_a >= k else -1)  # which W-side aggregate
                     if za == 0:
                         upper = src[0, :, :, :n_e]
                     elif hi_a >= k:
@@ -158,7 +170,14 @@ def ladder_step(new: np.ndarray, state: np.ndarray, full_r: np.ndarray, gain_r: 
                         upper = span_a[:, :, :n_e]
                         _span(src, u_a, hi_a, upper)
                     act_w = 1 if (za == 1 or act0_w) else 0
-                    _suffix(upper, suf_b[:, :, :n_e])
+                    if agg < 0:
+                        below = suf_b[:, :, :n_e]
+                        _suffix(upper, below)
+                    else:
+                        below = suf_by_key[agg, :, :, :n_e]
+                        if not have[agg]:
+                            _suffix(upper, below)
+                            have[agg] = True
                     for b2 in range(outs):
                         move = n * (length + 1) + a2 * step_w + b2 * step_e
                         if move >= n_c:
@@ -167,10 +186,11 @@ def ladder_step(new: np.ndarray, state: np.ndarray, full_r: np.ndarray, gain_r: 
                         for zb in range(2):
                             if zb == 0 and not zero_b or zb == 1 and u_b > min(k, hi_b):
                                 continue
+                            slot = 0 if zb == 0 else (u_b if hi_b >= k else -1)  # 0: b = 0, else b >= u_b
                             if zb == 0:
                                 block = upper[0]
                             elif hi_b >= k:
-                                block = suf_b[u_b, :, :n_e]
+                                block = below[u_b]
                             else:
                                 block = span_b[:, :n_e]
                                 _span(upper, u_b, hi_b, block)
@@ -183,5 +203,10 @@ def ladder_step(new: np.ndarray, state: np.ndarray, full_r: np.ndarray, gain_r: 
                                     continue
                                 for e in range(n_e):
                                     e2 = 1 if tv else e
-                                    lo = _first_finite(block[g, e, : n_c - move])
+                                    if agg >= 0 and slot >= 0:
+                                        if first[agg, slot, g, e] < 0:
+                                            first[agg, slot, g, e] = _first_finite(block[g, e])
+                                        lo = min(first[agg, slot, g, e], n_c - move)
+                                    else:
+                                        lo = _first_finite(block[g, e, : n_c - move])
                                     _add_max(new[a2, b2, g2, e2, move + lo:], block[g, e, lo: n_c - move], w)
