@@ -97,6 +97,15 @@ def random_area(rng: np.random.Generator, rows: int, cols: int, blocked_share: f
         return None
 
 
+def random_ladder(rng: np.random.Generator, rows: tuple[int, int], cols: tuple[int, int],
+                  blocked_share: float) -> LaneGeometry:
+    """A random area of ``rows`` x ``cols`` (ranges) with at least two rows with a run."""
+    while True:
+        geometry = random_area(rng, int(rng.integers(*rows)), int(rng.integers(*cols)), blocked_share)
+        if geometry is not None and geometry.run_rows[0] != geometry.run_rows[1]:
+            return geometry
+
+
 def _random_case(rng: np.random.Generator, blocked_share: float, with_end: bool):
     rows, cols = int(rng.integers(2, 5)), int(rng.integers(2, 6))
     geometry = random_area(rng, rows, cols, blocked_share)
@@ -301,10 +310,8 @@ def test_continuations_with_three_visits_match_enumeration():
     rng = np.random.default_rng(13)
     checked = 0
     while checked < 12:
-        rows, cols = int(rng.integers(3, 5)), int(rng.integers(1, 4))
-        geometry = random_area(rng, rows, cols, 0.1)
-        if geometry is None or geometry.run_rows[0] == geometry.run_rows[1]:
-            continue
+        geometry = random_ladder(rng, (3, 5), (1, 4), 0.1)
+        rows, cols = geometry.rows, geometry.cols
         runs = [r for r in range(rows) if geometry.has_run(r)]
         lanes = model(geometry, int(rng.choice(runs)), int(rng.integers(0, 2)), int(rng.integers(12, 22)), 3)
         values = np.cumsum(rng.random((rows, cols, 4)) ** 3 * 3, axis=-1)

@@ -16,7 +16,7 @@ from search_planner.planning.flight_state import replan_point, state_on_path
 from search_planner.planning.lane_optimizer import decompose_rows, optimise_lanes
 from search_planner.planning.lanes import LanePlan, LanesModel, Pass
 from search_planner.planning.planner import METHODS_OF, Planner
-from test.test_survey_lanes import random_area
+from test.test_survey_lanes import random_ladder
 
 
 def small_area(end: tuple[int, int] | None = (2, 4)):
@@ -60,27 +60,29 @@ def test_lawnmower_rows_and_moves_on_the_area():
     assert result.cost == 14
 
 
+def _decomposition_case(rng: np.random.Generator):
+    """A random area with two rows with a run, a start, a budget and maybe a reachable recovery cell
+    (None when the drawn recovery cell does not fit)."""
+    geometry = random_ladder(rng, (2, 5), (2, 5), 0.1)
+    first, last = geometry.run_rows
+    end = (int(rng.integers(first, last + 1)), -1) if rng.random() < 0.5 else None
+    if end is not None and (geometry.is_blocked(*end) or (geometry.recovery_distance(end)[
+            geometry.survey.nonzero()[0], geometry.survey.nonzero()[1] + 1] < 0).any()):
+        return None
+    max_visits = int(rng.integers(1, 3))
+    lanes = LanesModel(geometry.rows, geometry.cols, int(rng.integers(first, last + 1)), int(rng.integers(0, 2)),
+                       int(rng.integers(3, 14)), max_visits, None, geometry, end)
+    return lanes, np.cumsum(rng.random((geometry.rows, geometry.cols, max_visits + 1)), axis=-1)
+
+
 def test_row_decomposition_on_areas_against_the_optimiser():
     rng = np.random.default_rng(21)
-    checked = 0
-    while checked < 12:
-        rows, cols = int(rng.integers(2, 5)), int(rng.integers(2, 5))
-        geometry = random_area(rng, rows, cols, 0.1)
-        if geometry is None:
-            continue
-        first, last = geometry.run_rows
-        if first == last:
-            continue
-        end = (int(rng.integers(first, last + 1)), -1) if rng.random() < 0.5 else None
-        if end is not None and (geometry.is_blocked(*end) or (geometry.recovery_distance(end)[
-                geometry.survey.nonzero()[0], geometry.survey.nonzero()[1] + 1] < 0).any()):
-            continue
-        max_visits = int(rng.integers(1, 3))
-        lanes = LanesModel(rows, cols, int(rng.integers(first, last + 1)), int(rng.integers(0, 2)),
-                           int(rng.integers(3, 14)), max_visits, None, geometry, end)
-        values = np.cumsum(rng.random((rows, cols, max_visits + 1)), axis=-1)
+    cases = [case for case in (_decomposition_case(rng) for _ in range(16)) if case is not None]
+    assert len(cases) >= 8
+    for lanes, values in cases:
+        geometry = lanes.area
         for dec in decompose_rows(lanes, values):
-            row_values = np.cumsum(rng.random((2, cols, max_visits + 1)), axis=-1)
+            row_values = np.cumsum(rng.random((2, lanes.cols, lanes.max_visits + 1)), axis=-1)
             got, measured = dec.best(row_values)
             for b in range(2):
                 changed = values.copy()
@@ -88,7 +90,6 @@ def test_row_decomposition_on_areas_against_the_optimiser():
                 solution = optimise_lanes(lanes, changed)
                 assert got[b] == pytest.approx(solution.value, abs=1e-9)
                 assert not measured[b][~geometry.survey[dec.row]].any()
-        checked += 1
 
 
 @pytest.mark.parametrize("mode", list(MODES))
