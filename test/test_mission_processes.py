@@ -1,6 +1,7 @@
 """All four nodes as separate processes complete a mission, open loop and re-planned in flight; the
 colcon-installed executables start."""
 
+import bisect
 import os
 import re
 import shutil
@@ -33,7 +34,7 @@ from search_planner.nodes.common import DETECTION_QOS, LATCHED_QOS, POSE_QOS  # 
 from search_planner.planning.path_tracking import resume_index  # noqa: E402
 from search_planner.planning.planner import Planner  # noqa: E402
 from test.processes import BIN, start, stop  # noqa: E402
-from test.ros_helpers import Probe, wait_for  # noqa: E402
+from test.ros_helpers import Probe, unique_namespace, wait_for  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 NODES = ("belief_server", "characterization_planner", "search_planner", "simulated_sensor")
@@ -50,9 +51,10 @@ def applied(probe: Probe) -> int:
 
 def test_four_processes_fly_a_mission(ros):
     scenario = load_scenario("small")
-    processes = [start(BIN / name, "scenario:=small") for name in NODES]
+    ns = unique_namespace("four")  # no other test's nodes on these topics
+    processes = [start(BIN / name, "scenario:=small", namespace=ns) for name in NODES]
     try:
-        probe = ros.add(Probe(ros.context))
+        probe = ros.add(Probe(ros.context, namespace=ns))
         probe.listen(DiagnosticArray, "diagnostics", latched=False)
         beliefs = probe.listen(Float64MultiArray, "belief/objects")
         env_beliefs = probe.listen(Float64MultiArray, "belief/environment")
@@ -95,11 +97,15 @@ def test_four_processes_fly_a_mission(ros):
     assert codes == [0, 0, 0, 0], [p.stdout.read() for p in processes]
 
 
-class Timeline(Probe):
-    """Records search poses, search paths and detections in the one order they arrive in."""
+def stamp_ns(msg) -> int:
+    return msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
 
-    def __init__(self, context) -> None:
-        super().__init__(context, "timeline")
+
+class Timeline(Probe):
+    """Records search poses, search paths and detections, and when the latest pose arrived."""
+
+    def __init__(self, context, namespace: str) -> None:
+        super().__init__(context, "timeline", namespace)
         self.events: list[tuple[str, object]] = []
         self.last_pose = 0.0  # time.monotonic() of the latest pose
         self._lock = threading.Lock()
@@ -119,20 +125,35 @@ class Timeline(Probe):
 
 
 def test_mission_replanned_in_flight_by_separate_processes(ros):
-    """search_planner (replan_on_update) re-plans while simulated_sensor flies at 3 moves/s."""
+    """search_planner (replan_on_update) re-plans while simulated_sensor flies at 3 moves/s.
+
+    Each path is checked against the poses *published before it* (header stamps: one clock on one
+    machine), not against the poses this test had received when the path arrived. The test used to
+    take its arrival order for the planner's view, and failed now and then in suite runs ("path 26
+    (from (2, 0)) is not the way the vehicle flew from there"). Cause, from recordings of every
+    message: when the test process stalls (a long GC pause of the suite's big process; reproduced
+    by holding its GIL for 1.2-1.3 s, which failed 2 of 2 runs with the same message), poses and a
+    path queue up, and rclpy's executor drains them one message per subscription per wait, so the
+    path is recorded after only the first of the poses published before it (their stamps are
+    earlier). simulated_sensor took up every path in all 37 recorded runs (none refused): the
+    planner was right, the test misread the delivery order (docs/reliability.md "Test suite
+    reliability").
+    """
     scenario = load_scenario("small")
     budget, cap = scenario.mission("search").budget, scenario.mission("search").max_visits
-    timeline = ros.add(Timeline(ros.context))
+    ns = unique_namespace("in_flight")
+    timeline = ros.add(Timeline(ros.context, ns))
     beliefs = timeline.listen(Float64MultiArray, "belief/objects")
     evidence = timeline.listen(Float64MultiArray, "belief/evidence")
-    processes = [start(BIN / "belief_server", "scenario:=small"),
-                 start(BIN / "simulated_sensor", "scenario:=small", "speed:=3.0", "seed:=4")]
+    processes = [start(BIN / "belief_server", "scenario:=small", namespace=ns),
+                 start(BIN / "simulated_sensor", "scenario:=small", "speed:=3.0", "seed:=4", namespace=ns)]
     try:
         wait_for(lambda: beliefs and timeline.count_publishers("search/pose") and timeline.count_publishers(
             "detections/search") and timeline.count_subscribers("detections/search") > 1, timeout=30,
                  what="server and sensor")
         time.sleep(1.0)  # the sensor matches the timeline's subscriptions too
-        processes.append(start(BIN / "search_planner", "scenario:=small", "replan_on_update:=true"))
+        processes.append(start(BIN / "search_planner", "scenario:=small", "replan_on_update:=true",
+                               "plan_on_start:=true", namespace=ns))
 
         wait_for(lambda: timeline.last_pose and time.monotonic() - timeline.last_pose > 1.5, timeout=60,
                  what="the end of the mission (no move for 1.5 s)")
@@ -143,26 +164,24 @@ def test_mission_replanned_in_flight_by_separate_processes(ros):
         assert 1 <= len(poses) - 1 <= budget
         measured = [p for p in poses[1:] if scenario.contains(*p)]
         assert max(measured.count(c) for c in set(measured)) <= cap
-        # re-published mid-mission: each new path starts at a pose the vehicle reported (the latest its planner
-        # had heard), agrees with every move the vehicle made since (so the vehicle can take it up) and starts no
-        # earlier in the flight than the path before it. Which pose that is depends on delivery: DDS orders
-        # messages per publisher only, and a delivery is sometimes late by up to a second or two here, so the
-        # planner's latest pose may be a few moves behind this timeline's, or the one it has not heard yet.
-        with timeline._lock:
-            events = list(timeline.events)
-        seen, mid_mission, last_start = [], 0, 0
-        for index, (topic, msg) in enumerate(events):
-            if topic == "search/pose":
-                seen.append(pose_cell(msg, scenario))
-            elif topic == "search/path" and seen:
-                cells = [pose_cell(p, scenario) for p in msg.poses]
-                # the flight up to the path's arrival, or one move further (the planner heard that pose first)
-                flown = next((f for f in (poses[: len(seen) + 1], seen) if resume_index(f, cells) is not None), None)
-                assert flown is not None, f"path {index} (from {cells[0]}) is not the way the vehicle flew from there"
-                begin = len(flown) - 1 - resume_index(flown, cells)  # where in the flight the path starts
-                assert flown[begin] == cells[0] and begin >= last_start, f"path {index} starts behind the last one"
-                last_start = begin
-                mid_mission += len(seen) < len(poses)
+        # re-published mid-mission: each new path starts at a pose the vehicle published before the path was
+        # published (the latest its planner had heard), agrees with every move the vehicle made from there until
+        # then (so the vehicle can take it up) and starts no earlier in the flight than the path before it
+        pose_stamps = [stamp_ns(m) for m in timeline.of("search/pose")]
+        assert pose_stamps == sorted(pose_stamps)  # one publisher: delivered in order
+        mid_mission, last_start = 0, 0
+        for index, msg in enumerate(timeline.of("search/path")):
+            cells = [pose_cell(p, scenario) for p in msg.poses]
+            flown = poses[: bisect.bisect_left(pose_stamps, stamp_ns(msg))]  # the poses published before it
+            if not flown:  # the first path: the vehicle reports its start once it has one
+                assert cells[0] == poses[0], f"path {index} does not start at the mission start"
+                continue
+            at = resume_index(flown, cells)
+            assert at is not None, f"path {index} (from {cells[0]}) is not the way the vehicle flew from there"
+            begin = len(flown) - 1 - at  # where in the flight the path starts
+            assert flown[begin] == cells[0] and begin >= last_start, f"path {index} starts behind the last one"
+            last_start = begin
+            mid_mission += len(flown) < len(poses)
         assert mid_mission >= 2
         # the final belief is the core's posterior of exactly the detections on the wire
         heard = timeline.of("detections/search")
@@ -227,9 +246,10 @@ def test_colcon_build_installs_runnable_executables(ros, tmp_path):
                              "get_package_share_directory as g; print(g('search_planner'))"],
                             capture_output=True, text=True, env={**os.environ, "AMENT_PREFIX_PATH": str(prefix)})
     assert lookup.stdout.strip() == str(share / "search_planner")
-    node = start(prefix / "lib" / "search_planner" / "belief_server", "scenario:=small")
+    ns = unique_namespace("colcon")
+    node = start(prefix / "lib" / "search_planner" / "belief_server", "scenario:=small", namespace=ns)
     try:
-        probe = ros.add(Probe(ros.context))
+        probe = ros.add(Probe(ros.context, namespace=ns))
         beliefs = probe.listen(Float64MultiArray, "belief/objects")
         wait_for(lambda: beliefs, timeout=20, what="the colcon-installed belief_server's prior")
     finally:
@@ -239,14 +259,15 @@ def test_colcon_build_installs_runnable_executables(ros, tmp_path):
 def test_bringup_flies_a_closed_loop_mission(tmp_path):
     figure = tmp_path / "mission.png"
     run = subprocess.run([str(BIN / "bringup"), "--ros-args", "-p", "scenario:=small", "-p", "speed:=10.0",
-                          "-p", f"figure:={figure}"], capture_output=True, text=True, timeout=180)
+                          "-p", f"figure:={figure}", "-r", f"__ns:={unique_namespace('bringup')}"],
+                         capture_output=True, text=True, timeout=180)
     log = run.stdout + run.stderr
     assert run.returncode == 0, log
     scenario = load_scenario("small")
     for vehicle, prefix in (("characterization", "characterization"), ("search", "search")):
         budget = scenario.mission(vehicle).budget
         replans = [tuple(int(v) for v in m) for m in re.findall(
-            rf"\[bringup\]: {prefix}: re-plan {prefix}/path {vehicle}/proposed: after pass (\d+), at move (\d+) "
+            rf"\.bringup\]: {prefix}: re-plan {prefix}/path {vehicle}/proposed: after pass (\d+), at move (\d+) "
             rf"\(cell \((-?\d+), (-?\d+)\)\), budget left (\d+)", log)]
         assert replans, f"no {vehicle} re-plan in the log"
         for index, (passes, used, _row, col, left) in enumerate(replans, start=1):

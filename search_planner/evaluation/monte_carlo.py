@@ -21,16 +21,24 @@ from search_planner.evaluation.simulation import MeasurementTables, Truth, draw_
 from search_planner.evaluation.visit_beliefs import VisitBeliefs, visit_evidence
 from search_planner.model.accuracy import estimated_accuracy_combined
 from search_planner.model.cell_evidence import CellEvidence
+from search_planner.model.forecast_error import ACCURACY_FLOOR
 from search_planner.model.posterior import mixture_object_posterior
 from search_planner.model.scenario import Scenario, ScenarioError
 from search_planner.parallel import map_chunks
+from search_planner.planning.base import LanePlan
 from search_planner.planning.flight_state import past_visits, state_on_path
 from search_planner.planning.planner import Planner, PlanResult
 
-MODES = {"separate": ("proposed", "entropy", "none"), "combined": ("proposed", "entropy", "lawnmower", "no-env")}
+# The methods of the paper's study per mode, and those this study flies (plus ours: docs/calibration.md).
+PAPER_METHODS = {"separate": ("proposed", "entropy", "none"),
+                 "combined": ("proposed", "entropy", "lawnmower", "no-env")}
+MODES = {mode: (*methods, "calibrated") for mode, methods in PAPER_METHODS.items()}
+# Separate mode: each method's (characterization method, search method); `none` flies no
+# characterization leg and searches with `proposed` on the prior.
+SEPARATE_LEGS = {"proposed": ("proposed", "proposed"), "entropy": ("entropy", "proposed"),
+                 "calibrated": ("proposed", "calibrated")}
 REPLAN = ("never", "pass")
 BASELINE = {"separate": "none", "combined": "no-env"}
-ACCURACY_FLOOR = 1e-12
 CHUNK = 200
 
 # The missions each mode flies: separate, the characterization vehicle then the search vehicle;
@@ -40,10 +48,11 @@ FLOWN = {"separate": ("characterization", "search"), "combined": ("combined",)}
 
 def check_flown_missions(scenario: Scenario, mode: str) -> None:
     """A :class:`ScenarioError` naming the budget of a mission ``mode`` flies that measures no cell
-    (a scenario file may hold such a mission for another mode)."""
+    (a scenario file may hold such a mission for another mode). A characterization budget of 0 is
+    allowed: the no-characterization point of a trade study (docs/trade-studies.md)."""
     for vehicle in FLOWN[mode]:
         budget = scenario.mission(vehicle).budget
-        if budget < 1:
+        if budget < 1 and vehicle != "characterization":
             raise ScenarioError(f"missions.{vehicle}.budget = {budget}: the {mode} mode flies this mission, "
                                 "and a budget of 0 measures no cell")
 
@@ -72,20 +81,25 @@ class EvaluationResult:
 
     def summary(self) -> dict[str, dict[str, Any]]:
         """Per method: means, medians, error reduction and their 95 % intervals (docs/trade-studies.md)."""
-        base_err = self.error[BASELINE[self.mode]]
-        baseline = float(np.mean(base_err))
+        base_err = self.error.get(BASELINE[self.mode])  # absent from a run of some methods only
+        baseline = float(np.mean(base_err)) if base_err is not None else np.nan
         out = {}
-        for method in MODES[self.mode]:
+        for method in self.error:
             err, perf = self.error[method], self.performance[method]
+            if base_err is None:
+                reduction, reduction_interval = np.nan, (np.nan, np.nan)
+            else:
+                reduction = float(1.0 - np.mean(err) / baseline) if baseline > 0 else 0.0
+                reduction_interval = reduction_ci(err, base_err)
             out[method] = {
                 "error_mean": float(np.mean(err)),
                 "error_median": float(np.median(err)),
                 "perf_mean": float(np.mean(perf)),
                 "perf_median": float(np.median(perf)),
-                "error_reduction": float(1.0 - np.mean(err) / baseline) if baseline > 0 else 0.0,
+                "error_reduction": reduction,
                 "error_mean_ci": list(mean_ci(err)),
                 "perf_mean_ci": list(mean_ci(perf)),
-                "error_reduction_ci": list(reduction_ci(err, base_err)),
+                "error_reduction_ci": list(reduction_interval),
             }
         return out
 
@@ -101,12 +115,12 @@ class EvaluationResult:
 
     def quantiles(self, q: tuple[float, ...] = (0.1, 0.25, 0.75, 0.9)) -> dict[str, dict[str, list[float]]]:
         return {m: {"error": np.quantile(self.error[m], q).tolist(),
-                    "perf": np.quantile(self.performance[m], q).tolist()} for m in MODES[self.mode]}
+                    "perf": np.quantile(self.performance[m], q).tolist()} for m in self.error}
 
     def comparisons(self) -> list[dict[str, Any]]:
         """Every pair of methods (in method order): mean paired differences ``a − b`` of error and of
         performance with 95 % intervals; "a beats b" only where the error interval lies below 0."""
-        methods = MODES[self.mode]
+        methods = list(self.error)
         out = []
         for i, a in enumerate(methods):
             for b in methods[i + 1:]:
@@ -126,28 +140,45 @@ class Evaluation:
 
     ``replan="pass"``: every optimising vehicle re-plans from its state after each completed pass,
     on all evidence so far (docs/replanning.md §Monte Carlo); the planned paths are the first plans.
+    ``methods``: fly only these of the mode's methods (default: all; a calibration front flies
+    ``calibrated`` alone at each weight, docs/calibration.md).
     """
 
-    def __init__(self, scenario: Scenario, mode: str, planner: Planner | None = None, replan: str = "never") -> None:
+    def __init__(self, scenario: Scenario, mode: str, planner: Planner | None = None, replan: str = "never",
+                 methods: tuple[str, ...] | None = None) -> None:
         if mode not in MODES:
             raise ValueError(f"mode {mode!r}: choose from {', '.join(MODES)}")
         if replan not in REPLAN:
             raise ValueError(f"replan {replan!r}: choose from {', '.join(REPLAN)}")
+        self.methods = MODES[mode] if methods is None else tuple(methods)
+        if not self.methods or not set(self.methods) <= set(MODES[mode]):
+            raise ValueError(f"methods {self.methods!r}: choose from {', '.join(MODES[mode])}")
         self.scenario = scenario
         self.mode = mode
         self.replan = replan
         self.planner = planner or Planner(scenario)
         self.paths: dict[str, PlanResult] = {}
         if mode == "combined":
-            for method in MODES[mode]:
+            for method in self.methods:
                 self.paths[method] = self.planner.plan("combined", method)
         else:
-            for method in ("proposed", "entropy"):
-                self.paths[method] = self.planner.plan("characterization", method)
-            self.paths["none"] = self.planner.plan("search", "proposed")
+            for method in self.methods:
+                if method == "none":
+                    self.paths["none"] = self.planner.plan("search", "proposed")
+                    continue
+                characterization = SEPARATE_LEGS[method][0]
+                self.paths[method] = self.paths.get(characterization) or self._characterization_path(characterization)
         self.counts = {m: p.visit_counts().ravel() for m, p in self.paths.items()}
         self._log_prior_certainty = float(np.log(np.max(scenario.object_prior)))
         self.visits_per_cell = max(m.max_visits for m in scenario.missions.values())
+
+    def _characterization_path(self, method: str) -> PlanResult:
+        """The characterization path; with a budget of 0 the empty path (no leg: every method is
+        ``none``, the trade study's no-characterization point)."""
+        if self.scenario.mission("characterization").budget == 0:
+            return PlanResult("characterization", method, self.planner.lanes("characterization"), LanePlan(), 0.0,
+                              True, 0.0)
+        return self.planner.plan("characterization", method)
 
     # ------------------------------------------------------------------ one trial
 
@@ -186,7 +217,8 @@ class Evaluation:
         if method == "none":
             return self.counts["none"], none
         env_counts = self.counts[method]
-        replanned = self.planner.plan("search", "proposed", env_belief=beliefs.environment_belief(env_counts))
+        replanned = self.planner.plan("search", SEPARATE_LEGS[method][1],
+                                      env_belief=beliefs.environment_belief(env_counts))
         return replanned.visit_counts().ravel(), env_counts
 
     def _closed_loop(self, tables: MeasurementTables, method: str, key: list[int]
@@ -201,13 +233,14 @@ class Evaluation:
             fly_replanning(self.planner, self.paths[method], method, evidence, tables,
                            measure_y=method != "no-env", key=key)
         else:
-            if method == "none":
+            characterization, searcher = SEPARATE_LEGS.get(method, (None, "proposed"))
+            if characterization is None:
                 search = self.paths["none"]
             else:
-                fly_replanning(self.planner, self.paths[method], method, evidence, tables, measure_z=False,
-                               key=key)
-                search = self.planner.plan("search", "proposed", evidence=evidence)
-            fly_replanning(self.planner, search, "proposed", evidence, tables, measure_y=False, key=key)
+                fly_replanning(self.planner, self.paths[method], characterization, evidence, tables,
+                               measure_z=False, key=key)
+                search = self.planner.plan("search", searcher, evidence=evidence)
+            fly_replanning(self.planner, search, searcher, evidence, tables, measure_y=False, key=key)
         return evidence.search_visits.copy(), evidence
 
     def trial(self, index: int, seed: int, keep: bool = False) -> tuple[dict[str, tuple[float, float]],
@@ -216,7 +249,7 @@ class Evaluation:
         truth, tables = self.draws(index, seed)
         beliefs = VisitBeliefs.of(self.scenario, tables) if self.replan == "never" else None
         out, records = {}, {}
-        for method in MODES[self.mode]:
+        for method in self.methods:
             counts, anticipated, actual, evidence = self.fly(tables, truth, method, index, seed, beliefs)
             out[method] = scores(counts, anticipated, actual, self._log_prior_certainty)
             if keep:
@@ -226,7 +259,7 @@ class Evaluation:
 
     def run_range(self, start: int, stop: int, seed: int) -> tuple[int, np.ndarray]:
         """Trials ``start..stop-1``: ``(start, [method, trial, (err, perf)])``."""
-        methods = MODES[self.mode]
+        methods = self.methods
         block = np.empty((len(methods), stop - start, 2))
         for t in range(start, stop):
             result, _ = self.trial(t, seed)
@@ -241,7 +274,7 @@ class Evaluation:
         """``trials`` trials on ``jobs`` local processes or the Dask cluster at ``scheduler``
         (docs/cluster.md); identical results for any backend and worker count."""
         start_time = time.perf_counter()
-        methods = MODES[self.mode]
+        methods = self.methods
         table = np.empty((len(methods), trials, 2))
         chunks = [(self, a, min(a + CHUNK, trials), seed) for a in range(0, trials, CHUNK)]
         report = None if progress is None else lambda done, total: progress(min(done * CHUNK, trials), trials)
@@ -267,7 +300,7 @@ def accuracies(scenario: Scenario, mode: str, method: str, post: np.ndarray, p_z
     else:
         env = s.env_prior if method == "no-env" else env
         anticipated = mixture_object_posterior(post, p_z, env, s.object_prior).max(axis=-1)
-    return anticipated, post[np.arange(s.n_cells), truth.environment].max(axis=-1)
+    return anticipated, post[np.arange(post.shape[0]), truth.environment].max(axis=-1)
 
 
 def scores(counts: np.ndarray, anticipated: np.ndarray, actual: np.ndarray,

@@ -3,12 +3,10 @@
 Pure numpy; one module per concept, named after what it computes.
 """
 
-from search_planner.model.belief import BeliefState, DetectionError
-from search_planner.model.cell_evidence import CellEvidence
-from search_planner.model.scenario import Mission, Scenario, ScenarioError, load_scenario, packaged_scenarios
-from search_planner.model.sensor_model import SensorModel
+from search_planner.lazy_exports import lazy_exports
 
-__all__ = [
-    "BeliefState", "CellEvidence", "DetectionError", "Mission", "Scenario", "ScenarioError", "SensorModel",
-    "load_scenario", "packaged_scenarios",
-]
+__getattr__, __all__ = lazy_exports(__name__, {
+    "belief": ("BeliefState", "DetectionError"), "cell_evidence": ("CellEvidence",),
+    "scenario": ("Mission", "Scenario", "ScenarioError", "load_scenario", "packaged_scenarios"),
+    "sensor_model": ("SensorModel",),
+})

@@ -22,6 +22,7 @@ from search_planner.model.likelihood import environment_sensor_from_accuracy
 from search_planner.model.scenario_file import (
     ROW_SUM_TOLERANCE,
     ClassesPrior,
+    Distance,
     EnvironmentSensor,
     GeoJsonPolygon,
     GeoTiffPrior,
@@ -84,12 +85,14 @@ class Scenario:
     missions: dict[str, Mission] = field(default_factory=dict)
     characterization_trials: int = 20
     entropy_beta: float = 0.5
+    calibration_weight: float = 1.0
     seed: int = 0
     crs: str | None = None  # projected CRS of the survey (docs/survey-data.md); None: a local map frame
     crs_origin: tuple[float, float] | None = None  # the grid origin in that CRS; map (0, 0) is there
     rotation: float = 0.0  # degrees, counter-clockwise from the map's x axis to the grid's column axis
     lanes: LaneGeometry | None = None  # the survey area's runs and blocked cells; None: the whole grid
     survey_area: SurveyArea | None = None  # the area and no-go polygons (map frame) the lanes came from
+    vehicle_speed: float | None = None  # m/s (scenario key vehicle.speed); None: durations unknown
 
     @property
     def max_count(self) -> int:
@@ -205,7 +208,8 @@ def parse_scenario(data: Any, default_name: str = "scenario", base_dir: str | Pa
         if spec.start.row >= grid.rows:
             _fail(f"missions.{vehicle}.start.row", spec.start.row, f"must be < grid.rows = {grid.rows}")
         end = _mission_end(vehicle, spec, geometry)
-        missions[vehicle] = Mission(budget=spec.budget, start_row=spec.start.row, start_side=spec.start.side,
+        budget = _budget_moves(spec.budget, f"missions.{vehicle}.budget", grid.resolution, doc.vehicle.speed)
+        missions[vehicle] = Mission(budget=budget, start_row=spec.start.row, start_side=spec.start.side,
                                     max_visits=spec.max_visits or DEFAULT_MAX_VISITS[vehicle], end=end)
 
     return Scenario(
@@ -217,9 +221,30 @@ def parse_scenario(data: Any, default_name: str = "scenario", base_dir: str | Pa
         env_sensor=_readonly(env_sensor), env_prior=_readonly(env_prior), region_names=tuple(labels),
         over=doc.loss.over, under=doc.loss.under, unsearched_weight=doc.loss.unsearched_weight, missions=missions,
         characterization_trials=doc.characterization_trials, entropy_beta=doc.entropy_beta, seed=doc.seed,
+        calibration_weight=doc.calibration_weight,
         crs=grid.crs, crs_origin=grid.crs_origin, rotation=float(doc.grid.rotation), lanes=lanes,
-        survey_area=area,
+        survey_area=area, vehicle_speed=doc.vehicle.speed,
     )
+
+
+MAX_BUDGET = 100_000  # moves (scenario_file.MissionSpec)
+
+
+def _budget_moves(budget: int | Distance, key: str, resolution: float, speed: float | None) -> int:
+    """A budget in whole moves: ``{km}`` and ``{hours}`` (at ``vehicle.speed``) are converted and
+    rounded down, so the mission never flies farther or longer than given (docs/scenario-file.md)."""
+    if isinstance(budget, int):
+        return budget
+    given = budget.model_dump(exclude_none=True)
+    if len(given) != 1:
+        _fail(key, given, "give exactly one of 'km' or 'hours' (or a number of moves)")
+    if budget.hours is not None and speed is None:
+        _fail(key, given, "a budget in hours needs vehicle.speed (m/s)")
+    metres = budget.km * 1000.0 if budget.km is not None else budget.hours * 3600.0 * speed
+    moves = math.floor(metres / resolution + 1e-9)  # 1e-9: 0.3 km of 0.1 m cells is 3000 moves, not 2999
+    if moves > MAX_BUDGET:
+        _fail(key, given, f"is {moves} moves of {resolution:g} m: must be at most {MAX_BUDGET}")
+    return moves
 
 
 def _env_sensor(sensor: EnvironmentSensor, m: int) -> np.ndarray:
@@ -505,7 +530,7 @@ def scenario_document(source: str | Path) -> tuple[Any, str, Path]:
     is_file = Path(source).is_file()
     default_name = Path(source).stem if is_file else str(source)
     try:
-        data = yaml.safe_load(text)
+        data = yaml.load(text, Loader=getattr(yaml, "CSafeLoader", yaml.SafeLoader))  # libyaml's: 15x faster
     except yaml.YAMLError as exc:
         raise ScenarioError(f"scenario = {str(source)!r}: not valid YAML: {exc}") from None
     base_dir = Path(source).resolve().parent if is_file else Path(str(resources.files("search_planner") / "scenarios"))

@@ -19,19 +19,27 @@ import time
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray
+from lifecycle_msgs.msg import Transition
+from lifecycle_msgs.srv import ChangeState
+from rclpy.client import Client
+from rclpy.executors import Executor
+from rclpy.node import Node
 from rclpy.parameter import Parameter
 from std_srvs.srv import Trigger
 
 from search_planner.evaluation.monte_carlo import ACCURACY_FLOOR
 from search_planner.io.writable import check_writable
+from search_planner.model.units import moves_text
 from search_planner.planning.planner import PlanResult
 
 from .belief_server import BeliefServer
-from .common import STARTUP_ERRORS, ValidatedNode, at_least, init_ros, make_executor, one_of, wait_until
+from .common import STARTUP_ERRORS, ManagedNode, ValidatedNode, at_least, init_ros, make_executor, one_of, wait_until
+from .parameters import BRINGUP, help_text, wants_help
 from .planners import CharacterizationPlanner, PlannerNode, SearchPlanner
 from .simulated_sensor import SimulatedSensor
 
@@ -53,6 +61,7 @@ class MissionSummary:
     actual_log: float  # sum over searched cells of log max_x P(x | z, e)
     prior_log: float
     seconds: float
+    flown_length: str = ""  # the flown moves in km (and hours with vehicle.speed)
 
     @property
     def error(self) -> float:
@@ -68,7 +77,8 @@ class MissionSummary:
             f"  measured cells: characterization {self.characterization_cells}, search {self.search_cells}; "
             f"detections applied {self.applied}, dropped {self.dropped}",
             f"  search vehicle, open-loop plan: cost {self.open_loop_cost}, {self.open_loop_cells} measurements; "
-            f"flown: {self.flown_moves} moves, {self.search_cells} measurements, {self.replans} re-plans in flight, "
+            f"flown: {self.flown_length or f'{self.flown_moves} moves'}, {self.search_cells} measurements, "
+            f"{self.replans} re-plans in flight, "
             f"{self.changed} measurements not in the open-loop plan",
             f"  open-loop planned anticipated accuracy (prod_i A_i or C_i):    {self.planned_accuracy:.3e}",
             f"  anticipated, sum log max_x P(x|z,y) over searched cells:        {self.anticipated_log:.4f}",
@@ -81,18 +91,17 @@ class MissionSummary:
 class Mission(ValidatedNode):
     """Drives the mission through the planners' services and the belief server's diagnostics."""
 
+    executable, parameters = "bringup", BRINGUP
+
     def __init__(self) -> None:
         super().__init__("bringup")
-        self.declare("mode", "separate", "separate (characterization then search vehicle) or combined",
-                     one_of("separate", "combined"))
-        self.declare("figure", "out/mission.png", "where to write the PNG of beliefs and paths; empty: none")
-        self.declare("timeout", 120.0, "seconds to wait for each step", at_least(1.0), low=1.0, high=1e5)
-        self.declare("speed", 20.0, "cells per second the simulated vehicles fly; 0 = each path at once",
-                     at_least(0.0), low=0.0, high=1e6)
-        self.declare("replan", "pass", "pass: re-plan each vehicle's rest of mission in flight after every "
-                     "completed pass; never: fly the open-loop plans", one_of("pass", "never"))
-        self.declare("record", "", "record the mission's topics to this rosbag2 folder; empty: no bag")
-        self.declare("storage", "mcap", "bag storage format: mcap or sqlite3", one_of("mcap", "sqlite3"))
+        self.declare("mode", validator=one_of("separate", "combined"))
+        self.declare("figure")
+        self.declare("timeout", validator=at_least(1.0))
+        self.declare("speed", validator=at_least(0.0))
+        self.declare("replan", validator=one_of("pass", "never"))
+        self.declare("record")
+        self.declare("storage", validator=one_of("mcap", "sqlite3"))
         self.applied = self.dropped = 0
         self._changed = threading.Condition()
         self.create_subscription(DiagnosticArray, "diagnostics", self._on_diagnostics, 10)
@@ -113,17 +122,32 @@ class Mission(ValidatedNode):
                 if not self._changed.wait(timeout=max(0.0, deadline - time.monotonic())):
                     raise TimeoutError(f"only {self.applied + self.dropped} of {count} detections arrived")
 
-    def trigger(self, prefix: str) -> str:
-        client = self.clients_[prefix]
+    def call(self, client: Client, request: Any) -> Any:
+        """The response of a service (the node spins on another thread); TimeoutError if none comes."""
         if not client.wait_for_service(timeout_sec=self.param("timeout")):
-            raise TimeoutError(f"{prefix}/plan is not available")
-        future = client.call_async(Trigger.Request())
+            raise TimeoutError(f"{client.srv_name} is not available")
+        future = client.call_async(request)
         deadline = time.monotonic() + self.param("timeout")
         while not future.done():
             if time.monotonic() > deadline:
-                raise TimeoutError(f"{prefix}/plan did not answer")
+                raise TimeoutError(f"{client.srv_name} did not answer")
             time.sleep(0.005)
-        result = future.result()
+        return future.result()
+
+    def manage(self, nodes: Sequence[ManagedNode], transition: int) -> None:
+        """Take each node in turn through ``transition`` with its ``change_state`` service, as a
+        lifecycle manager does; the reason a node gives (e.g. a bad scenario) if one fails."""
+        for node in nodes:
+            client = self.create_client(ChangeState, f"{node.get_name()}/change_state")
+            try:
+                if not self.call(client, ChangeState.Request(transition=Transition(id=transition))).success:
+                    failure, node.failure = node.failure, None
+                    raise failure or RuntimeError(f"{node.get_name()}: transition {transition} failed")
+            finally:
+                self.destroy_client(client)
+
+    def trigger(self, prefix: str) -> str:
+        result = self.call(self.clients_[prefix], Trigger.Request())
         if not result.success:
             raise RuntimeError(f"{prefix}/plan failed: {result.message}")
         return result.message
@@ -199,7 +223,8 @@ def fly_mission(mission: Mission, server: BeliefServer, characterization: Charac
     summary = MissionSummary(
         mode=mode, characterization_cells=char_cells, search_cells=cells.size, applied=counters.applied,
         dropped=counters.dropped, open_loop_cost=result.cost, open_loop_cells=len(result.measured),
-        flown_moves=len(trajectory) - 1, replans=len(search.replans) - replans_before - 1, changed=changed,
+        flown_moves=len(trajectory) - 1, flown_length=moves_text(s, len(trajectory) - 1),
+        replans=len(search.replans) - replans_before - 1, changed=changed,
         planned_accuracy=float(np.exp(result.objective)),
         anticipated_log=float(np.log(np.maximum(objects.max(axis=-1)[searched], ACCURACY_FLOOR)).sum()),
         actual_log=float(np.log(np.maximum(actual[searched], ACCURACY_FLOOR)).sum()),
@@ -221,7 +246,19 @@ def _writable(name: str, value: str, suffix: str = "") -> Path | None:
     return path
 
 
+def _spin(node: Node, threads: int, executors: list[Executor], spinning: list[threading.Thread]) -> None:
+    """Spin ``node`` on an executor of its own, in a thread."""
+    executor = make_executor(threads)
+    executor.add_node(node)
+    executors.append(executor)
+    spinning.append(threading.Thread(target=executor.spin, name=f"{node.get_name()}_spin", daemon=True))
+    spinning[-1].start()
+
+
 def main(args: Sequence[str] | None = None) -> int:
+    if wants_help(args):
+        print(help_text("bringup"))
+        return 0
     if not init_ros(args):
         return 2
     nodes, executors, threads = [], [], []
@@ -232,11 +269,18 @@ def main(args: Sequence[str] | None = None) -> int:
         _writable("record", mission.param("record"))
         mode = mission.param("mode")
         overrides = [Parameter("mode", value=mode)]
-        server = BeliefServer()
-        characterization = CharacterizationPlanner()
-        search = SearchPlanner(parameter_overrides=overrides)
-        sensor = SimulatedSensor(parameter_overrides=overrides + [Parameter("speed", value=mission.param("speed"))])
-        nodes = [mission, server, characterization, search, sensor]
+        manual = [Parameter("autostart", value=False)]  # bringup drives them (docs/ros.md "Managed nodes")
+        on_start = [Parameter("plan_on_start", value=True)]  # bringup triggers them itself
+        server = BeliefServer(parameter_overrides=manual)
+        characterization = CharacterizationPlanner(parameter_overrides=manual + on_start)
+        search = SearchPlanner(parameter_overrides=overrides + manual + on_start)
+        sensor = SimulatedSensor(parameter_overrides=overrides + manual +
+                                 [Parameter("speed", value=mission.param("speed"))])
+        managed = [server, characterization, search, sensor]
+        nodes = [mission, *managed]
+        for node, count in zip(nodes, (1, 1, 2, 2, 1), strict=True):  # one executor per node
+            _spin(node, count, executors, threads)
+        mission.manage(managed, Transition.TRANSITION_CONFIGURE)
         recorder = None
         if mission.param("record"):
             from search_planner.model.scenario import scenario_text
@@ -246,16 +290,11 @@ def main(args: Sequence[str] | None = None) -> int:
             text = scenario_text(server.get_parameter("scenario").value)
             recorder = BagRecorder(mission.param("record"), mission.param("storage"), text, mode)
             nodes.append(recorder)
-        started = True
-        for node, count in zip(nodes, (1, 1, 2, 2, 1, 1), strict=False):  # one executor per node
-            executor = make_executor(count)
-            executor.add_node(node)
-            executors.append(executor)
-            threads.append(threading.Thread(target=executor.spin, name=f"{node.get_name()}_spin", daemon=True))
-            threads[-1].start()
-        if recorder:
+            _spin(recorder, 1, executors, threads)
             _wait(lambda: all(recorder.count_publishers(t) for t in ("detections/search", "belief/objects")),
                   mission.param("timeout"), "the recorder did not discover the mission topics")
+        started = True
+        mission.manage(managed, Transition.TRANSITION_ACTIVATE)  # in order: the vehicles fly last
         summary, open_loop = fly_mission(mission, server, characterization, search, sensor)
         if recorder:
             expected = summary.characterization_cells + summary.search_cells * (2 if mode == "combined" else 1)
@@ -284,7 +323,7 @@ def main(args: Sequence[str] | None = None) -> int:
         print(f"bringup: error: {exc}")
         return 1
     except KeyboardInterrupt:
-        return 130
+        return 0  # stopped (SIGINT/SIGTERM), as the nodes are
     finally:
         for executor in executors:
             executor.shutdown(timeout_sec=2.0)

@@ -23,18 +23,22 @@ from nav_msgs.msg import Path
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
 from std_msgs.msg import Float64, Float64MultiArray
 from std_srvs.srv import Trigger
+from visualization_msgs.msg import MarkerArray
 
 from msg_adapters.beliefs import environment_belief_from_multiarray
 from msg_adapters.diagnostics import counters_status
 from msg_adapters.evidence import evidence_from_multiarray
+from msg_adapters.markers import path_markers
 from msg_adapters.paths import pose_cell, waypoints_to_path
 from search_planner.model.cell_evidence import CellEvidence
-from search_planner.planning.flight_state import initial_state, past_visits, replan_point
+from search_planner.planning.flight_state import mission_start, past_visits, replan_point
 from search_planner.planning.lanes import LaneState, PlanError
 from search_planner.planning.path_tracking import PathTracker
 from search_planner.planning.planner import METHODS_OF, MethodError, Planner, PlanResult, load_kernels
 
-from .common import LATCHED_QOS, POSE_QOS, Throttle, ValidatedNode, at_least, one_of, run
+from .common import LATCHED_QOS, POSE_QOS, ManagedNode, Throttle, at_least, one_of, run
+from .flight_store import FlightStore
+from .parameters import CHARACTERIZATION_PLANNER, SEARCH_PLANNER
 
 
 @dataclass
@@ -60,7 +64,7 @@ class Replan:
     start: tuple[int, int]  # the cell the new path starts at
 
     def line(self, prefix: str) -> str:
-        value = (f"anticipated accuracy {math.exp(self.objective):.3e}" if prefix == "search"
+        value = (f"anticipated log accuracy {self.objective:.4f}" if prefix == "search"
                  else f"objective {self.objective:.4f}")
         return (f"{prefix}/path {self.vehicle}/{self.method}: after pass {self.passes}, at move {self.used} "
                 f"(cell {self.start}), budget left {self.budget_left}, {self.milliseconds:.1f} ms, {value}, "
@@ -70,22 +74,27 @@ class Replan:
 REPLAN_TRIES = 3  # plans made for one request when the vehicle keeps moving past them
 
 
-class PlannerNode(ValidatedNode):
+class PlannerNode(ManagedNode):
     """Shared shell: belief and pose in, path out, plan on trigger or on update."""
 
     prefix = ""
+    _missed = False  # a re-plan asked for while inactive: made on activation
 
     def __init__(self, name: str, **kwargs) -> None:
         super().__init__(name, **kwargs)
+
+    def _configure(self) -> None:
+        name = self.get_name()
         self.scenario = self.declare_scenario()
         self.planner = Planner(self.scenario)
         # before any input arrives: the first plan answers as fast as the next ones
         load_kernels(characterization=self.prefix == "characterization", area=not self.scenario.geometry.is_full)
         self._declare_own()
-        self.declare("method", "proposed", "planning method: proposed, entropy, lawnmower or no-env",
-                     self._check_method)
-        self.declare("replan_on_update", False, "re-plan in flight whenever the belief changes or the vehicle "
-                     f"completes a pass (otherwise only on {self.prefix}/plan)")
+        self.declare("method", validator=self._check_method)
+        self.declare("replan_on_update")
+        self.declare("plan_on_start")
+        self.triggered = False  # a first plan was asked for (see may_replan)
+        self._complete_logged = False
         self.belief = np.array(self.scenario.env_prior)
         self.evidence: CellEvidence | None = None  # from belief/evidence; None: only belief/environment
         self.last: PlanResult | None = None
@@ -102,7 +111,9 @@ class PlannerNode(ValidatedNode):
         self._planning = threading.Lock()  # one plan at a time
         self._replan = threading.Event()
         self._closing = False
+        self._store = FlightStore(self, Flight)  # state_file: restores the flight of a planner restarted mid-mission
         self.pub_path = self.create_publisher(Path, f"{self.prefix}/path", LATCHED_QOS)
+        self.pub_markers = self.create_publisher(MarkerArray, f"{self.prefix}/markers", LATCHED_QOS)
         self.pub_diag = self.create_publisher(DiagnosticArray, "diagnostics", 10)
         self.create_timer(1.0, self._report, callback_group=MutuallyExclusiveCallbackGroup())
         inputs = MutuallyExclusiveCallbackGroup()
@@ -116,6 +127,7 @@ class PlannerNode(ValidatedNode):
         # re-planning on update runs on its own thread: beliefs keep arriving while it plans
         self._worker = threading.Thread(target=self._replan_loop, name=f"{name}_replan", daemon=True)
         self._worker.start()
+        self.triggered = self._store.restored  # a resumed mission counts as triggered (see may_replan)
 
     # ------------------------------------------------------------------ per vehicle
 
@@ -208,12 +220,47 @@ class PlannerNode(ValidatedNode):
             elif completed:
                 self.passes += completed
                 replan = True
-        if replan and self.param("replan_on_update"):
+            if completed is not None:
+                replan |= self._store.placed()  # the first pose after a resume: re-plan from there
+                self._store.save()
+        if replan and self.may_replan():
             self._replan.set()
 
     def _updated(self) -> None:
-        if self.param("replan_on_update"):
+        if self.may_replan() and not self._store.waiting:
             self._replan.set()
+
+    def may_replan(self) -> bool:
+        """Whether an update (a new belief, a completed pass) may make a plan unasked: the one rule
+        (docs/ros.md "Triggers and the end of a mission"). Only with ``replan_on_update``, only once the planner
+        counts as triggered (``{prefix}/plan`` was called, ``plan_on_start`` is set, or it resumed a
+        mission from its state file: set ``triggered``), and never once the budget is spent."""
+        if self.mission_complete():
+            return False
+        return self.param("replan_on_update") and (self.triggered or self.param("plan_on_start"))
+
+    def budget_left(self) -> int | None:
+        """Moves left at the vehicle's latest known position on its path; None before any path."""
+        with self._lock:
+            flight = self.flight
+        if flight is None:
+            return None
+        lanes = flight.result.lanes
+        return lanes.remaining - flight.tracker.reached
+
+    def mission_complete(self) -> bool:
+        """The budget is spent: no more plans (logged once, in moves, km and hours)."""
+        left = self.budget_left()
+        if left is None or left > 0:
+            return False
+        if not self._complete_logged:
+            self._complete_logged = True
+            from search_planner.model.units import moves_text
+
+            budget = self.planner.lanes(self.vehicle()).budget
+            self.get_logger().info(f"{self.prefix}: mission complete, budget of {moves_text(self.scenario, budget)} "
+                                   "spent: no more re-plans")
+        return True
 
     def _replan_loop(self) -> None:
         while True:
@@ -221,18 +268,38 @@ class PlannerNode(ValidatedNode):
             if self._closing:
                 return
             self._replan.clear()
+            if not self.active:  # inputs are taken in while inactive, plans are made once active
+                self._missed = True
+                continue
+            if self.mission_complete():  # asked for while the vehicle flew its last moves
+                continue
             try:
                 self.plan_and_publish()
             except (PlanError, MethodError):
                 pass  # logged; the node keeps running
 
-    def destroy_node(self) -> None:
-        self._closing = True
-        if hasattr(self, "_replan"):  # absent when construction failed
+    def _activate(self) -> None:
+        self._store.resume()  # a restored flight's path, from where the vehicle had reached
+        self.log_ready()
+        if self._missed:
+            self._missed = False
             self._replan.set()
-        super().destroy_node()
+
+    def _release(self) -> None:
+        self._closing = True
+        if hasattr(self, "_replan"):  # absent when configuring failed
+            self._replan.set()
+        if getattr(self, "_worker", None):
+            self._worker.join(timeout=5.0)
+        store = self.__dict__.pop("_store", None)
+        if store is not None:
+            store.close()
 
     def _on_trigger(self, _request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
+        self.triggered = True
+        if self.mission_complete():
+            response.success, response.message = True, f"{self.prefix}: mission complete, the budget is spent"
+            return response
         try:
             self.plan_and_publish()
         except (PlanError, MethodError) as exc:
@@ -262,10 +329,7 @@ class PlannerNode(ValidatedNode):
         if evidence is None:
             return None
         lanes = self.planner.lanes(self.vehicle())
-        visits = past_visits(evidence, self.vehicle(), lanes)
-        if not visits.any():
-            return None
-        return replace(initial_state(lanes), visits=np.minimum(visits, lanes.max_visits))
+        return mission_start(lanes, past_visits(evidence, self.vehicle(), lanes))
 
     def plan_and_publish(self) -> PlanResult:
         """Plan from the vehicle's state and publish the path from where the vehicle is. If the
@@ -308,10 +372,15 @@ class PlannerNode(ValidatedNode):
                     self.previous, self.flight, self.last = self.flight, Flight(result, tracker), result
                     self.replans.append(record)
                     ahead = tracker.reached
+                    self._store.save()
                 break
+            self.planned_on = (belief, evidence)  # what _publish_extra reports on
+            self._store.flush()  # on disk before any vehicle can fly it
             stamp = self.get_clock().now().to_msg()
             # published from the vehicle's latest pose: the moves it has already flown are left out
-            self.pub_path.publish(waypoints_to_path(waypoints[ahead:], self.scenario.frame_id, stamp))
+            path = waypoints_to_path(waypoints[ahead:], self.scenario.frame_id, stamp)
+            self.pub_path.publish(path)
+            self.pub_markers.publish(path_markers(path, self.scenario, self.prefix))
             self._publish_extra(result)
         self.get_logger().info(record.line(self.prefix))
         return result
@@ -319,14 +388,14 @@ class PlannerNode(ValidatedNode):
 
 class CharacterizationPlanner(PlannerNode):
     prefix = "characterization"
+    executable, parameters = "characterization_planner", CHARACTERIZATION_PLANNER
 
     def __init__(self, name: str = "characterization_planner", **kwargs) -> None:
         super().__init__(name, **kwargs)
 
     def _declare_own(self) -> None:
-        self.declare("seed", self.scenario.seed, "seed of the sampled characterization gain (Pbar)", at_least(0),
-                     low=0, high=2**63 - 1)
-        self.declare("exact", False, "characterization gain with exact Pbar (enumeration) instead of sampling")
+        self.declare("seed", self.scenario.seed, validator=at_least(0))
+        self.declare("exact")
 
     def vehicle(self) -> str:
         return "characterization"
@@ -337,14 +406,18 @@ class CharacterizationPlanner(PlannerNode):
 
 class SearchPlanner(PlannerNode):
     prefix = "search"
+    executable, parameters = "search_planner", SEARCH_PLANNER
 
     def __init__(self, name: str = "search_planner", **kwargs) -> None:
         super().__init__(name, **kwargs)
+
+    def _configure(self) -> None:
+        super()._configure()
         self.pub_accuracy = self.create_publisher(Float64, "search/anticipated_accuracy", LATCHED_QOS)
+        self.pub_log_accuracy = self.create_publisher(Float64, "search/anticipated_log_accuracy", LATCHED_QOS)
 
     def _declare_own(self) -> None:
-        self.declare("mode", "separate", "separate: the search vehicle measures z only; combined: z and y, planned "
-                     "with the combined objective", self._check_mode)
+        self.declare("mode", validator=self._check_mode)
 
     def _check_mode(self, mode: str) -> str | None:
         reason = one_of("separate", "combined")(mode)
@@ -361,6 +434,19 @@ class SearchPlanner(PlannerNode):
 
     def _publish_extra(self, result: PlanResult) -> None:
         self.pub_accuracy.publish(Float64(data=math.exp(result.objective)))
+        self.pub_log_accuracy.publish(Float64(data=result.objective))
+        self._log_mean_accuracy(result)
+
+    def _log_mean_accuracy(self, result: PlanResult) -> None:
+        """The plan's geometric-mean accuracy per cell (docs/planning.md "Accuracy per cell"), on the
+        belief and evidence it was planned on."""
+        from search_planner.planning.plan_accuracy import mean_accuracy
+
+        belief, evidence = self.planned_on
+        env = belief if evidence is None else self.scenario.env_prior
+        accuracy = mean_accuracy(self.scenario, result, env, self.planner.model, evidence)
+        if accuracy is not None:
+            self.get_logger().info(f"search/path anticipated {accuracy.line()}, log accuracy {result.objective:.4f}")
 
 
 def main_characterization(args: Sequence[str] | None = None) -> int:

@@ -1,10 +1,8 @@
 """Planning (docs/planning.md): motion models, the exact optimiser, objectives, characterization gain."""
 
-from search_planner.planning.base import LanePlan, MotionModel, Pass, PlanError, plan_value
-from search_planner.planning.lanes import LanesModel
-from search_planner.planning.planner import METHODS_OF, MethodError, Planner, PlanResult
+from search_planner.lazy_exports import lazy_exports
 
-__all__ = [
-    "METHODS_OF", "LanePlan", "LanesModel", "MethodError", "MotionModel", "Pass", "PlanError", "PlanResult",
-    "Planner", "plan_value",
-]
+__getattr__, __all__ = lazy_exports(__name__, {
+    "base": ("LanePlan", "MotionModel", "Pass", "PlanError", "plan_value"), "lanes": ("LanesModel",),
+    "planner": ("METHODS_OF", "MethodError", "Planner", "PlanResult"),
+})

@@ -1,4 +1,5 @@
-"""The ladder DP's row step (:mod:`.ladder_dp`), compiled with numba like :mod:`.maxplus`.
+"""The ladder DP's row step (:mod:`.ladder_dp`), compiled with numba like :mod:`.maxplus` (or run by
+the interpreter for small problems, kernels.py).
 
 ``state[a, b, flag, placed, c]``: ``a``/``b`` vertical edges to the next row on the west/east side,
 ``flag`` whether the two sides' parts are joined (``BEFORE``/``DONE`` when no edge crosses),
@@ -10,8 +11,8 @@ one parity for each ``a2``, so the maxima over ``a`` and ``b`` are suffix maxima
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
 
+from search_planner.planning.kernels import njit
 from search_planner.planning.maxplus import FAST, _add_max
 
 
@@ -22,6 +23,15 @@ def _first_finite(row: np.ndarray) -> int:
     while lo < row.shape[0] and row[lo] == -np.inf:
         lo += 1
     return lo
+
+
+def _first_finite_numpy(row: np.ndarray) -> int:
+    """:func:`_first_finite` for the interpreted kernels (kernels.py): the same index, vectorised."""
+    finite = row > -np.inf
+    return int(np.argmax(finite)) if finite.any() else row.shape[0]
+
+
+_first_finite.python_version = _first_finite_numpy
 
 
 @njit(cache=True, nogil=True, fastmath=FAST)

@@ -20,18 +20,25 @@ from search_planner.planning.characterization_gain import (
     measurement_predictive,
 )
 from search_planner.planning.flight_state import past_visits, state_on_path
+from search_planner.planning.kernels import forced
 from search_planner.planning.lane_optimizer import decompose_rows, optimise_lanes
 from search_planner.planning.lanes import LanePlan, LanesModel, LaneState
 from search_planner.planning.lawnmower import lawnmower_plan, lawnmower_rest
 from search_planner.planning.measured_cells import pooled_counts
-from search_planner.planning.objectives import combined_entropy_values, combined_values, once_values, search_values
+from search_planner.planning.objectives import (
+    calibrated_values,
+    combined_entropy_values,
+    combined_values,
+    once_values,
+    search_values,
+)
 
 VEHICLES = ("search", "characterization", "combined")
-METHODS = ("proposed", "entropy", "lawnmower", "no-env")
+METHODS = ("proposed", "entropy", "lawnmower", "no-env", "calibrated")
 METHODS_OF = {
-    "search": ("proposed", "no-env", "lawnmower"),
+    "search": ("proposed", "no-env", "lawnmower", "calibrated"),
     "characterization": ("proposed", "entropy", "lawnmower", "no-env"),
-    "combined": ("proposed", "entropy", "lawnmower", "no-env"),
+    "combined": ("proposed", "entropy", "lawnmower", "no-env", "calibrated"),
 }
 
 
@@ -120,6 +127,9 @@ class Planner:
         if method == "no-env":
             return search_values(self.model, self.scenario.env_prior, max_visits,
                                  None if evidence is None else evidence.search_only())
+        if method == "calibrated":
+            return calibrated_values(self.model, env_belief, max_visits, self.scenario.calibration_weight,
+                                     vehicle == "combined", evidence)
         if vehicle == "search":
             return search_values(self.model, env_belief, max_visits, evidence)
         if vehicle == "combined":
@@ -175,14 +185,17 @@ class Planner:
 
 def load_kernels(characterization: bool = False, area: bool = False) -> None:
     """Run the compiled kernels a planner uses once on a tiny problem, so that a node's first real
-    plan does not pay for loading them from numba's cache (a few hundred ms in a fresh process);
-    ``characterization`` adds those of the characterization gains, ``area`` the survey areas' ones."""
+    plan does not pay for loading them from numba's cache (a few hundred ms in a fresh process),
+    and every later plan runs compiled (kernels.py); ``characterization`` adds those of the
+    characterization gains, ``area`` the survey areas' ones."""
     model = LanesModel(2, 2, 0, 0, 3, 1)
     if area:  # runs 0..1 and 1..1: the ladder DP (docs/planning.md "Survey areas: the ladder DP")
         model = replace(model, geometry=LaneGeometry.from_masks(np.array([[True, True], [False, True]]),
                                                                 np.zeros((2, 4), bool)))
     values = np.arange(8.0).reshape(2, 2, 2)
-    optimise_lanes(model, values)
+    with forced("compiled"):
+        optimise_lanes(model, values)
     if characterization:
-        row = decompose_rows(model, values)[1]
-        pooled_counts(np.zeros((1, 2, 1, 1), np.int64), np.zeros((1, 2, 2)), row.rest_full, row.rest_partial)
+        row = decompose_rows(model, values)[1]  # (row 1: a run of one cell on the area)
+        with forced("compiled"):
+            pooled_counts(np.zeros((1, 2, 1, 1), np.int64), np.zeros((1, 2, 2)), row.rest_full, row.rest_partial)
