@@ -156,3 +156,15 @@ def test_figure_visit_counts_of_a_flown_area_path():
     plan = LanePlan((Pass(0, 2), Pass(1, 4)))
     counts = visit_counts(scenario, [lanes.start_cell(), *lanes.positions(plan)])
     assert counts.tolist() == [[1, 1, 0, 0], [1, 1, 1, 1]]
+
+
+@pytest.mark.parametrize("vehicle", ["search", "combined", "characterization"])
+def test_interpreted_and_compiled_ladder_plans_are_identical(vehicle):
+    from search_planner.planning import kernels
+
+    scenario = small_area()
+    with kernels.forced("python"):
+        interpreted = Planner(scenario).plan(vehicle, "proposed")
+    with kernels.forced("compiled"):
+        compiled = Planner(scenario).plan(vehicle, "proposed")
+    assert interpreted.plan == compiled.plan and interpreted.objective == compiled.objective

@@ -73,6 +73,19 @@ def _bounds(out: int, n: int, term: int, here: int, nsp: bool, bounce_out_ok: bo
 
 
 @njit(cache=True, nogil=True, fastmath=FAST)
+def _max_into(dst: np.ndarray, src: np.ndarray) -> None:
+    """``dst = max(dst, src)`` elementwise."""
+    np.maximum(dst, src, dst)
+
+
+def _max_into_numpy(dst: np.ndarray, src: np.ndarray) -> None:
+    np.maximum(dst, src, out=dst)
+
+
+_max_into.python_version = _max_into_numpy
+
+
+@njit(cache=True, nogil=True, fastmath=FAST)
 def _suffix(src: np.ndarray, out: np.ndarray) -> None:
     """``out[u] = max_{x >= u, x = u mod 2, x >= 1} src[x]`` along the first axis (``out`` -inf past it)."""
     k = src.shape[0] - 1
@@ -80,7 +93,9 @@ def _suffix(src: np.ndarray, out: np.ndarray) -> None:
     for u in range(k, 0, -1):
         out[u] = src[u]
         if u + 2 <= k:
-            np.maximum(out[u], out[u + 2], out[u])
+            _max_into(out[u], out[u + 2])
+
+
 
 
 @njit(cache=True, nogil=True, fastmath=FAST)
@@ -88,12 +103,14 @@ def _span(src: np.ndarray, lo: int, hi: int, out: np.ndarray) -> None:
     """``out = max_{x = lo, lo + 2, .., hi} src[x]`` along the first axis."""
     out[:] = -np.inf
     for x in range(lo, hi + 1, 2):
-        np.maximum(out, src[x], out)
+        _max_into(out, src[x])
 
 
 def scratch_size(k1: int, n_c: int) -> int:
     """Floats of the work arrays :func:`ladder_step` needs for states ``[k1, k1, 2, 2, n_c]``."""
     return ((k1 + 2) * k1 * 4 + (k1 + 2) * 4 + k1 * 4 + 4 + k1 * k1 * 2 + (k1 + 2) * (k1 + 2) * 4) * n_c
+
+
 
 
 @njit(cache=True, nogil=True, fastmath=FAST)
