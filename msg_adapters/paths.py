@@ -45,18 +45,21 @@ def path_cells(path: Path, scenario: Scenario) -> list[tuple[int, int]]:
 
 
 def measured_cells(path: Path, scenario: Scenario, end: tuple[int, int] | None = None,
-                   after_pass: bool = False) -> list[tuple[int, int]]:
+                   after_pass: bool | None = None) -> list[tuple[int, int]]:
     """The cells the path measures, in order: its poses decoded into passes with the motion model
-    (docs/planning.md "Which poses measure"; ``end``: the vehicle's recovery cell, ``after_pass``: it
-    starts where the vehicle has just ended a pass). On the whole rectangle a path that is no lanes
-    path measures at every pose after the start inside the grid; on a survey area it is a
-    ``ValueError``."""
-    measured = measured_along(scenario.geometry, path_cells(path, scenario), end, after_pass)
-    if measured is None:
-        if not scenario.geometry.is_full:
-            raise ValueError("the path's poses do not follow the survey area's lanes")
-        return scenario.measured_cells([(p.pose.position.x, p.pose.position.y) for p in path.poses])
-    return measured
+    (docs/planning.md "Which poses measure"; ``end``: the vehicle's recovery cell, by default each
+    mission's in turn; ``after_pass``: whether it starts where the vehicle has just ended a pass, by
+    default either). A path no reading of which follows the lanes measures at every pose after the
+    start on a survey cell (on the whole rectangle: inside the grid)."""
+    cells = path_cells(path, scenario)
+    ends = [end] if end is not None else list(dict.fromkeys(m.end for m in scenario.missions.values()))
+    for candidate in dict.fromkeys([*ends, None]):
+        measured = measured_along(scenario.geometry, cells, candidate, after_pass)
+        if measured is not None:
+            return measured
+    survey = scenario.geometry.survey
+    return [(r, c) for r, c in scenario.measured_cells([(p.pose.position.x, p.pose.position.y) for p in path.poses])
+            if survey[r, c]]
 
 
 def pose_msg(scenario: Scenario, row: int, col: int, yaw: float, stamp: Time | None = None) -> PoseStamped:

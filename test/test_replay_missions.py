@@ -83,7 +83,7 @@ def test_state_from_the_track_is_the_state_on_the_path():
     planner = Planner(s)
     result = planner.plan("search")
     lanes = result.lanes
-    track = [(lanes.start_row, lanes.outside_col(lanes.start_side)), *result.positions]
+    track = [lanes.start_cell(), *result.positions]
     for moves in (0, 1, 9, 10, 11, 25, len(result.positions)):
         expected = state_on_path(lanes, result.plan, moves)
         got = state_from_track(lanes, track[: moves + 1])
