@@ -10,6 +10,7 @@ from nav_msgs.msg import Path
 from std_msgs.msg import Header
 
 from search_planner.model.scenario import Scenario
+from search_planner.planning.path_decoding import measured_along
 
 
 def yaw_quaternion(yaw: float) -> Quaternion:
@@ -43,9 +44,22 @@ def path_cells(path: Path, scenario: Scenario) -> list[tuple[int, int]]:
     return cells
 
 
-def measured_cells(path: Path, scenario: Scenario) -> list[tuple[int, int]]:
-    """The in-grid cells the path measures, in order (every pose after the start inside the grid)."""
-    return scenario.measured_cells([(p.pose.position.x, p.pose.position.y) for p in path.poses])
+def measured_cells(path: Path, scenario: Scenario, end: tuple[int, int] | None = None,
+                   after_pass: bool | None = None) -> list[tuple[int, int]]:
+    """The cells the path measures, in order: its poses decoded into passes with the motion model
+    (docs/planning.md "Which poses measure"; ``end``: the vehicle's recovery cell, by default each
+    mission's in turn; ``after_pass``: whether it starts where the vehicle has just ended a pass, by
+    default either). A path no reading of which follows the lanes measures at every pose after the
+    start on a survey cell (on the whole rectangle: inside the grid)."""
+    cells = path_cells(path, scenario)
+    ends = [end] if end is not None else list(dict.fromkeys(m.end for m in scenario.missions.values()))
+    for candidate in dict.fromkeys([*ends, None]):
+        measured = measured_along(scenario.geometry, cells, candidate, after_pass)
+        if measured is not None:
+            return measured
+    survey = scenario.geometry.survey
+    return [(r, c) for r, c in scenario.measured_cells([(p.pose.position.x, p.pose.position.y) for p in path.poses])
+            if survey[r, c]]
 
 
 def pose_msg(scenario: Scenario, row: int, col: int, yaw: float, stamp: Time | None = None) -> PoseStamped:

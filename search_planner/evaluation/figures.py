@@ -16,6 +16,7 @@ from matplotlib.ticker import MaxNLocator  # noqa: E402
 from search_planner.evaluation.monte_carlo import MODES, EvaluationResult  # noqa: E402
 from search_planner.io.bags import FlownAccuracy  # noqa: E402
 from search_planner.model.scenario import Scenario  # noqa: E402
+from search_planner.planning.path_decoding import measured_along  # noqa: E402
 from search_planner.planning.plan_accuracy import MeanAccuracy  # noqa: E402
 from search_planner.planning.planner import PlanResult  # noqa: E402
 
@@ -99,9 +100,7 @@ def seabed_legend(fig, scenario: Scenario) -> None:
 def _draw_path(ax, result: PlanResult, colour: str = "black", offset: float = 0.0, style: str = "-",
                scenario: Scenario | None = None) -> None:
     lanes = result.lanes
-    start = (lanes.start_row, lanes.outside_col(lanes.start_side))
-    if lanes.state is not None:  # a continuation starts where the vehicle is
-        start = lanes.state.row, lanes.state.col if lanes.state.col is not None else lanes.outside_col(lanes.state.side)
+    start = lanes.start_cell()  # the mission start, or where the vehicle is for a continuation
     _draw_cells(ax, [start, *result.positions], result.visit_counts(), colour, offset, style, scenario=scenario)
 
 
@@ -152,10 +151,15 @@ def _save_with_key(fig, scenario: Scenario, title: str, path: Path, size: int, d
     return path
 
 
-def visit_counts(scenario: Scenario, cells: list[tuple[int, int]]) -> np.ndarray:
-    """``[rows, cols]`` how often a flown trajectory (the start first) measured each grid cell."""
+def visit_counts(scenario: Scenario, cells: list[tuple[int, int]], end: tuple[int, int] | None = None) -> np.ndarray:
+    """``[rows, cols]`` how often a flown trajectory (the start first; ``end`` its recovery cell)
+    measured each grid cell: only along passes (docs/planning.md "Which poses measure"); a
+    trajectory that is no lanes path, on the whole rectangle, at every grid cell after the start."""
     counts = np.zeros((scenario.rows, scenario.cols), dtype=int)
-    for r, c in scenario.measured_cells([scenario.cell_centre(r, c) for r, c in cells]):
+    measured = measured_along(scenario.geometry, cells, end, after_pass=False)
+    if measured is None:
+        measured = scenario.measured_cells([scenario.cell_centre(r, c) for r, c in cells])
+    for r, c in measured:
         counts[r, c] += 1
     return counts
 
@@ -265,7 +269,9 @@ def plot_mission(scenario: Scenario, environment_belief: np.ndarray, object_beli
     for vehicle, cells in (flown or {}).items():
         colour = VEHICLE_COLOURS.get(vehicle, "black")
         if cells:
-            _draw_cells(axes[0], cells, visit_counts(scenario, cells), colour, 0.0, "-", 1.6, scenario=scenario)
+            mission = scenario.missions.get(vehicle)
+            counts = visit_counts(scenario, cells, None if mission is None else mission.end)
+            _draw_cells(axes[0], cells, counts, colour, 0.0, "-", 1.6, scenario=scenario)
             axes[0].plot([], [], "-", color=colour, lw=1.6, label=f"{vehicle}, flown")
     if flown:
         axes[0].legend(fontsize=6, loc="upper center", bbox_to_anchor=(0.5, -0.14), ncol=2, facecolor="grey")

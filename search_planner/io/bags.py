@@ -23,6 +23,7 @@ from search_planner.model.belief import ENVIRONMENT, SEARCH, BeliefState, Detect
 from search_planner.model.cell_evidence import CellEvidence
 from search_planner.model.scenario import Scenario, ScenarioError, parse_scenario
 from search_planner.planning.flight_state import mission_start, past_visits, state_from_track
+from search_planner.planning.path_decoding import measured_along
 from search_planner.planning.planner import Planner, PlanResult
 
 # (relative topic, ROS 2 type, latched): what a mission recording holds
@@ -254,7 +255,7 @@ def _read(path: Path, scenario: Scenario, search_vehicle: str):
             elif posed is not None:
                 tracks[posed].append(scenario.cell_of(msg.pose.position.x, msg.pose.position.y))
             elif vehicle is not None:
-                measured = scenario.measured_cells([(p.pose.position.x, p.pose.position.y) for p in msg.poses])
+                measured = _measured(scenario, search_vehicle if vehicle == "search" else vehicle, msg.poses)
                 evidence = list(recorded_evidence) or [state.evidence.copy()]
                 start = scenario.cell_of(msg.poses[0].pose.position.x, msg.poses[0].pose.position.y) if msg.poses \
                     else None
@@ -326,6 +327,16 @@ def _replan(planner: Planner, moment: _Moment, method: str) -> PlanResult:
         if plans[-1].measured == moment.measured:
             return plans[-1]
     return plans[0]
+
+
+def _measured(scenario: Scenario, vehicle: str, poses) -> list[tuple[int, int]]:
+    """What a recorded path measures: its poses decoded into passes (docs/planning.md "Which poses
+    measure"); a path no reading of which follows the lanes, at its grid cells after the start."""
+    points = [(p.pose.position.x, p.pose.position.y) for p in poses]
+    mission = scenario.missions.get(vehicle)
+    measured = measured_along(scenario.geometry, [scenario.cell_of(x, y) for x, y in points],
+                              None if mission is None else mission.end)
+    return scenario.measured_cells(points) if measured is None else measured
 
 
 def detection_messages(path: str | Path) -> list[tuple[str, int, bytes]]:

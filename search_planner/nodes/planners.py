@@ -31,7 +31,7 @@ from msg_adapters.evidence import evidence_from_multiarray
 from msg_adapters.markers import path_markers
 from msg_adapters.paths import pose_cell, waypoints_to_path
 from search_planner.model.cell_evidence import CellEvidence
-from search_planner.planning.flight_state import mission_start, past_visits
+from search_planner.planning.flight_state import mission_start, past_visits, replan_point
 from search_planner.planning.lanes import LaneState, PlanError
 from search_planner.planning.path_tracking import PathTracker
 from search_planner.planning.planner import METHODS_OF, MethodError, Planner, PlanResult, load_kernels
@@ -88,7 +88,7 @@ class PlannerNode(ManagedNode):
         self.scenario = self.declare_scenario()
         self.planner = Planner(self.scenario)
         # before any input arrives: the first plan answers as fast as the next ones
-        load_kernels(characterization=self.prefix == "characterization")
+        load_kernels(characterization=self.prefix == "characterization", area=not self.scenario.geometry.is_full)
         self._declare_own()
         self.declare("method", validator=self._check_method)
         self.declare("replan_on_update")
@@ -342,6 +342,8 @@ class PlannerNode(ManagedNode):
                     belief = self.belief.copy()
                     evidence, flight, passes = self.evidence, self.flight, self.passes
                     moves = flight.tracker.reached if flight else 0
+                    if flight:  # mid edge step (a survey area): from the last state passed, flown on since
+                        moves = replan_point(flight.result.lanes, flight.result.plan, moves)
                 try:
                     state = self._state(flight, moves, evidence) if flight else self._start(evidence)
                     # with evidence the values are conditioned on it, from the prior (docs/replanning.md)
@@ -357,7 +359,7 @@ class PlannerNode(ManagedNode):
                 record = Replan(result.vehicle, result.method, passes, used, result.lanes.budget - used,
                                 result.cost, result.objective, result.seconds * 1e3, cells[0])
                 with self._lock:
-                    tracker = PathTracker(cells, self.scenario.cols)
+                    tracker = PathTracker(cells, [False, *result.lanes.measuring(result.plan)])
                     retry = attempt < REPLAN_TRIES
                     if flight is not None and self.flight is not flight and retry:
                         continue  # it went back to the path before the one planned from: plan from there

@@ -25,11 +25,9 @@ outside cell.
 
 from __future__ import annotations
 
-import functools
+import dataclasses
 import math
-import os
 from collections.abc import Iterator
-from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
@@ -37,8 +35,10 @@ import numpy as np
 
 from search_planner.planning.base import LanePlan, Pass, PlanError, plan_value
 from search_planner.planning.exhaustive import best_plan
+from search_planner.planning.ladder_dp import LadderDP, decompose_area
 from search_planner.planning.maxplus import best_within, best_within_each, lane_step
 from search_planner.planning.measured_cells import choose_batch
+from search_planner.planning.threads import THREADED_ROW_WORK, cpus, helper_thread
 
 if TYPE_CHECKING:
     from search_planner.planning.lanes import LanesModel
@@ -48,7 +48,6 @@ NONE, PARTIAL_EVEN, PARTIAL_ODD = 0, 1, 2  # modes: no partial pass / partial wi
 BEFORE = -1  # backtracking marker: the walk has not reached this row yet
 HISTORY_LIMIT_BYTES = 192 * 2**20  # per-row DP states kept for back-tracking; beyond, checkpoints
 ALL_MODES = 0b111
-THREADED_ROW_WORK = 100_000  # cols x budget from which a row's modes run on two threads
 
 
 @dataclass(frozen=True)
@@ -109,7 +108,7 @@ class _LaneDP:
         self.partial_side = {PARTIAL_EVEN: model.start_side, PARTIAL_ODD: 1 - model.start_side}
         sides = [self.partial_side[PARTIAL_EVEN], self.partial_side[PARTIAL_ODD]]
         self._partial_sides = np.array(sides)
-        self.threaded = self.cols * self.cap >= THREADED_ROW_WORK and _cpus() >= 2
+        self.threaded = self.cols * self.cap >= THREADED_ROW_WORK and cpus() >= 2
 
     # ------------------------------------------------------------------ forward pass
     #
@@ -152,7 +151,7 @@ class _LaneDP:
                 free_partial, r != self.s, float(self.base_before[r]) if has_before else 0.0, has_before,
                 self.no_start_pass)
         if modes == ALL_MODES and self.threaded:
-            other = _helper_thread().submit(lane_step, *args, 1 << PARTIAL_ODD)
+            other = helper_thread().submit(lane_step, *args, 1 << PARTIAL_ODD)
             lane_step(*args, (1 << NONE) | (1 << PARTIAL_EVEN))
             other.result()
         else:
@@ -219,7 +218,7 @@ class _LaneDP:
                 yield from reversed(block(start))
             return
         for i in range(0, len(starts), 2):  # blocks in pairs: this thread and the helper one each
-            second = _helper_thread().submit(block, starts[i + 1]) if i + 1 < len(starts) else None
+            second = helper_thread().submit(block, starts[i + 1]) if i + 1 < len(starts) else None
             yield from reversed(block(starts[i]))
             if second is not None:
                 yield from reversed(second.result())
@@ -296,17 +295,6 @@ class _LaneDP:
         return LanePlan(tuple(p for _, p in events))
 
 
-def _cpus() -> int:
-    """CPUs this process may run on."""
-    return len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1
-
-
-@functools.cache
-def _helper_thread() -> ThreadPoolExecutor:
-    """The one extra thread large DPs share (the kernels release the GIL)."""
-    return ThreadPoolExecutor(max_workers=1, thread_name_prefix="lane-dp")
-
-
 def _reaches(source: float, gain: float | None, row_value: float, value: float) -> bool:
     """Whether ``source`` plus the row's (partial) gain gives ``value``, in the kernel's float order."""
     return (source if gain is None else source + gain) + row_value == value
@@ -358,16 +346,61 @@ def optimise_lanes(model: LanesModel, values: np.ndarray) -> Solution:
     """The plan maximising ``sum_i values[r, c, k_i]`` for ``model`` (proven optimal).
 
     ``values`` has shape ``[rows, cols, max_visits + 1]``. Raises :class:`PlanError` when the
-    budget cannot measure a single cell.
+    budget cannot measure a single cell (or, with a recovery cell, cannot reach it).
+
+    The whole rectangle, or an area whose runs all span the same columns flown without recovery,
+    is the fast case (every edge step 1 move on both sides: the row walk of :class:`_LaneDP` on the
+    runs' box); any other area takes the ladder DP (:mod:`.ladder_dp`), whose edge steps may differ
+    between the sides and which adds the recovery route.
     """
+    values = _check_values(model, values)
+    if model.state is None and model.end is None:
+        _check(model, values)
+    box = _box(model)
+    if box is not None and box != (0, model.rows - 1, 0, model.cols - 1):
+        return _on_box(model, values, box)
     if model.state is not None:
-        return _optimise_continuation(model, _check_values(model, values))
-    values = _check(model, values)
-    if model.rows == 1:
-        plan, value = best_plan(model, values)
-        return Solution(plan, value, True)
+        return _optimise_continuation(model, values)
+    if box is None or model.rows == 1:
+        plan, value = _from_outside(model, values, model.start_row, model.start_side, model.budget, False)
+        return _verified(model, values, plan, value)
     solution = _LaneDP(model, *row_tables(values)).solve()
     return _verified(model, values, solution.plan, solution.value)
+
+
+def _box(model: LanesModel) -> tuple[int, int, int, int] | None:
+    """``(first row, last row, first col, last col)`` of the runs when they all span the same columns
+    and the path ends at its last measured cell (the fast case), else None."""
+    if model.end is not None:
+        return None
+    area = model.area
+    if area.is_full:
+        return 0, model.rows - 1, 0, model.cols - 1
+    first, last = area.run_rows
+    starts, ends = area.run_start[first: last + 1], area.run_end[first: last + 1]
+    if (starts == starts[0]).all() and (ends == ends[0]).all():
+        return first, last, int(starts[0]), int(ends[0])
+    return None
+
+
+def _on_box(model: LanesModel, values: np.ndarray, box: tuple[int, int, int, int]) -> Solution:
+    """The fast case on the runs' box: the same DP on the box as a grid of its own, the cells outside
+    it unmeasured, the plan's rows shifted back."""
+    r0, r1, c0, c1 = box
+    state = model.state
+    if state is not None:
+        visits = None if state.visits is None else np.asarray(state.visits)[r0: r1 + 1, c0: c1 + 1]
+        state = dataclasses.replace(state, row=state.row - r0, col=None if state.col is None else state.col - c0,
+                                    last_pass_row=None if state.last_pass_row is None else state.last_pass_row - r0,
+                                    visits=visits)
+    inner = dataclasses.replace(model, rows=r1 - r0 + 1, cols=c1 - c0 + 1, start_row=model.start_row - r0,
+                                state=state, geometry=None)
+    outside = np.ones(values.shape[:2], bool)
+    outside[r0: r1 + 1, c0: c1 + 1] = False
+    constant = float(values[..., 0][outside].sum())
+    solution = optimise_lanes(inner, values[r0: r1 + 1, c0: c1 + 1])
+    plan = LanePlan(tuple(Pass(p.row + r0, p.cells) for p in solution.plan.passes), solution.plan.lead)
+    return _verified(model, values, plan, solution.value + constant)
 
 
 def _verified(model: LanesModel, values: np.ndarray, plan: LanePlan, value: float) -> Solution:
@@ -388,17 +421,38 @@ def _capped(values: np.ndarray, past: np.ndarray, max_visits: int) -> np.ndarray
 
 def _from_outside(model: LanesModel, capped: np.ndarray, row: int, side: int, budget: int,
                   no_start_pass: bool) -> tuple[LanePlan, float]:
-    """Best passes from outside cell ``(row, side)`` within ``budget`` for capped values (rows >= 2)."""
-    if budget < 1:
-        return LanePlan(), float(capped[..., 0].sum())
-    fresh = type(model)(model.rows, model.cols, row, side, budget, model.max_visits)
-    solution = _LaneDP(fresh, *row_tables(capped), no_start_pass=no_start_pass).solve()
-    return solution.plan, solution.value
+    """Best plan from edge cell ``(row, side)`` within ``budget`` for capped values: enumeration on
+    one row with a run, the row walk on the rectangle, the ladder DP on any other area."""
+    fresh = dataclasses.replace(model, start_row=row, start_side=side, budget=budget, state=None)
+    first, last = fresh.area.run_rows
+    if first == last:  # every plan is short: enumerate them
+        if no_start_pass:  # (only continuations have just ended a pass) at the edge cell, visits capped
+            fresh = fresh.continuation(dataclasses.replace(model.state, used=0, row=row, col=None, side=side,
+                                                           last_pass_row=row, visits=None))
+        return best_plan(fresh, capped)
+    if _box(fresh) is not None:
+        if budget < 1:
+            return LanePlan(), float(capped[..., 0].sum())
+        solution = _LaneDP(fresh, *row_tables(capped), no_start_pass=no_start_pass).solve()
+        return solution.plan, solution.value
+    plan, value, dp_cost = LadderDP(fresh, capped, row, side, budget, no_start_pass).solve()
+    best = None
+    if fresh.cost(LanePlan()) <= budget:
+        best = (LanePlan(), float(capped[..., 0].sum()))
+    if plan is not None:
+        if fresh.cost(plan) > dp_cost:  # the trail's walks are never shorter than the model's moves
+            raise RuntimeError(f"ladder optimiser: plan costs {fresh.cost(plan)} moves, the DP counted {dp_cost}")
+        if best is None or value > best[1]:
+            best = (plan, value)
+    if best is None:
+        raise PlanError(f"budget {budget} cannot reach the recovery cell {model.end}")
+    return best
 
 
 def _optimise_continuation(model: LanesModel, values: np.ndarray) -> Solution:
     """The best continuation from ``model.state``: ``values[..., k]``, ``k`` = further visits."""
-    if model.rows == 1:  # every continuation is short: enumerate them
+    first, last = model.area.run_rows
+    if first == last:  # every continuation is short: enumerate them
         plan, value = best_plan(model, values)
         return Solution(plan, value, True)
     state = model.state
@@ -410,23 +464,31 @@ def _optimise_continuation(model: LanesModel, values: np.ndarray) -> Solution:
         return _verified(model, values, plan, value)
     left = model.cells_left()
     lead_cells = model.lead_cells(left)
-    # stop within the row after p = 0..left cells ahead
+    # stop within the row after p = 0..left cells ahead (and fly to the recovery cell, if any)
     steps = [float(capped[..., 0].sum())]
-    for r, c in lead_cells[: model.remaining]:
+    for r, c in lead_cells:
         if not np.isfinite(capped[r, c, 1]):  # the cell is at its cap: the pass cannot go on
             break
         steps.append(steps[-1] + float(capped[r, c, 1] - capped[r, c, 0]))
-    best_lead = int(np.argmax(steps))
-    best = (LanePlan((), best_lead), steps[best_lead])
-    # finish the row, step out, go on as from the far outside cell (last pass = this row)
+    feasible = [p for p in range(len(steps)) if model.cost(LanePlan((), p)) <= model.remaining]
+    best = None
+    if feasible:
+        best_lead = max(feasible, key=lambda p: (steps[p], -p))
+        best = (LanePlan((), best_lead), steps[best_lead])
+    # finish the row, step out, go on as from the far edge cell (last pass = this row)
     budget = model.remaining - left - 1
     if budget >= 1 and len(steps) == left + 1:
         shifted = capped.copy()
         for r, c in lead_cells:
             shifted[r, c] = np.concatenate([capped[r, c, 1:], [NEG]])
-        plan, value = _from_outside(model, shifted, state.row, state.side, budget, no_start_pass=True)
-        if plan.passes and value > best[1]:
+        try:
+            plan, value = _from_outside(model, shifted, state.row, state.side, budget, no_start_pass=True)
+        except PlanError:  # the recovery cell is out of reach from there
+            plan, value = LanePlan(), NEG
+        if plan.passes and (best is None or value > best[1]):
             best = (LanePlan(plan.passes, left), value)
+    if best is None:
+        raise PlanError(f"state: the {model.remaining} moves left cannot reach the recovery cell {model.end}")
     return _verified(model, values, *best)
 
 
@@ -441,12 +503,29 @@ class RowDecomposition:
 
     row: int
     rest_full: np.ndarray  # [M+1]
-    rest_partial: np.ndarray  # [M, 2, cols+1]; p = 0 unused (-inf)
+    rest_partial: np.ndarray  # [M, 2, L+1]; p = 0 unused (-inf); L = the run's length
+    run: tuple[int, int] | None = None  # the row's survey cells first..last (None: the whole row)
+
+    def columns(self, cols: int) -> range:
+        """The columns a pass over the row measures."""
+        return range(cols) if self.run is None else range(self.run[0], self.run[1] + 1)
 
     def best(self, row_values: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Optimal objective and measured-cell mask for a batch of row value tables ``[N, cols, M+1]``
-        (compiled: :func:`~.measured_cells.choose_batch`)."""
-        return choose_batch(np.ascontiguousarray(row_values, dtype=float), self.rest_full, self.rest_partial)
+        (compiled: :func:`~.measured_cells.choose_batch`; on a survey area over the run's cells, the
+        others never measured)."""
+        row_values = np.asarray(row_values, dtype=float)
+        if self.run is None:
+            return choose_batch(np.ascontiguousarray(row_values), self.rest_full, self.rest_partial)
+        inside = np.zeros(row_values.shape[1], bool)
+        inside[self.run[0]: self.run[1] + 1] = True
+        own = row_values[:, ~inside, 0].sum(axis=1)
+        measured = np.zeros(row_values.shape[:2], bool)
+        if not inside.any():
+            return self.rest_full[0] + own, measured
+        best, measured[:, inside] = choose_batch(np.ascontiguousarray(row_values[:, inside]), self.rest_full,
+                                                 self.rest_partial)
+        return best + own, measured
 
 
 def decompose_rows(model: LanesModel, values: np.ndarray) -> list[RowDecomposition]:
@@ -460,12 +539,14 @@ def decompose_rows(model: LanesModel, values: np.ndarray) -> list[RowDecompositi
     above it and met with the state below it: ``O(rows)`` DP steps, not one DP per row and option.
     """
     values = _check(model, values)
-    if model.rows == 1:
-        raise PlanError("row decomposition needs at least two rows")
+    first, last = model.area.run_rows
+    if first == last:
+        raise PlanError("row decomposition needs at least two rows with survey cells")
+    if not model.area.is_full or model.end is not None:
+        return _decompose_area(model, values)
     full, gains = row_tables(values)
     down = _LaneDP(model, full, gains)
-    mirrored = type(model)(model.rows, model.cols, model.rows - 1 - model.start_row, model.start_side,
-                           model.budget, model.max_visits)
+    mirrored = dataclasses.replace(model, start_row=model.rows - 1 - model.start_row)
     up = _LaneDP(mirrored, full[::-1].copy(), gains[::-1].copy())
     every = up.checkpoint_every()
     _, history = up.run(every)
@@ -476,6 +557,22 @@ def decompose_rows(model: LanesModel, values: np.ndarray) -> list[RowDecompositi
     for r, below in zip(range(model.rows), up._states_backwards(history, every), strict=True):
         out.append(_decompose_at(down, r, above, below, float(tail[r])))
         above = down._step(r, above)
+    return out
+
+
+def _decompose_area(model: LanesModel, values: np.ndarray) -> list[RowDecomposition]:
+    """:func:`decompose_rows` on a survey area (:func:`~.ladder_dp.decompose_area`); a row without a
+    run is never measured: its rest is the optimum without its own cells."""
+    by_row = {r: RowDecomposition(r, full, partial, (int(model.area.run_start[r]), int(model.area.run_end[r])))
+              for r, full, partial, _ in decompose_area(model, values)}
+    optimum = optimise_lanes(model, values).value
+    out = []
+    for r in range(model.rows):
+        if r not in by_row:
+            rest = np.full(model.max_visits + 1, NEG)
+            rest[0] = optimum - float(values[r, :, 0].sum())
+            by_row[r] = RowDecomposition(r, rest, np.full((model.max_visits, 2, 1), NEG), (0, -1))
+        out.append(by_row[r])
     return out
 
 
