@@ -78,7 +78,8 @@ class FlightStore:
         def flight(saved: SavedFlight | None) -> Any:
             if saved is None:
                 return None
-            tracker = PathTracker(path_cells_of(saved.result, node.scenario), node.scenario.cols)
+            result = saved.result
+            tracker = PathTracker(path_cells_of(result, node.scenario), [False, *result.lanes.measuring(result.plan)])
             tracker.reached = saved.reached
             return self._flight(saved.result, tracker)
 
