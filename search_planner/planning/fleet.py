@@ -1,0 +1,236 @@
+"""Fleets: several search vehicles on one area, each flying its own band of rows (docs/fleets.md).
+
+A vehicle's **band** is a set of consecutive rows with a run; bands are disjoint. A vehicle measures
+only cells of its band, by passes over the band's rows, while its moves between passes, before its
+first pass and to its recovery cell follow the whole area's edges. The fleet objective is
+``sum_i g_i(k_i)``, ``k_i`` counted from the one vehicle whose band holds cell ``i``.
+
+Method (docs/fleets.md "The optimal split"):
+
+- ``gain_v(s, e)``: vehicle ``v``'s best value added over the unmeasured area when its band is rows
+  ``s .. e``. It is the single-vehicle optimum (:meth:`LanesModel.optimise`) of the vehicle's own
+  mission continued from its start with every cell outside the band already at the visit cap, so
+  that no pass can touch a row outside the band while every route still uses the whole area.
+- The split: a dynamic programme over rows x subsets of vehicles, each band either skipped or given
+  to a vehicle not yet used. Only **tight** bands (the rows a vehicle measures, first to last)
+  are offered: any plan can be shrunk to its tight bands without changing the objective, and a
+  tight band of ``n`` rows costs at least ``n - 1`` edge moves, one full pass of an end row and one
+  more cell, which bounds ``n`` by the budget.
+- ``gain_v`` is monotone in the band and a plan that measures rows ``a .. b`` is optimal for every
+  band between ``a .. b`` and the band it was computed on, so each optimisation fills many bands.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from search_planner.planning.base import LanePlan, PlanError
+from search_planner.planning.lanes import LanesModel, LaneState
+
+__all__ = ["FleetPlan", "VehiclePlan", "band_model", "fleet_value", "optimise_fleet", "tight_band"]
+
+Band = tuple[int, int]
+
+
+@dataclass(frozen=True)
+class VehiclePlan:
+    """One vehicle's part of a fleet plan: its mission (``lanes``, no state), plan and band."""
+
+    name: str
+    lanes: LanesModel
+    plan: LanePlan
+    band: Band | None
+
+    @property
+    def positions(self) -> list[tuple[int, int]]:
+        return self.lanes.positions(self.plan)
+
+    @property
+    def measured(self) -> list[tuple[int, int]]:
+        return self.lanes.measured(self.plan)
+
+    @property
+    def cost(self) -> int:
+        return self.lanes.cost(self.plan)
+
+
+@dataclass(frozen=True)
+class FleetPlan:
+    """The fleet's plans in the vehicles' order, the fleet objective and whether it is proven optimal."""
+
+    vehicles: tuple[VehiclePlan, ...]
+    value: float
+    optimal: bool
+    optimisations: int = 0  # single-vehicle optimisations the split needed
+
+    def visit_counts(self) -> np.ndarray:
+        """Visits per cell ``[rows, cols]`` over all vehicles."""
+        return sum(v.lanes.visit_counts(v.plan) for v in self.vehicles)
+
+
+def tight_band(plan: LanePlan) -> Band | None:
+    """The rows a plan measures, first to last (None: no pass)."""
+    if not plan.passes:
+        return None
+    rows = [p.row for p in plan.passes]
+    return min(rows), max(rows)
+
+
+def band_model(lanes: LanesModel, band: Band | None) -> LanesModel:
+    """``lanes`` continued from its start with every cell outside ``band`` at the visit cap: its
+    plans are exactly the vehicle's plans that pass only over the band's rows."""
+    visits = np.full((lanes.rows, lanes.cols), lanes.max_visits, dtype=np.int64)
+    if band is not None:
+        visits[band[0]: band[1] + 1] = 0
+    state = LaneState(used=0, row=lanes.start_row, col=None, side=lanes.start_side, last_pass_row=None,
+                      visits=visits)
+    return lanes.continuation(state)
+
+
+def fleet_value(vehicles: Sequence[VehiclePlan], values: np.ndarray) -> float:
+    """``sum_i g_i(k_i)`` with ``k_i`` from the vehicle whose band holds cell ``i`` (docs/fleets.md)."""
+    counts = np.zeros(values.shape[:2], dtype=np.int64)
+    for v in vehicles:
+        if v.band is None:
+            continue
+        mine = v.lanes.visit_counts(v.plan)
+        outside = np.ones(values.shape[0], bool)
+        outside[v.band[0]: v.band[1] + 1] = False
+        if mine[outside].any():
+            raise PlanError(f"vehicle {v.name}: measures a cell outside its band {list(v.band)}")
+        counts += mine
+    if counts.max(initial=0) >= values.shape[-1]:
+        raise PlanError(f"a cell is measured {int(counts.max())} times, max_visits = {values.shape[-1] - 1}")
+    return float(np.take_along_axis(values, counts[..., None], axis=-1).sum())
+
+
+class _BandGains:
+    """``gain_v(s, e)`` of one vehicle for every band it can make tight, ``table[s, e]`` (rows from
+    the first row with a run; ``-inf`` beyond the budget's reach), with the plan of each."""
+
+    def __init__(self, lanes: LanesModel, values: np.ndarray, first: int, last: int) -> None:
+        self.lanes = lanes
+        self.values = values[..., : lanes.max_visits + 1]
+        self.first = first
+        empty = LanePlan()
+        if lanes.cost(empty) > lanes.budget:
+            raise PlanError(f"budget {lanes.budget}: the recovery cell {lanes.end} is {lanes.cost(empty)} moves "
+                            "from the start")
+        self.empty = empty
+        n = last - first + 1
+        self.table = np.full((n, n), -np.inf)
+        self.plan_of = np.full((n, n), -1, dtype=np.int64)
+        self.plans: list[LanePlan] = [empty]
+        self.optimisations = 0
+        reach = [_longest_tight_band(lanes, first + t) - first for t in range(n)]
+        base = float(self.values[..., 0].sum())
+        for length in range(n, 0, -1):  # long bands first: their plans fill the shorter ones
+            for s in range(n - length + 1):
+                e = s + length - 1
+                if e <= reach[s] and self.plan_of[s, e] < 0:
+                    self._solve(s, e, base)
+        self.table[np.arange(n)[None, :] > np.asarray(reach)[:, None]] = -np.inf
+
+    def _solve(self, s: int, e: int, base: float) -> None:
+        try:
+            solution = band_model(self.lanes, (self.first + s, self.first + e)).optimise(self.values)
+            gain, plan = solution.value - base, solution.plan
+        except PlanError:  # not a single cell of the band fits the budget: stay out
+            gain, plan = 0.0, self.empty
+        self.optimisations += 1
+        tight = tight_band(plan)
+        if tight is None:  # nothing worth measuring in s..e: nor in any band inside it
+            a, b, index = e, s, 0
+        else:
+            a, b = tight[0] - self.first, tight[1] - self.first
+            self.plans.append(plan)
+            index = len(self.plans) - 1
+        # the plan is feasible for, and optimal on, every band between a..b and s..e (monotonicity)
+        rows = slice(s, a + 1) if tight is not None else slice(s, e + 1)
+        cols = slice(b, e + 1) if tight is not None else slice(s, e + 1)
+        fill = self.plan_of[rows, cols] < 0
+        self.table[rows, cols][fill] = gain
+        self.plan_of[rows, cols][fill] = index
+
+    def plan(self, s: int, e: int) -> LanePlan:
+        return self.plans[int(self.plan_of[s, e])]
+
+
+def _longest_tight_band(lanes: LanesModel, first: int) -> int:
+    """The last row a tight band starting at ``first`` can reach within the budget: a tight band
+    ``first .. e`` with ``e > first`` has passes over both rows, so at least ``e - first`` edge
+    moves, one full pass of one of them (its run plus the exit move) and one more cell."""
+    area = lanes.area
+    last = area.run_rows[1]
+    e = first
+    while e + 1 <= last and (e + 1 - first) + min(area.run_length(first), area.run_length(e + 1)) + 2 <= lanes.budget:
+        e += 1
+    return e
+
+
+def optimise_fleet(names: Sequence[str], missions: Sequence[LanesModel], values: np.ndarray) -> FleetPlan:
+    """The proven-optimal fleet plan: bands, which vehicle flies which, and each vehicle's path,
+    for per-cell values ``values[r, c, k]`` (``k = 0 .. max_visits``, the largest of the missions').
+
+    A single vehicle is planned exactly as on its own (the whole area, its band the rows it
+    measures)."""
+    if len(names) != len(missions) or not names:
+        raise ValueError("a fleet needs one name per mission and at least one vehicle")
+    values = np.asarray(values, dtype=float)
+    if len(missions) == 1:
+        lanes = missions[0]
+        solution = lanes.optimise(values[..., : lanes.max_visits + 1])
+        return FleetPlan((VehiclePlan(names[0], lanes, solution.plan, tight_band(solution.plan)),),
+                         solution.value, solution.optimal, 1)
+    first, last = missions[0].area.run_rows
+    gains = [_BandGains(lanes, values, first, last) for lanes in missions]
+    bands, total = _split([g.table for g in gains])
+    plans = []
+    for v, (name, lanes) in enumerate(zip(names, missions, strict=True)):
+        plan = gains[v].empty if bands[v] is None else gains[v].plan(*bands[v])
+        plans.append(VehiclePlan(name, lanes, plan, tight_band(plan)))
+        lanes.validate(plan)
+    value = fleet_value(plans, values)
+    expected = float(values[..., 0].sum()) + total
+    if abs(value - expected) > 1e-7 * max(1.0, abs(value)):
+        raise RuntimeError(f"fleet optimiser: plan value {value} != optimum {expected}")  # a bug
+    return FleetPlan(tuple(plans), value, True, sum(g.optimisations for g in gains))
+
+
+def _split(tables: list[np.ndarray]) -> tuple[list[Band | None], float]:
+    """The best disjoint bands and their vehicles: ``best[t, S]`` = the largest total gain of bands
+    within the first ``t`` rows flown by exactly the vehicles in the set ``S`` (a bit mask)."""
+    count, n = len(tables), tables[0].shape[0]
+    full = 1 << count
+    best = np.full((n + 1, full), -np.inf)
+    best[0, 0] = 0.0
+    back = np.full((n + 1, full, 3), -1, dtype=np.int64)  # (previous t, vehicle or -1, previous S)
+    for t in range(n):
+        for subset in range(full):
+            here = best[t, subset]
+            if here == -np.inf:
+                continue
+            if here > best[t + 1, subset]:  # row t in no band
+                best[t + 1, subset] = here
+                back[t + 1, subset] = (t, -1, subset)
+            for v in range(count):
+                if subset >> v & 1:
+                    continue
+                target = subset | 1 << v
+                total = here + tables[v][t, t:]  # the band t..e ends before row e + 1
+                better = np.flatnonzero(total > best[t + 1:, target])
+                best[t + 1 + better, target] = total[better]
+                back[t + 1 + better, target] = (t, v, subset)
+    subset = int(np.argmax(best[n]))
+    total = float(best[n, subset])
+    bands: list[Band | None] = [None] * count
+    t = n
+    while t > 0:
+        t0, v, s0 = (int(x) for x in back[t, subset])
+        if v >= 0:
+            bands[v] = (t0, t - 1)
+        t, subset = t0, s0
+    return bands, total

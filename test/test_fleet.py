@@ -1,0 +1,162 @@
+"""The fleet planner (docs/fleets.md) against exhaustive enumeration of every choice of bands, of
+which vehicle flies which band, and of every path within the bands."""
+
+import itertools
+
+import numpy as np
+import pytest
+
+from search_planner.planning.exhaustive import enumerate_plans
+from search_planner.planning.fleet import band_model, fleet_value, optimise_fleet
+from search_planner.planning.lanes import EAST, WEST, LanePlan, LanesModel, Pass
+from test.test_survey_lanes import area, random_area
+
+
+def _plan_gains(lanes: LanesModel, values: np.ndarray) -> list[tuple[tuple[int, int] | None, float]]:
+    """(rows the plan passes over, first to last; value added over the unmeasured area) of every
+    feasible path of the vehicle on the whole area."""
+    own = values[..., : lanes.max_visits + 1]
+    out = []
+    for plan in enumerate_plans(lanes):
+        counts = lanes.visit_counts(plan)
+        gain = float((np.take_along_axis(own, counts[..., None], axis=-1)[..., 0] - own[..., 0]).sum())
+        rows = [p.row for p in plan.passes]
+        out.append(((min(rows), max(rows)) if rows else None, gain))
+    return out
+
+
+def exhaustive_fleet(missions: list[LanesModel], values: np.ndarray) -> float:
+    """The best fleet objective over every assignment of disjoint bands (or none) to the vehicles
+    and every path of each vehicle that passes only over its band's rows."""
+    first, last = missions[0].area.run_rows
+    bands = [None] + [(s, e) for s in range(first, last + 1) for e in range(s, last + 1)]
+    per_vehicle = [_plan_gains(lanes, values) for lanes in missions]
+
+    def best_in(v: int, band) -> float:
+        inside = [g for rows, g in per_vehicle[v]
+                  if rows is None or (band is not None and band[0] <= rows[0] and rows[1] <= band[1])]
+        return max(inside)
+
+    best = -np.inf
+    for choice in itertools.product(bands, repeat=len(missions)):
+        used = [b for b in choice if b is not None]
+        if any(a[1] >= b[0] and b[1] >= a[0] for a, b in itertools.combinations(used, 2)):
+            continue  # bands overlap
+        best = max(best, sum(best_in(v, b) for v, b in enumerate(choice)))
+    return float(values[..., 0].sum()) + best
+
+
+def _vehicle(geometry, start_row, side, budget, max_visits, end=None) -> LanesModel:
+    return LanesModel(geometry.rows, geometry.cols, start_row, side, budget, max_visits, None, geometry, end)
+
+
+def _random_fleet(rng: np.random.Generator, with_end: bool):
+    rows, cols = int(rng.integers(2, 5)), int(rng.integers(2, 5))
+    geometry = random_area(rng, rows, cols, 0.1)
+    if geometry is None:
+        return None
+    runs = [r for r in range(rows) if geometry.has_run(r)]
+    free = [(r, c) for r in range(rows) for c in range(-1, cols + 1) if not geometry.is_blocked(r, c)]
+    max_visits = int(rng.integers(1, 3))
+    fleet = []
+    for _ in range(int(rng.integers(2, 4))):
+        budget = int(rng.integers(1, 12))
+        end = free[int(rng.integers(len(free)))] if with_end else None
+        if end is not None and (geometry.recovery_distance(end)[~geometry.blocked] < 0).any():
+            return None  # some unblocked cell cannot reach the recovery cell
+        lanes = _vehicle(geometry, int(rng.choice(runs)), int(rng.integers(0, 2)), budget, min(max_visits, budget),
+                         end)
+        if lanes.cost(LanePlan()) > budget:
+            return None  # the recovery cell lies beyond the budget: no plan at all
+        fleet.append(lanes)
+    values = np.cumsum(rng.random((rows, cols, max_visits + 1)) - 0.3, axis=-1)  # not concave, may fall
+    return fleet, values
+
+
+def _check(plan, values):
+    bands = [v.band for v in plan.vehicles if v.band is not None]
+    assert all(a[1] < b[0] or b[1] < a[0] for a, b in itertools.combinations(bands, 2))  # disjoint
+    for v in plan.vehicles:
+        v.lanes.validate(v.plan)
+        assert all(v.band[0] <= r <= v.band[1] for r, _ in v.measured) if v.band else v.measured == []
+    assert plan.value == pytest.approx(fleet_value(plan.vehicles, values), abs=1e-9)
+
+
+@pytest.mark.parametrize("seed", range(5))
+@pytest.mark.parametrize("with_end", [False, True])
+def test_fleet_matches_enumeration_on_random_areas(seed, with_end):
+    rng = np.random.default_rng(1000 * seed + with_end)
+    checked = 0
+    while checked < 6:
+        case = _random_fleet(rng, with_end)
+        if case is None:
+            continue
+        fleet, values = case
+        plan = optimise_fleet([f"v{i}" for i in range(len(fleet))], fleet, values)
+        assert plan.optimal
+        assert plan.value == pytest.approx(exhaustive_fleet(fleet, values), abs=1e-9)
+        _check(plan, values)
+        checked += 1
+
+
+def test_one_vehicle_is_todays_plan():
+    rng = np.random.default_rng(7)
+    geometry = area([(1, 4), (0, 3), (2, 5), (2, 3)], 6)
+    values = np.cumsum(rng.random((4, 6, 3)), axis=-1)
+    lanes = _vehicle(geometry, 2, EAST, 23, 2, (0, -1))
+    today = lanes.optimise(values)
+    plan = optimise_fleet(["solo"], [lanes], values)
+    assert plan.vehicles[0].plan == today.plan and plan.value == today.value
+    assert plan.vehicles[0].positions == lanes.positions(today.plan)
+    rows = [p.row for p in today.plan.passes]
+    assert plan.vehicles[0].band == (min(rows), max(rows))
+    # the split itself, with a second vehicle whose budget measures nothing, finds the same optimum
+    idle = _vehicle(geometry, 0, WEST, 0, 0)
+    both = optimise_fleet(["solo", "idle"], [lanes, idle], values)
+    assert both.value == pytest.approx(today.value, abs=1e-9)
+    assert both.vehicles[1].band is None and both.vehicles[1].positions == [] and both.vehicles[1].cost == 0
+
+
+def test_a_vehicle_without_a_band_flies_to_its_end():
+    # a 2 x 3 rectangle, every cell worth 1 on its first visit. a and b (budget 4) can each fly one
+    # full row (3 moves); c (budget 4, start (0, 3), end (1, 3)) cannot: a full row plus the route
+    # back is 3 + 4 = 7 moves. Both rows measured (6) needs a and b, so c gets no band and flies
+    # straight to its end: 1 move.
+    values = np.zeros((2, 3, 2))
+    values[..., 1] = 1.0
+    full = area([(0, 2), (0, 2)], 3)
+    a = _vehicle(full, 0, WEST, 4, 1)
+    b = _vehicle(full, 1, WEST, 4, 1)
+    c = _vehicle(full, 0, EAST, 4, 1, end=(1, 3))
+    plan = optimise_fleet(["a", "b", "c"], [a, b, c], values)
+    assert plan.value == 6.0 == exhaustive_fleet([a, b, c], values)
+    assert plan.vehicles[2].band is None
+    assert plan.vehicles[2].positions == [(1, 3)] and plan.vehicles[2].cost == 1
+    _check(plan, values)
+
+
+def test_a_start_outside_the_band():
+    # a 4 x 2 rectangle; only rows 2 and 3 are worth anything (2 per cell, once). Both vehicles start
+    # at (0, -1). a (budget 9) alone: 2 moves down, row 2 (2 cells, exit), 1 move, row 3 (2 cells) =
+    # 8 moves, value 8. b (budget 5) reaches row 3 (3 moves, 2 cells), value 4. Best: 8, and every
+    # band that measures anything lies in rows 2..3, away from the starts.
+    values = np.zeros((4, 2, 2))
+    values[2:, :, 1] = 2.0
+    full = area([(0, 1)] * 4, 2)
+    a = _vehicle(full, 0, WEST, 9, 1)
+    b = _vehicle(full, 0, WEST, 5, 1)
+    plan = optimise_fleet(["a", "b"], [a, b], values)
+    assert plan.value == 8.0 == exhaustive_fleet([a, b], values)
+    _check(plan, values)
+    assert any(v.band is not None for v in plan.vehicles)
+    assert all(v.band is None or v.band[0] >= 2 for v in plan.vehicles)
+
+
+def test_band_model_forbids_passes_outside_the_band():
+    full = area([(0, 1)] * 3, 2)
+    lanes = band_model(_vehicle(full, 0, WEST, 20, 1), (1, 1))
+    values = np.ones((3, 2, 2)) * np.arange(2)  # every cell worth 1 once: row 0 would be nearest
+    solution = lanes.optimise(values)
+    assert {p.row for p in solution.plan.passes} == {1}
+    with pytest.raises(ValueError):
+        lanes.validate(LanePlan((Pass(0, 2),)))
