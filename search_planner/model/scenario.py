@@ -93,6 +93,7 @@ class Scenario:
     lanes: LaneGeometry | None = None  # the survey area's runs and blocked cells; None: the whole grid
     survey_area: SurveyArea | None = None  # the area and no-go polygons (map frame) the lanes came from
     vehicle_speed: float | None = None  # m/s (scenario key vehicle.speed); None: durations unknown
+    fleet: tuple[tuple[str, Mission], ...] = ()  # missions.search.vehicles (docs/fleets.md); () = one vehicle
 
     @property
     def max_count(self) -> int:
@@ -203,8 +204,14 @@ def parse_scenario(data: Any, default_name: str = "scenario", base_dir: str | Pa
     lanes = _lanes(doc, grid, area, None if raster is None else raster.valid)
     geometry = LaneGeometry.full(grid.rows, grid.cols) if lanes is None else lanes
     missions = {}
+    fleet = _fleet(doc.missions.search, grid, geometry, doc.vehicle.speed)
     for vehicle in VEHICLES:
         spec = getattr(doc.missions, vehicle)
+        if fleet and vehicle == "search":
+            missions[vehicle] = fleet[0][1]  # the first vehicle stands for the fleet where one is needed
+            continue
+        if spec.budget is None:
+            _fail(f"missions.{vehicle}.budget", None, "required (or, for search, a list of vehicles)")
         if spec.start.row >= grid.rows:
             _fail(f"missions.{vehicle}.start.row", spec.start.row, f"must be < grid.rows = {grid.rows}")
         end = _mission_end(vehicle, spec, geometry)
@@ -223,8 +230,31 @@ def parse_scenario(data: Any, default_name: str = "scenario", base_dir: str | Pa
         characterization_trials=doc.characterization_trials, entropy_beta=doc.entropy_beta, seed=doc.seed,
         calibration_weight=doc.calibration_weight,
         crs=grid.crs, crs_origin=grid.crs_origin, rotation=float(doc.grid.rotation), lanes=lanes,
-        survey_area=area, vehicle_speed=doc.vehicle.speed,
+        survey_area=area, vehicle_speed=doc.vehicle.speed, fleet=fleet,
     )
+
+
+def _fleet(spec: Any, grid: Any, geometry: LaneGeometry, speed: float | None) -> tuple[tuple[str, Mission], ...]:
+    """``missions.search.vehicles`` as (name, mission) pairs, ``max_visits`` shared (docs/fleets.md)."""
+    if spec.vehicles is None:
+        return ()
+    for key in ("budget", "start"):
+        if key in spec.model_fields_set:
+            _fail(f"missions.search.{key}", getattr(spec, key).model_dump() if key == "start" else spec.budget,
+                  "give it per vehicle in missions.search.vehicles, not for the whole fleet")
+    fleet, names = [], set()
+    for i, vehicle in enumerate(spec.vehicles):
+        key = f"search.vehicles[{i}]"
+        if vehicle.name in names:
+            _fail(f"missions.{key}.name", vehicle.name, "a duplicate: every vehicle needs its own name")
+        names.add(vehicle.name)
+        if vehicle.start.row >= grid.rows:
+            _fail(f"missions.{key}.start.row", vehicle.start.row, f"must be < grid.rows = {grid.rows}")
+        end = _mission_end(key, vehicle, geometry)
+        budget = _budget_moves(vehicle.budget, f"missions.{key}.budget", grid.resolution, speed)
+        fleet.append((vehicle.name, Mission(budget=budget, start_row=vehicle.start.row, start_side=vehicle.start.side,
+                                            max_visits=spec.max_visits or DEFAULT_MAX_VISITS["search"], end=end)))
+    return tuple(fleet)
 
 
 MAX_BUDGET = 100_000  # moves (scenario_file.MissionSpec)

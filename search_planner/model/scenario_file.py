@@ -214,8 +214,22 @@ class MissionSpec(_Model):
                                    "characterization 1); a cap above the budget is the budget")
 
 
+class FleetVehicleSpec(_Model):
+    name: str = Field(pattern=r"^[A-Za-z][A-Za-z0-9_]*$", description="unique: a letter, then letters, digits, _")
+    budget: Budget = Field(description="moves the vehicle may make, or {km: ...} or {hours: ...}")
+    start: Start = Field(default_factory=Start)
+    end: End | None = Field(None, description="recovery cell (default: none)")
+
+
+class SearchMissionSpec(MissionSpec):
+    budget: Budget | None = Field(None, description="moves the vehicle may make, or {km: ...} or {hours: ...}; "
+                                  "required without vehicles, refused with them")
+    vehicles: list[FleetVehicleSpec] | None = Field(None, min_length=1, description="a fleet (docs/fleets.md): "
+                                                    "each vehicle flies its own band of rows")
+
+
 class Missions(_Model):
-    search: MissionSpec
+    search: SearchMissionSpec
     characterization: MissionSpec
     combined: MissionSpec
 
@@ -294,6 +308,8 @@ def _schema_node(model: type[BaseModel], loc: tuple[Any, ...]) -> dict[str, Any]
 
     node: dict[str, Any] | None = schema
     for previous, part in zip((None, *loc), loc, strict=False):
+        if previous == "budget" and node is not None:  # an optional budget (a fleet's search mission)
+            node = next((n for n in node.get("anyOf", []) if "oneOf" in n), node)
         if previous == "budget" and part in BUDGET_FORMS and node is not None and "oneOf" in node:
             node = node["oneOf"][BUDGET_FORMS.index(part)]  # the tagged union's branch
             continue
