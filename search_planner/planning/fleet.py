@@ -108,8 +108,8 @@ def fleet_value(vehicles: Sequence[VehiclePlan], values: np.ndarray) -> float:
 
 
 class _BandGains:
-    """``gain_v(s, e)`` of one vehicle for every band it can make tight, ``table[s, e]`` (rows from
-    the first row with a run; ``-inf`` beyond the budget's reach), with the plan of each."""
+    """``gain_v(s, e)`` of one vehicle (rows from the first row with a run): ``table[s, e]`` where
+    ``known``, else the upper bound ``upper[s, e]``; ``-inf`` beyond the budget's reach."""
 
     def __init__(self, lanes: LanesModel, values: np.ndarray, first: int, last: int) -> None:
         self.lanes = lanes
@@ -125,38 +125,87 @@ class _BandGains:
         self.plan_of = np.full((n, n), -1, dtype=np.int64)
         self.plans: list[LanePlan] = [empty]
         self.optimisations = 0
-        reach = [_longest_tight_band(lanes, first + t) - first for t in range(n)]
-        base = float(self.values[..., 0].sum())
-        for length in range(n, 0, -1):  # long bands first: their plans fill the shorter ones
-            for s in range(n - length + 1):
-                e = s + length - 1
-                if e <= reach[s] and self.plan_of[s, e] < 0:
-                    self._solve(s, e, base)
-        self.table[np.arange(n)[None, :] > np.asarray(reach)[:, None]] = -np.inf
+        self.reach = np.array([_longest_tight_band(lanes, first + t) - first for t in range(n)])
+        self.base = float(self.values[..., 0].sum())
+        self.upper = _upper_bounds(lanes, self.values, first, self.reach)
 
-    def _solve(self, s: int, e: int, base: float) -> None:
+    def current(self) -> np.ndarray:
+        """The exact gains where known, the upper bounds elsewhere."""
+        return np.where(self.plan_of >= 0, self.table, self.upper)
+
+    def known(self, s: int, e: int) -> bool:
+        return bool(self.plan_of[s, e] >= 0)
+
+    def solve(self, s: int, e: int) -> None:
+        """The exact ``gain_v(s, e)``, and of every band its plan is optimal on."""
         try:
             solution = band_model(self.lanes, (self.first + s, self.first + e)).optimise(self.values)
-            gain, plan = solution.value - base, solution.plan
+            gain, plan = solution.value - self.base, solution.plan
         except PlanError:  # not a single cell of the band fits the budget: stay out
             gain, plan = 0.0, self.empty
         self.optimisations += 1
         tight = tight_band(plan)
         if tight is None:  # nothing worth measuring in s..e: nor in any band inside it
-            a, b, index = e, s, 0
-        else:
-            a, b = tight[0] - self.first, tight[1] - self.first
+            rows = cols = slice(s, e + 1)
+            index = 0
+        else:  # optimal on every band between the plan's rows a..b and s..e (monotonicity)
+            rows, cols = slice(s, tight[0] - self.first + 1), slice(tight[1] - self.first, e + 1)
             self.plans.append(plan)
             index = len(self.plans) - 1
-        # the plan is feasible for, and optimal on, every band between a..b and s..e (monotonicity)
-        rows = slice(s, a + 1) if tight is not None else slice(s, e + 1)
-        cols = slice(b, e + 1) if tight is not None else slice(s, e + 1)
         fill = self.plan_of[rows, cols] < 0
         self.table[rows, cols][fill] = gain
         self.plan_of[rows, cols][fill] = index
 
     def plan(self, s: int, e: int) -> LanePlan:
         return self.plans[int(self.plan_of[s, e])]
+
+
+def _upper_bounds(lanes: LanesModel, values: np.ndarray, first: int, reach: np.ndarray) -> np.ndarray:
+    """``upper[s, e] >= gain_v(s, e)`` for tight bands (docs/fleets.md "Bounds"): a relaxation that
+    keeps only the moves a tight band cannot avoid (``e - s`` edge moves inside it, one per row from
+    the start row to the band, the passes' own moves), lets every row host any number of full passes
+    up to the cap and adds the best partial pass of any band row for its cells' moves."""
+    area, cap = lanes.area, lanes.max_visits
+    n, budget = len(reach), lanes.budget + 1  # + 1: the last pass needs no exit move
+    inc = values - values[..., :1]  # [rows, cols, cap + 1], gain over the unmeasured cell
+    full_gain, costs, partial = [], [], []
+    longest = max(area.run_length(first + t) for t in range(n))
+    for t in range(n):
+        r = first + t
+        run = inc[r, int(area.run_start[r]): int(area.run_end[r]) + 1]  # [L, cap + 1]
+        full_gain.append(run.sum(axis=0))
+        costs.append(run.shape[0] + 1)
+        step = run[:, 1:] - run[:, :-1]  # one more visit: [L, cap]
+        # the best partial pass of p cells, from either side, after any number of full passes
+        prefix = np.maximum(np.cumsum(step, axis=0), np.cumsum(step[::-1], axis=0)).max(axis=1, initial=-np.inf)
+        best = np.full(longest + 1, -np.inf)
+        best[0] = 0.0
+        best[1: len(prefix) + 1] = prefix
+        partial.append(np.maximum.accumulate(best))  # within q cells' moves
+    upper = np.full((n, n), -np.inf)
+    start = lanes.start_row - first
+    for s in range(n):
+        k0 = np.full(budget + 1, -np.inf)
+        k0[0] = 0.0
+        extra = np.full(longest + 1, -np.inf)
+        extra[0] = 0.0
+        for e in range(s, int(reach[s]) + 1):
+            grown = k0.copy()
+            for visits in range(1, cap + 1):
+                shift = visits * costs[e]
+                if shift > budget:
+                    break
+                grown[shift:] = np.maximum(grown[shift:], k0[: budget + 1 - shift] + full_gain[e][visits])
+            k0 = grown
+            extra = np.maximum(extra, partial[e])
+            left = budget - (e - s) - max(0, s - start, start - e)
+            if left < 0:
+                upper[s, e] = 0.0
+                continue
+            best_k0 = np.maximum.accumulate(k0[: left + 1])
+            q = np.arange(min(longest, left) + 1)
+            upper[s, e] = max(0.0, float((best_k0[left - q] + extra[q]).max()))
+    return upper
 
 
 def _longest_tight_band(lanes: LanesModel, first: int) -> int:
@@ -187,7 +236,14 @@ def optimise_fleet(names: Sequence[str], missions: Sequence[LanesModel], values:
                          solution.value, solution.optimal, 1)
     first, last = missions[0].area.run_rows
     gains = [_BandGains(lanes, values, first, last) for lanes in missions]
-    bands, total = _split([g.table for g in gains])
+    while True:  # branch and bound: the split on exact gains where known, upper bounds elsewhere
+        bands, total = _split([g.current() for g in gains])
+        open_bands = [(g, band) for g, band in zip(gains, bands, strict=True)
+                      if band is not None and not g.known(*band)]
+        if not open_bands:
+            break  # every band of the best split is exact: no other split can beat it
+        for g, band in open_bands:
+            g.solve(*band)
     plans = []
     for v, (name, lanes) in enumerate(zip(names, missions, strict=True)):
         plan = gains[v].empty if bands[v] is None else gains[v].plan(*bands[v])
