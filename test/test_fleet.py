@@ -6,6 +6,7 @@ import itertools
 import numpy as np
 import pytest
 
+from search_planner.model.lane_geometry import LaneGeometry
 from search_planner.planning.exhaustive import enumerate_plans
 from search_planner.planning.fleet import _BandGains, band_model, fleet_value, optimise_fleet
 from search_planner.planning.lanes import EAST, WEST, LanePlan, LanesModel, Pass
@@ -50,9 +51,9 @@ def _vehicle(geometry, start_row, side, budget, max_visits, end=None) -> LanesMo
     return LanesModel(geometry.rows, geometry.cols, start_row, side, budget, max_visits, None, geometry, end)
 
 
-def _random_fleet(rng: np.random.Generator, with_end: bool):
+def _random_fleet(rng: np.random.Generator, with_end: bool, rectangle: bool = False):
     rows, cols = int(rng.integers(2, 5)), int(rng.integers(2, 5))
-    geometry = random_area(rng, rows, cols, 0.1)
+    geometry = LaneGeometry.full(rows, cols) if rectangle else random_area(rng, rows, cols, 0.1)
     if geometry is None:
         return None
     runs = [r for r in range(rows) if geometry.has_run(r)]
@@ -83,12 +84,12 @@ def _check(plan, values):
 
 
 @pytest.mark.parametrize("seed", range(5))
-@pytest.mark.parametrize("with_end", [False, True])
-def test_fleet_matches_enumeration_on_random_areas(seed, with_end):
-    rng = np.random.default_rng(1000 * seed + with_end)
+@pytest.mark.parametrize(("with_end", "rectangle"), [(False, False), (True, False), (False, True), (True, True)])
+def test_fleet_matches_enumeration_on_random_areas(seed, with_end, rectangle):
+    rng = np.random.default_rng(1000 * seed + 10 * rectangle + with_end)
     checked = 0
     while checked < 6:
-        case = _random_fleet(rng, with_end)
+        case = _random_fleet(rng, with_end, rectangle)
         if case is None:
             continue
         fleet, values = case

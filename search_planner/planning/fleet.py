@@ -22,12 +22,13 @@ Method (docs/fleets.md "The optimal split"):
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
 
-from search_planner.planning.base import LanePlan, PlanError
+from search_planner.planning.base import LanePlan, Pass, PlanError
 from search_planner.planning.lanes import LanesModel, LaneState
 
 __all__ = ["FleetPlan", "VehiclePlan", "band_model", "fleet_value", "optimise_fleet", "tight_band"]
@@ -139,8 +140,7 @@ class _BandGains:
     def solve(self, s: int, e: int) -> None:
         """The exact ``gain_v(s, e)``, and of every band its plan is optimal on."""
         try:
-            solution = band_model(self.lanes, (self.first + s, self.first + e)).optimise(self.values)
-            gain, plan = solution.value - self.base, solution.plan
+            gain, plan = self._optimise(self.first + s, self.first + e)
         except PlanError:  # not a single cell of the band fits the budget: stay out
             gain, plan = 0.0, self.empty
         self.optimisations += 1
@@ -155,6 +155,21 @@ class _BandGains:
         fill = self.plan_of[rows, cols] < 0
         self.table[rows, cols][fill] = gain
         self.plan_of[rows, cols][fill] = index
+
+    def _optimise(self, s: int, e: int) -> tuple[float, LanePlan]:
+        """The best gain and plan with band ``s .. e`` (absolute rows). On the whole rectangle
+        without recovery every edge step is one move and every U-turn two, so the rows beyond the
+        start and the band change no route: the optimiser then runs on those rows only."""
+        lanes = self.lanes
+        if not (lanes.area.is_full and lanes.end is None):
+            solution = band_model(lanes, (s, e)).optimise(self.values)
+            return solution.value - self.base, solution.plan
+        lo, hi = min(s, lanes.start_row), max(e, lanes.start_row)
+        crop = dataclasses.replace(lanes, rows=hi - lo + 1, start_row=lanes.start_row - lo, geometry=None)
+        values = self.values[lo: hi + 1]
+        solution = band_model(crop, (s - lo, e - lo)).optimise(values)
+        plan = LanePlan(tuple(Pass(p.row + lo, p.cells) for p in solution.plan.passes))
+        return solution.value - float(values[..., 0].sum()), plan
 
     def plan(self, s: int, e: int) -> LanePlan:
         return self.plans[int(self.plan_of[s, e])]
