@@ -28,9 +28,18 @@ def run(args: argparse.Namespace) -> None:
         except StateError as exc:
             raise UsageError(f"--state {args.state}: {exc}") from None
         state, evidence = resolved.state, resolved.evidence
+    fleet = bool(scenario.fleet) and args.vehicle == "search"
+    if fleet and state is not None:
+        raise UsageError(f"--state {args.state}: re-planning a fleet from a state file is not supported yet "
+                         "(docs/fleets.md)")
     try:
         planner = Planner(scenario, jobs=args.jobs, scheduler=args.scheduler)
-        result = planner.plan(args.vehicle, args.method, exact=args.exact, state=state, evidence=evidence)
+        if fleet:
+            from search_planner.planning.fleet_planner import plan_fleet
+
+            result = plan_fleet(planner, args.method)
+        else:
+            result = planner.plan(args.vehicle, args.method, exact=args.exact, state=state, evidence=evidence)
     except ClusterError as exc:
         raise UsageError(str(exc)) from None
     except (MethodError, PlanError) as exc:
@@ -42,9 +51,9 @@ def run(args: argparse.Namespace) -> None:
         write_geojson(args.geojson, scenario, result, scenario.env_prior, evidence)
     accuracy = mean_accuracy(scenario, result, scenario.env_prior, planner.model, evidence)
     if figure:
-        from search_planner.evaluation.figures import plot_plan
+        from search_planner.evaluation.figures import plot_fleet, plot_plan
 
-        plot_plan(scenario, result, figure, accuracy)
+        (plot_fleet if fleet else plot_plan)(scenario, result, figure, accuracy)
     emit(args, plan_json(scenario, result, accuracy), lambda: format_plan(scenario, result, accuracy))
 
 

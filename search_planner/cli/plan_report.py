@@ -14,6 +14,8 @@ NON_SURVEY, BLOCKED = "-", "#"  # map marks of an unmeasured cell off the survey
 
 
 def format_plan(scenario: Scenario, result: PlanResult, accuracy: MeanAccuracy | None = None) -> str:
+    if getattr(result, "fleet", None) is not None:
+        return format_fleet(scenario, result, accuracy)
     lanes = result.lanes
     lines = [
         f"{result.vehicle} / {result.method} on {scenario.name}: cost {result.cost} of budget {lanes.budget}, "
@@ -62,3 +64,37 @@ def cell_marks(scenario: Scenario) -> list[list[str]]:
     survey, blocked = geometry.survey, geometry.blocked_grid()
     return [[BLOCKED if blocked[r, c] else "." if survey[r, c] else NON_SURVEY for c in range(scenario.cols)]
             for r in range(scenario.rows)]
+
+
+def format_fleet(scenario: Scenario, result: PlanResult, accuracy: MeanAccuracy | None = None) -> str:
+    """A fleet plan (docs/fleets.md): each vehicle's band, cost and passes, and the map with each
+    row's vehicle (the band it lies in) on its right."""
+    fleet = result.fleet
+    lines = [f"fleet of {len(fleet.vehicles)} / {result.method} on {scenario.name}: objective "
+             f"{result.objective:.6f}, {'proven optimal' if result.optimal else 'not optimised'}, "
+             f"{result.seconds * 1e3:.1f} ms, {fleet.optimisations} band optimisations"]
+    if accuracy is not None:
+        lines.append(f"anticipated {accuracy.line()}")
+    owner = {}
+    for v in fleet.vehicles:
+        band = "no band" if v.band is None else f"band rows {v.band[0]}..{v.band[1]}"
+        start = f"row {v.lanes.start_row}, {'west' if v.lanes.start_side == WEST else 'east'} side"
+        lines.append(f"{v.name}: {band}, cost {v.cost} of budget {v.lanes.budget}, start {start}, "
+                     f"{len(v.plan.passes)} passes")
+        for p in v.plan.passes:
+            lines.append(f"  pass: row {p.row}" + ("" if p.cells == scenario.geometry.run_length(p.row)
+                                                   else f" (partial, {p.cells} cells)"))
+        if v.band is not None:
+            owner.update(dict.fromkeys(range(v.band[0], v.band[1] + 1), v.name))
+    counts = result.visit_counts()
+    lines.append("")
+    if max(scenario.rows, scenario.cols) > MAP_CELLS:
+        lines.append(f"map left out: {scenario.rows}x{scenario.cols} cells do not fit a terminal "
+                     "(--figure FILE draws it)")
+        return "\n".join(lines)
+    lines.append("map (visits, '.' = not measured; the row's vehicle on the right; row 0 at the bottom):")
+    marks = cell_marks(scenario)
+    for r in range(scenario.rows - 1, -1, -1):
+        cells = "".join(str(counts[r, c]) if counts[r, c] else marks[r][c] for c in range(scenario.cols))
+        lines.append(f"{r:>3d} {cells}  {owner.get(r, '')}")
+    return "\n".join(lines)

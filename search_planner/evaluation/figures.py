@@ -141,6 +141,33 @@ def plot_plan(scenario: Scenario, result: PlanResult, path: Path, accuracy: Mean
                           path, 8, 150)
 
 
+FLEET_COLOURS = ("black", "magenta", "cyan", "white", "darkorange", "lime")  # one per vehicle, in order
+
+
+def plot_fleet(scenario: Scenario, result: PlanResult, path: Path, accuracy: MeanAccuracy | None = None) -> Path:
+    """``plan --figure`` of a fleet (docs/fleets.md): each vehicle's band shaded and framed in its
+    colour, and its path over the prior's seabed types."""
+    path = Path(path)
+    fig, ax = plt.subplots(figsize=(6.5, 6.5 * min(1.4, max(0.5, scenario.rows / scenario.cols)) + 0.9))
+    _draw_grid(ax, scenario, environment_image(scenario, scenario.env_prior), "prior seabed types, bands and paths")
+    handles = []
+    for index, v in enumerate(result.fleet.vehicles):
+        colour = FLEET_COLOURS[index % len(FLEET_COLOURS)]
+        if v.band is not None:
+            ax.axhspan(v.band[0] - 0.5, v.band[1] + 0.5, color=colour, alpha=0.18, lw=0)
+            ax.axhline(v.band[0] - 0.5, color=colour, lw=1.0, ls="--")
+            ax.axhline(v.band[1] + 0.5, color=colour, lw=1.0, ls="--")
+        _draw_cells(ax, [v.lanes.start_cell(), *v.positions], v.lanes.visit_counts(v.plan), colour, scenario=scenario)
+        band = "no band" if v.band is None else f"rows {v.band[0]}-{v.band[1]}"
+        handles.append(plt.Line2D([], [], color=colour, lw=2, label=f"{v.name}: {band}, cost {v.cost}"))
+    ax.legend(handles=handles, fontsize=6, loc="upper right", framealpha=0.7)
+    subtitle = f"fleet objective {result.objective:.3f}"
+    if accuracy is not None:
+        subtitle += f"\nmean cell accuracy {accuracy.area:.3f} over the area"
+    return _save_with_key(fig, scenario, f"{scenario.name}: fleet of {len(result.fleet.vehicles)} / {result.method}"
+                          f"\n{subtitle}", path, 8, 150)
+
+
 def _save_with_key(fig, scenario: Scenario, title: str, path: Path, size: int, dpi: int) -> Path:
     """Title, the seabed key below the panels, and the PNG."""
     fig.suptitle(title, fontsize=size)

@@ -117,13 +117,15 @@ class Planner:
         return characterization_gain(p_y, self.model.uncertainty_reduction(env_belief), pbar, s.unsearched_weight)
 
     def cell_values(self, vehicle: str, method: str, env_belief: np.ndarray, exact: bool = False,
-                    seed: int | None = None, evidence: CellEvidence | None = None) -> np.ndarray:
+                    seed: int | None = None, evidence: CellEvidence | None = None,
+                    max_visits: int | None = None) -> np.ndarray:
         """The per-cell value table ``g[i, k]`` that ``vehicle``/``method`` maximises; with
         ``evidence``, conditioned on it (``k`` = further visits, ``env_belief`` = the prior it updates)."""
         if method not in METHODS_OF.get(vehicle, ()):
             raise MethodError(f"method {method!r} is not defined for the {vehicle!r} vehicle "
                               f"(choose from {', '.join(METHODS_OF.get(vehicle, METHODS))})")
-        max_visits = self.lanes(vehicle).max_visits  # the cap the optimiser uses
+        if max_visits is None:  # (a fleet passes its vehicles' largest)
+            max_visits = self.lanes(vehicle).max_visits  # the cap the optimiser uses
         if method == "no-env":
             return search_values(self.model, self.scenario.env_prior, max_visits,
                                  None if evidence is None else evidence.search_only())
