@@ -11,6 +11,7 @@ LONG = {"soak"}  # run only when named: `python -m benchmarks soak [--minutes 10
 SUITES = {"inspect": bench_inspect.main, "planners": bench_planners.main,
           "evaluate": bench_evaluate.main, "replan": bench_replan.main,
           "scaling": bench_survey.scaling, "startup": bench_startup.main, "areas": bench_areas.main,
+          "fleet": lambda: __import__("benchmarks.bench_fleet").bench_fleet.main(),
           "nodes": lambda: __import__("benchmarks.bench_nodes").bench_nodes.main(),
           "soak": lambda args=(): __import__("benchmarks.bench_soak").bench_soak.main(list(args))}
 
