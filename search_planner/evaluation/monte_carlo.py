@@ -38,6 +38,8 @@ MODES = {mode: (*methods, "calibrated") for mode, methods in PAPER_METHODS.items
 SEPARATE_LEGS = {"proposed": ("proposed", "proposed"), "entropy": ("entropy", "proposed"),
                  "calibrated": ("proposed", "calibrated")}
 REPLAN = ("never", "pass")
+FLEET_REPLAN = ("--replan pass on a fleet (missions.search.vehicles) is not supported yet; "
+                "evaluate it open loop (docs/fleets.md)")
 BASELINE = {"separate": "none", "combined": "no-env"}
 CHUNK = 200
 
@@ -150,6 +152,8 @@ class Evaluation:
             raise ValueError(f"mode {mode!r}: choose from {', '.join(MODES)}")
         if replan not in REPLAN:
             raise ValueError(f"replan {replan!r}: choose from {', '.join(REPLAN)}")
+        if replan == "pass" and mode == "separate" and scenario.fleet:
+            raise ValueError(FLEET_REPLAN)
         self.methods = MODES[mode] if methods is None else tuple(methods)
         if not self.methods or not set(self.methods) <= set(MODES[mode]):
             raise ValueError(f"methods {self.methods!r}: choose from {', '.join(MODES[mode])}")
@@ -164,7 +168,7 @@ class Evaluation:
         else:
             for method in self.methods:
                 if method == "none":
-                    self.paths["none"] = self.planner.plan("search", "proposed")
+                    self.paths["none"] = self._search_plan("proposed")
                     continue
                 characterization = SEPARATE_LEGS[method][0]
                 self.paths[method] = self.paths.get(characterization) or self._characterization_path(characterization)
@@ -217,9 +221,16 @@ class Evaluation:
         if method == "none":
             return self.counts["none"], none
         env_counts = self.counts[method]
-        replanned = self.planner.plan("search", SEPARATE_LEGS[method][1],
-                                      env_belief=beliefs.environment_belief(env_counts))
+        replanned = self._search_plan(SEPARATE_LEGS[method][1], beliefs.environment_belief(env_counts))
         return replanned.visit_counts().ravel(), env_counts
+
+    def _search_plan(self, method: str, env_belief: np.ndarray | None = None) -> PlanResult:
+        """The search vehicle's plan, or a fleet scenario's fleet plan (docs/fleets.md), on ``env_belief``."""
+        if not self.scenario.fleet:
+            return self.planner.plan("search", method, env_belief=env_belief)
+        from search_planner.planning.fleet_planner import plan_fleet
+
+        return plan_fleet(self.planner, method, env_belief)
 
     def _closed_loop(self, tables: MeasurementTables, method: str, key: list[int]
                      ) -> tuple[np.ndarray, CellEvidence]:
