@@ -20,10 +20,6 @@ def run(args: argparse.Namespace) -> None:
     start = time.perf_counter()
     scenario = load_scenario(args.scenario)
     check_flown_missions(scenario, args.mode)
-    if scenario.fleet and args.mode == "separate" and args.replan == "pass":
-        from search_planner.evaluation.monte_carlo import FLEET_REPLAN
-
-        raise UsageError(FLEET_REPLAN)
     evaluation = Evaluation(scenario, args.mode, replan=args.replan)
     label = f"evaluate {args.mode}" + (" --replan pass" if args.replan == "pass" else "")
     progress = None if args.json or not ProgressBar.wanted() else ProgressBar(label)

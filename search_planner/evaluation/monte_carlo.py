@@ -38,8 +38,6 @@ MODES = {mode: (*methods, "calibrated") for mode, methods in PAPER_METHODS.items
 SEPARATE_LEGS = {"proposed": ("proposed", "proposed"), "entropy": ("entropy", "proposed"),
                  "calibrated": ("proposed", "calibrated")}
 REPLAN = ("never", "pass")
-FLEET_REPLAN = ("--replan pass on a fleet (missions.search.vehicles) is not supported yet; "
-                "evaluate it open loop (docs/fleets.md)")
 BASELINE = {"separate": "none", "combined": "no-env"}
 CHUNK = 200
 
@@ -152,8 +150,6 @@ class Evaluation:
             raise ValueError(f"mode {mode!r}: choose from {', '.join(MODES)}")
         if replan not in REPLAN:
             raise ValueError(f"replan {replan!r}: choose from {', '.join(REPLAN)}")
-        if replan == "pass" and mode == "separate" and scenario.fleet:
-            raise ValueError(FLEET_REPLAN)
         self.methods = MODES[mode] if methods is None else tuple(methods)
         if not self.methods or not set(self.methods) <= set(MODES[mode]):
             raise ValueError(f"methods {self.methods!r}: choose from {', '.join(MODES[mode])}")
@@ -224,13 +220,15 @@ class Evaluation:
         replanned = self._search_plan(SEPARATE_LEGS[method][1], beliefs.environment_belief(env_counts))
         return replanned.visit_counts().ravel(), env_counts
 
-    def _search_plan(self, method: str, env_belief: np.ndarray | None = None) -> PlanResult:
-        """The search vehicle's plan, or a fleet scenario's fleet plan (docs/fleets.md), on ``env_belief``."""
+    def _search_plan(self, method: str, env_belief: np.ndarray | None = None,
+                     evidence: CellEvidence | None = None) -> PlanResult:
+        """The search vehicle's plan, or a fleet scenario's fleet plan (docs/fleets.md), on
+        ``env_belief`` (default: the prior) and ``evidence``."""
         if not self.scenario.fleet:
-            return self.planner.plan("search", method, env_belief=env_belief)
+            return self.planner.plan("search", method, env_belief=env_belief, evidence=evidence)
         from search_planner.planning.fleet_planner import plan_fleet
 
-        return plan_fleet(self.planner, method, env_belief)
+        return plan_fleet(self.planner, method, env_belief, evidence)
 
     def _closed_loop(self, tables: MeasurementTables, method: str, key: list[int]
                      ) -> tuple[np.ndarray, CellEvidence]:
@@ -250,8 +248,13 @@ class Evaluation:
             else:
                 fly_replanning(self.planner, self.paths[method], characterization, evidence, tables,
                                measure_z=False, key=key)
-                search = self.planner.plan("search", searcher, evidence=evidence)
-            fly_replanning(self.planner, search, searcher, evidence, tables, measure_y=False, key=key)
+                search = self._search_plan(searcher, evidence=evidence)
+            if self.scenario.fleet:  # every vehicle re-plans within its band (docs/fleets.md)
+                from search_planner.evaluation.fleet_flight import fly_fleet_replanning
+
+                fly_fleet_replanning(self.planner, search, searcher, evidence, tables)
+            else:
+                fly_replanning(self.planner, search, searcher, evidence, tables, measure_y=False, key=key)
         return evidence.search_visits.copy(), evidence
 
     def trial(self, index: int, seed: int, keep: bool = False) -> tuple[dict[str, tuple[float, float]],

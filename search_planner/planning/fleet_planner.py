@@ -10,6 +10,7 @@ from typing import Any
 
 import numpy as np
 
+from search_planner.model.cell_evidence import CellEvidence
 from search_planner.model.scenario import Scenario
 from search_planner.planning.fleet import FleetPlan, optimise_fleet
 from search_planner.planning.lanes import LanesModel
@@ -40,9 +41,11 @@ class FleetResult(PlanResult):
         return {**super().to_json(), "vehicles": vehicles}
 
 
-def plan_fleet(planner: Planner, method: str = "proposed", env_belief: np.ndarray | None = None) -> FleetResult:
+def plan_fleet(planner: Planner, method: str = "proposed", env_belief: np.ndarray | None = None,
+               evidence: CellEvidence | None = None) -> FleetResult:
     """The proven-optimal fleet plan of ``planner``'s scenario for the search objective ``method``
-    on ``env_belief`` (default: the prior)."""
+    on ``env_belief`` (default: the prior), conditioned on ``evidence`` (measurements so far, none
+    by the fleet itself: every vehicle starts from its mission start)."""
     start = time.perf_counter()
     scenario = planner.scenario
     if method not in FLEET_METHODS:
@@ -50,7 +53,8 @@ def plan_fleet(planner: Planner, method: str = "proposed", env_belief: np.ndarra
     missions = fleet_missions(scenario)
     cap = max(lanes.max_visits for lanes in missions)
     belief = scenario.env_prior if env_belief is None else np.asarray(env_belief, dtype=float)
-    values = planner.cell_values("search", method, belief, max_visits=cap).reshape(scenario.rows, scenario.cols, -1)
+    values = planner.cell_values("search", method, belief, evidence=evidence, max_visits=cap)
+    values = values.reshape(scenario.rows, scenario.cols, -1)
     fleet = optimise_fleet([name for name, _ in scenario.fleet], missions, values)
     first = fleet.vehicles[0]
     return FleetResult("search", method, dataclasses.replace(first.lanes, max_visits=cap), first.plan, fleet.value,
