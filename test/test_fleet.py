@@ -186,3 +186,21 @@ def test_upper_bounds_hold_for_every_band(seed):
                 exact = band_model(lanes, (first + s, first + e)).optimise(values).value - base
                 assert max(exact, 0.0) <= gains.upper[s, e] + 1e-9
         checked += 1
+
+
+@pytest.mark.parametrize("end", [None, (5, -1), (1, 4), (6, 2)])
+def test_cropping_the_rectangle_changes_no_optimum(end):
+    # every band of a 7 x 4 rectangle: the optimum on the rows from the start, band and recovery cell
+    # equals the optimum on the whole rectangle
+    rng = np.random.default_rng(3)
+    values = np.cumsum(rng.random((7, 4, 3)) - 0.2, axis=-1)
+    lanes = _vehicle(LaneGeometry.full(7, 4), 3, EAST, 17, 2, end)
+    gains = _BandGains(lanes, values, 0, 6)
+    base = float(values[..., 0].sum())
+    for s in range(7):
+        for e in range(s, 7):
+            whole = band_model(lanes, (s, e)).optimise(values)
+            gain, plan = gains._optimise(s, e)
+            assert gain == pytest.approx(whole.value - base, abs=1e-9)
+            lanes.validate(plan)
+            assert all(s <= p.row <= e for p in plan.passes)

@@ -157,15 +157,18 @@ class _BandGains:
         self.plan_of[rows, cols][fill] = index
 
     def _optimise(self, s: int, e: int) -> tuple[float, LanePlan]:
-        """The best gain and plan with band ``s .. e`` (absolute rows). On the whole rectangle
-        without recovery every edge step is one move and every U-turn two, so the rows beyond the
-        start and the band change no route: the optimiser then runs on those rows only."""
+        """The best gain and plan with band ``s .. e`` (absolute rows). On the whole rectangle every
+        edge step is one move and every U-turn two, and a shortest route to the recovery cell is as
+        long in any box of rows holding both its ends, so the rows beyond the start, the band and the
+        recovery cell change no path's cost: the optimiser then runs on those rows only."""
         lanes = self.lanes
-        if not (lanes.area.is_full and lanes.end is None):
+        if not lanes.area.is_full:
             solution = band_model(lanes, (s, e)).optimise(self.values)
             return solution.value - self.base, solution.plan
-        lo, hi = min(s, lanes.start_row), max(e, lanes.start_row)
-        crop = dataclasses.replace(lanes, rows=hi - lo + 1, start_row=lanes.start_row - lo, geometry=None)
+        ends = [lanes.start_row] + ([] if lanes.end is None else [lanes.end[0]])
+        lo, hi = min(s, *ends), max(e, *ends)
+        end = None if lanes.end is None else (lanes.end[0] - lo, lanes.end[1])
+        crop = dataclasses.replace(lanes, rows=hi - lo + 1, start_row=lanes.start_row - lo, geometry=None, end=end)
         values = self.values[lo: hi + 1]
         solution = band_model(crop, (s - lo, e - lo)).optimise(values)
         plan = LanePlan(tuple(Pass(p.row + lo, p.cells) for p in solution.plan.passes))
