@@ -163,28 +163,26 @@ def test_band_model_forbids_passes_outside_the_band():
         lanes.validate(LanePlan((Pass(0, 2),)))
 
 
-@pytest.mark.parametrize("seed", range(4))
-def test_upper_bounds_hold_for_every_band(seed):
-    # the branch and bound is exact only if upper[s, e] >= gain_v(s, e): check it on every band of
-    # random areas larger than enumeration reaches, against the single-vehicle optimiser on the band
+@pytest.mark.parametrize("seed", range(6))
+def test_reach_and_upper_bounds_hold_for_every_path(seed):
+    # the branch and bound is exact only if every path whose passes span rows s..e (first to last)
+    # has s..e within the budget's reach and is worth at most upper[s, e]: check every path
     rng = np.random.default_rng(50 + seed)
     checked = 0
-    while checked < 3:
-        geometry = random_area(rng, int(rng.integers(4, 8)), int(rng.integers(3, 7)), 0.05)
-        if geometry is None:
+    while checked < 4:
+        case = _random_fleet(rng, with_end=bool(seed % 2), rectangle=seed % 3 == 0)
+        if case is None:
             continue
-        first, last = geometry.run_rows
-        runs = list(range(first, last + 1))
-        max_visits = int(rng.integers(1, 4))
-        lanes = _vehicle(geometry, int(rng.choice(runs)), int(rng.integers(0, 2)), int(rng.integers(5, 30)),
-                         max_visits)
-        values = np.cumsum(rng.random((geometry.rows, geometry.cols, max_visits + 1)) - 0.2, axis=-1)
-        gains = _BandGains(lanes, values, first, last)
-        base = float(values[..., 0].sum())
-        for s in range(last - first + 1):
-            for e in range(s, int(gains.reach[s]) + 1):
-                exact = band_model(lanes, (first + s, first + e)).optimise(values).value - base
-                assert max(exact, 0.0) <= gains.upper[s, e] + 1e-9
+        fleet, values = case
+        first, last = fleet[0].area.run_rows
+        for lanes in fleet:
+            gains = _BandGains(lanes, values, first, last)
+            for rows, gain in _plan_gains(lanes, values):
+                if rows is None:
+                    continue
+                s, e = rows[0] - first, rows[1] - first
+                assert e <= gains.reach[s]
+                assert gain <= gains.upper[s, e] + 1e-9
         checked += 1
 
 

@@ -178,51 +178,56 @@ class _BandGains:
         return self.plans[int(self.plan_of[s, e])]
 
 
+PARTIAL_STEPS = 6  # the partial pass's length in the bound: rounded to this many steps per row
+
+
 def _upper_bounds(lanes: LanesModel, values: np.ndarray, first: int, reach: np.ndarray) -> np.ndarray:
-    """``upper[s, e] >= gain_v(s, e)`` for tight bands (docs/fleets.md "Bounds"): a relaxation that
-    keeps only the moves a tight band cannot avoid (``e - s`` edge moves inside it, one per row from
-    the start row to the band, the passes' own moves), lets every row host any number of full passes
-    up to the cap and adds the best partial pass of any band row for its cells' moves."""
+    """``upper[s, e]`` >= the value added by any path whose passes lie in rows ``s .. e`` and include
+    both (a tight band; docs/fleets.md "Bounds"): a knapsack over the band's rows that keeps only the
+    moves such a path cannot avoid (``e - s`` edge moves, one per row from the start row to the band,
+    each pass's own moves) and drops the order of the passes and the sides they enter from. Each
+    row takes ``n`` full passes up to the cap; one row may add the partial last pass, its length
+    rounded up to one of :data:`PARTIAL_STEPS` steps for its value and down for its moves."""
     area, cap = lanes.area, lanes.max_visits
     n, budget = len(reach), lanes.budget + 1  # + 1: the last pass needs no exit move
     inc = values - values[..., :1]  # [rows, cols, cap + 1], gain over the unmeasured cell
-    full_gain, costs, partial = [], [], []
-    longest = max(area.run_length(first + t) for t in range(n))
+    rows = []
     for t in range(n):
         r = first + t
         run = inc[r, int(area.run_start[r]): int(area.run_end[r]) + 1]  # [L, cap + 1]
-        full_gain.append(run.sum(axis=0))
-        costs.append(run.shape[0] + 1)
-        step = run[:, 1:] - run[:, :-1]  # one more visit: [L, cap]
-        # the best partial pass of p cells, from either side, after any number of full passes
-        prefix = np.maximum(np.cumsum(step, axis=0), np.cumsum(step[::-1], axis=0)).max(axis=1, initial=-np.inf)
-        best = np.full(longest + 1, -np.inf)
-        best[0] = 0.0
-        best[1: len(prefix) + 1] = prefix
-        partial.append(np.maximum.accumulate(best))  # within q cells' moves
+        length = run.shape[0]
+        step = run[:, 1:] - run[:, :-1]  # [L, cap]: one more visit after n
+        prefix = np.maximum.accumulate(np.maximum(np.cumsum(step, axis=0), np.cumsum(step[::-1], axis=0)), axis=0)
+        ends = np.unique(np.ceil(np.arange(1, PARTIAL_STEPS + 1) * length / PARTIAL_STEPS).astype(int))
+        starts = np.concatenate([[1], ends[:-1] + 1])  # a partial pass of starts[j] .. ends[j] cells
+        rows.append((run.sum(axis=0), length + 1, starts, prefix[ends - 1]))  # value by [j, n]
     upper = np.full((n, n), -np.inf)
     start = lanes.start_row - first
+
+    def shifted(table: np.ndarray, by: int, add: float) -> np.ndarray:
+        out = np.full_like(table, -np.inf)
+        if by <= budget:
+            out[by:] = table[: budget + 1 - by] + add
+        return out
+
     for s in range(n):
-        k0 = np.full(budget + 1, -np.inf)
-        k0[0] = 0.0
-        extra = np.full(longest + 1, -np.inf)
-        extra[0] = 0.0
+        whole = np.full(budget + 1, -np.inf)  # best value by moves, full passes only
+        whole[0] = 0.0
+        ended = np.full(budget + 1, -np.inf)  # the same with the partial pass placed
         for e in range(s, int(reach[s]) + 1):
-            grown = k0.copy()
-            for visits in range(1, cap + 1):
-                shift = visits * costs[e]
-                if shift > budget:
-                    break
-                grown[shift:] = np.maximum(grown[shift:], k0[: budget + 1 - shift] + full_gain[e][visits])
-            k0 = grown
-            extra = np.maximum(extra, partial[e])
+            full_gain, cost, starts, partial = rows[e]
+            grown, grown_ended = whole.copy(), ended.copy()
+            for visits in range(cap + 1):
+                base = shifted(whole, visits * cost, full_gain[visits]) if visits else whole
+                if visits:
+                    grown = np.maximum(grown, base)
+                    grown_ended = np.maximum(grown_ended, shifted(ended, visits * cost, full_gain[visits]))
+                if visits < cap:
+                    for low, gain in zip(starts, partial[:, visits], strict=True):
+                        grown_ended = np.maximum(grown_ended, shifted(base, int(low), float(gain)))
+            whole, ended = grown, grown_ended
             left = budget - (e - s) - max(0, s - start, start - e)
-            if left < 0:
-                upper[s, e] = 0.0
-                continue
-            best_k0 = np.maximum.accumulate(k0[: left + 1])
-            q = np.arange(min(longest, left) + 1)
-            upper[s, e] = max(0.0, float((best_k0[left - q] + extra[q]).max()))
+            upper[s, e] = max(0.0, float(np.maximum(whole, ended)[: left + 1].max())) if left >= 0 else 0.0
     return upper
 
 
