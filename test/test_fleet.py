@@ -79,7 +79,8 @@ def _check(plan, values):
     assert all(a[1] < b[0] or b[1] < a[0] for a, b in itertools.combinations(bands, 2))  # disjoint
     for v in plan.vehicles:
         v.lanes.validate(v.plan)
-        assert all(v.band[0] <= r <= v.band[1] for r, _ in v.measured) if v.band else v.measured == []
+        measured = v.lanes.measured(v.plan)
+        assert all(v.band[0] <= r <= v.band[1] for r, _ in measured) if v.band else measured == []
     assert plan.value == pytest.approx(fleet_value(plan.vehicles, values), abs=1e-9)
 
 
@@ -108,14 +109,15 @@ def test_one_vehicle_is_todays_plan():
     today = lanes.optimise(values)
     plan = optimise_fleet(["solo"], [lanes], values)
     assert plan.vehicles[0].plan == today.plan and plan.value == today.value
-    assert plan.vehicles[0].positions == lanes.positions(today.plan)
+    assert plan.vehicles[0].lanes.positions(plan.vehicles[0].plan) == lanes.positions(today.plan)
     rows = [p.row for p in today.plan.passes]
     assert plan.vehicles[0].band == (min(rows), max(rows))
     # the split itself, with a second vehicle whose budget measures nothing, finds the same optimum
     idle = _vehicle(geometry, 0, WEST, 0, 0)
     both = optimise_fleet(["solo", "idle"], [lanes, idle], values)
     assert both.value == pytest.approx(today.value, abs=1e-9)
-    assert both.vehicles[1].band is None and both.vehicles[1].positions == [] and both.vehicles[1].cost == 0
+    spare = both.vehicles[1]
+    assert spare.band is None and spare.lanes.positions(spare.plan) == [] and spare.lanes.cost(spare.plan) == 0
 
 
 def test_a_vehicle_without_a_band_flies_to_its_end():
@@ -132,7 +134,8 @@ def test_a_vehicle_without_a_band_flies_to_its_end():
     plan = optimise_fleet(["a", "b", "c"], [a, b, c], values)
     assert plan.value == 6.0 == exhaustive_fleet([a, b, c], values)
     assert plan.vehicles[2].band is None
-    assert plan.vehicles[2].positions == [(1, 3)] and plan.vehicles[2].cost == 1
+    idle = plan.vehicles[2]
+    assert idle.lanes.positions(idle.plan) == [(1, 3)] and idle.lanes.cost(idle.plan) == 1
     _check(plan, values)
 
 

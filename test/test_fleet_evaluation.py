@@ -22,12 +22,18 @@ from search_planner.planning.planner import Planner
 from test.test_fleet_cli import DOC
 
 
-def test_one_vehicle_fleet_evaluates_as_the_single_mission():
+def _single_and_one_vehicle() -> tuple[dict, dict]:
+    """DOC's vehicle south as the single search mission, and as a one-vehicle fleet."""
     single = copy.deepcopy(DOC)
     single["missions"]["search"] = {"budget": 9, "start": {"row": 0, "side": "west"}, "end": {"row": 0, "col": -1},
                                     "max_visits": 2}
     one = copy.deepcopy(DOC)
     one["missions"]["search"]["vehicles"] = [DOC["missions"]["search"]["vehicles"][1]]
+    return single, one
+
+
+def test_one_vehicle_fleet_evaluates_as_the_single_mission():
+    single, one = _single_and_one_vehicle()
     for mode in ("separate", "combined"):
         a = Evaluation(parse_scenario(single), mode).run(4, 3)
         b = Evaluation(parse_scenario(one), mode).run(4, 3)
@@ -51,11 +57,7 @@ def test_separate_mode_replans_the_fleet_on_each_trials_beliefs():
 
 
 def test_replan_pass_one_vehicle_fleet_is_the_single_mission():
-    single = copy.deepcopy(DOC)
-    single["missions"]["search"] = {"budget": 9, "start": {"row": 0, "side": "west"}, "end": {"row": 0, "col": -1},
-                                    "max_visits": 2}
-    one = copy.deepcopy(DOC)
-    one["missions"]["search"]["vehicles"] = [DOC["missions"]["search"]["vehicles"][1]]
+    single, one = _single_and_one_vehicle()
     a = Evaluation(parse_scenario(single), "separate", replan="pass").run(3, 2)
     b = Evaluation(parse_scenario(one), "separate", replan="pass").run(3, 2)
     for method in a.error:

@@ -39,9 +39,7 @@ def format_plan(scenario: Scenario, result: PlanResult, accuracy: MeanAccuracy |
         lines.append("  (no passes)")
     counts = result.visit_counts()
     lines.append("")
-    if max(scenario.rows, scenario.cols) > MAP_CELLS:
-        lines.append(f"map left out: {scenario.rows}x{scenario.cols} cells do not fit a terminal "
-                     "(--figure FILE draws it)")
+    if _map_left_out(scenario, lines):
         return "\n".join(lines)
     lines.append("map (region:visits, '.' = not measured; row 0 at the bottom, as in the map frame):")
     marks = cell_marks(scenario)
@@ -79,7 +77,7 @@ def format_fleet(scenario: Scenario, result: PlanResult, accuracy: MeanAccuracy 
     for v in fleet.vehicles:
         band = "no band" if v.band is None else f"band rows {v.band[0]}..{v.band[1]}"
         start = f"row {v.lanes.start_row}, {'west' if v.lanes.start_side == WEST else 'east'} side"
-        lines.append(f"{v.name}: {band}, cost {v.cost} of budget {v.lanes.budget}, start {start}, "
+        lines.append(f"{v.name}: {band}, cost {v.lanes.cost(v.plan)} of budget {v.lanes.budget}, start {start}, "
                      f"{len(v.plan.passes)} passes")
         for p in v.plan.passes:
             lines.append(f"  pass: row {p.row}" + ("" if p.cells == scenario.geometry.run_length(p.row)
@@ -88,9 +86,7 @@ def format_fleet(scenario: Scenario, result: PlanResult, accuracy: MeanAccuracy 
             owner.update(dict.fromkeys(range(v.band[0], v.band[1] + 1), v.name))
     counts = result.visit_counts()
     lines.append("")
-    if max(scenario.rows, scenario.cols) > MAP_CELLS:
-        lines.append(f"map left out: {scenario.rows}x{scenario.cols} cells do not fit a terminal "
-                     "(--figure FILE draws it)")
+    if _map_left_out(scenario, lines):
         return "\n".join(lines)
     lines.append("map (visits, '.' = not measured; the row's vehicle on the right; row 0 at the bottom):")
     marks = cell_marks(scenario)
@@ -98,3 +94,11 @@ def format_fleet(scenario: Scenario, result: PlanResult, accuracy: MeanAccuracy 
         cells = "".join(str(counts[r, c]) if counts[r, c] else marks[r][c] for c in range(scenario.cols))
         lines.append(f"{r:>3d} {cells}  {owner.get(r, '')}")
     return "\n".join(lines)
+
+
+def _map_left_out(scenario: Scenario, lines: list[str]) -> bool:
+    """Whether the grid is too large for a terminal map (then ``lines`` says so)."""
+    if max(scenario.rows, scenario.cols) <= MAP_CELLS:
+        return False
+    lines.append(f"map left out: {scenario.rows}x{scenario.cols} cells do not fit a terminal (--figure FILE draws it)")
+    return True

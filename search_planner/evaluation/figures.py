@@ -157,9 +157,11 @@ def plot_fleet(scenario: Scenario, result: PlanResult, path: Path, accuracy: Mea
             ax.axhspan(v.band[0] - 0.5, v.band[1] + 0.5, color=colour, alpha=0.18, lw=0)
             ax.axhline(v.band[0] - 0.5, color=colour, lw=1.0, ls="--")
             ax.axhline(v.band[1] + 0.5, color=colour, lw=1.0, ls="--")
-        _draw_cells(ax, [v.lanes.start_cell(), *v.positions], v.lanes.visit_counts(v.plan), colour, scenario=scenario)
+        lanes = v.lanes
+        _draw_cells(ax, [lanes.start_cell(), *lanes.positions(v.plan)], lanes.visit_counts(v.plan), colour,
+                    scenario=scenario)
         band = "no band" if v.band is None else f"rows {v.band[0]}-{v.band[1]}"
-        handles.append(plt.Line2D([], [], color=colour, lw=2, label=f"{v.name}: {band}, cost {v.cost}"))
+        handles.append(plt.Line2D([], [], color=colour, lw=2, label=f"{v.name}: {band}, cost {lanes.cost(v.plan)}"))
     ax.legend(handles=handles, fontsize=6, loc="upper right", framealpha=0.7)
     subtitle = f"fleet objective {result.objective:.3f}"
     if accuracy is not None:

@@ -45,18 +45,6 @@ class VehiclePlan:
     plan: LanePlan
     band: Band | None
 
-    @property
-    def positions(self) -> list[tuple[int, int]]:
-        return self.lanes.positions(self.plan)
-
-    @property
-    def measured(self) -> list[tuple[int, int]]:
-        return self.lanes.measured(self.plan)
-
-    @property
-    def cost(self) -> int:
-        return self.lanes.cost(self.plan)
-
 
 @dataclass(frozen=True)
 class FleetPlan:

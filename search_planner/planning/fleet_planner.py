@@ -36,8 +36,9 @@ class FleetResult(PlanResult):
 
     def to_json(self) -> dict[str, Any]:
         vehicles = [{"name": v.name, "band": None if v.band is None else list(v.band),
-                     "positions": [list(p) for p in v.positions], "measured": [list(p) for p in v.measured],
-                     "cost": v.cost} for v in self.fleet.vehicles]
+                     "positions": [list(p) for p in v.lanes.positions(v.plan)],
+                     "measured": [list(p) for p in v.lanes.measured(v.plan)],
+                     "cost": v.lanes.cost(v.plan)} for v in self.fleet.vehicles]
         return {**super().to_json(), "vehicles": vehicles}
 
 
