@@ -84,15 +84,13 @@ def format_fleet(scenario: Scenario, result: PlanResult, accuracy: MeanAccuracy 
                                                    else f" (partial, {p.cells} cells)"))
         if v.band is not None:
             owner.update(dict.fromkeys(range(v.band[0], v.band[1] + 1), v.name))
-    counts = result.visit_counts()
-    lines.append("")
-    if _map_left_out(scenario, lines):
-        return "\n".join(lines)
-    lines.append("map (visits, '.' = not measured; the row's vehicle on the right; row 0 at the bottom):")
-    marks = cell_marks(scenario)
-    for r in range(scenario.rows - 1, -1, -1):
-        cells = "".join(str(counts[r, c]) if counts[r, c] else marks[r][c] for c in range(scenario.cols))
-        lines.append(f"{r:>3d} {cells}  {owner.get(r, '')}")
+    if max(scenario.rows, scenario.cols) > MAP_CELLS:
+        return "\n".join([*lines, "", _map_left_out_line(scenario)])
+    counts, marks = result.visit_counts(), cell_marks(scenario)
+    rows = ["".join(str(counts[r, c]) if counts[r, c] else marks[r][c] for c in range(scenario.cols))
+            for r in range(scenario.rows)]
+    lines += ["", "map (visits, '.' = not measured; the row's vehicle on the right; row 0 at the bottom):"]
+    lines += [f"{r:>3d} {rows[r]}  {owner.get(r, '')}" for r in range(scenario.rows - 1, -1, -1)]
     return "\n".join(lines)
 
 
@@ -100,5 +98,9 @@ def _map_left_out(scenario: Scenario, lines: list[str]) -> bool:
     """Whether the grid is too large for a terminal map (then ``lines`` says so)."""
     if max(scenario.rows, scenario.cols) <= MAP_CELLS:
         return False
-    lines.append(f"map left out: {scenario.rows}x{scenario.cols} cells do not fit a terminal (--figure FILE draws it)")
+    lines.append(_map_left_out_line(scenario))
     return True
+
+
+def _map_left_out_line(scenario: Scenario) -> str:
+    return f"map left out: {scenario.rows}x{scenario.cols} cells do not fit a terminal (--figure FILE draws it)"
