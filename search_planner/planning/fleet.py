@@ -192,11 +192,10 @@ def _upper_bounds(lanes: LanesModel, values: np.ndarray, first: int, reach: np.n
     upper = np.full((n, n), -np.inf)
     start = lanes.start_row - first
 
-    def shifted(table: np.ndarray, by: int, add: float) -> np.ndarray:
-        out = np.full_like(table, -np.inf)
+    def raise_by(target: np.ndarray, table: np.ndarray, by: int, add: float) -> None:
+        """``target[c] = max(target[c], table[c - by] + add)`` in place."""
         if by <= budget:
-            out[by:] = table[: budget + 1 - by] + add
-        return out
+            np.maximum(target[by:], table[: budget + 1 - by] + add, out=target[by:])
 
     for s in range(n):
         whole = np.full(budget + 1, -np.inf)  # best value by moves, full passes only
@@ -206,13 +205,15 @@ def _upper_bounds(lanes: LanesModel, values: np.ndarray, first: int, reach: np.n
             full_gain, cost, starts, partial = rows[e]
             grown, grown_ended = whole.copy(), ended.copy()
             for visits in range(cap + 1):
-                base = shifted(whole, visits * cost, full_gain[visits]) if visits else whole
+                by = visits * cost
+                if by > budget:
+                    break
                 if visits:
-                    grown = np.maximum(grown, base)
-                    grown_ended = np.maximum(grown_ended, shifted(ended, visits * cost, full_gain[visits]))
-                if visits < cap:
+                    raise_by(grown, whole, by, full_gain[visits])
+                    raise_by(grown_ended, ended, by, full_gain[visits])
+                if visits < cap:  # the partial pass after ``visits`` full ones on this row
                     for low, gain in zip(starts, partial[:, visits], strict=True):
-                        grown_ended = np.maximum(grown_ended, shifted(base, int(low), float(gain)))
+                        raise_by(grown_ended, whole, by + int(low), full_gain[visits] + float(gain))
             whole, ended = grown, grown_ended
             left = budget - (e - s) - max(0, s - start, start - e)
             upper[s, e] = max(0.0, float(np.maximum(whole, ended)[: left + 1].max())) if left >= 0 else 0.0
