@@ -193,30 +193,38 @@ def _upper_bounds(lanes: LanesModel, values: np.ndarray, first: int, reach: np.n
     start = lanes.start_row - first
 
     def raise_by(target: np.ndarray, table: np.ndarray, by: int, add: float) -> None:
-        """``target[c] = max(target[c], table[c - by] + add)`` in place."""
+        """``target[:, c] = max(target[:, c], table[:, c - by] + add)`` in place."""
         if by <= budget:
-            np.maximum(target[by:], table[: budget + 1 - by] + add, out=target[by:])
+            np.maximum(target[:, by:], table[:, : budget + 1 - by] + add, out=target[:, by:])
 
-    for s in range(n):
-        whole = np.full(budget + 1, -np.inf)  # best value by moves, full passes only
-        whole[0] = 0.0
-        ended = np.full(budget + 1, -np.inf)  # the same with the partial pass placed
-        for e in range(s, int(reach[s]) + 1):
-            full_gain, cost, starts, partial = rows[e]
-            grown, grown_ended = whole.copy(), ended.copy()
-            for visits in range(cap + 1):
-                by = visits * cost
-                if by > budget:
-                    break
-                if visits:
-                    raise_by(grown, whole, by, full_gain[visits])
-                    raise_by(grown_ended, ended, by, full_gain[visits])
-                if visits < cap:  # the partial pass after ``visits`` full ones on this row
-                    for low, gain in zip(starts, partial[:, visits], strict=True):
-                        raise_by(grown_ended, whole, by + int(low), full_gain[visits] + float(gain))
-            whole, ended = grown, grown_ended
-            left = budget - (e - s) - max(0, s - start, start - e)
-            upper[s, e] = max(0.0, float(np.maximum(whole, ended)[: left + 1].max())) if left >= 0 else 0.0
+    # every band start s at once: whole[s] (full passes only) and ended[s] (the partial pass placed)
+    # by moves, over the rows s .. e so far
+    whole = np.full((n, budget + 1), -np.inf)
+    whole[:, 0] = 0.0
+    ended = np.full((n, budget + 1), -np.inf)
+    band_starts = np.arange(n)
+    for e in range(n):
+        active = np.flatnonzero((band_starts <= e) & (reach >= e))
+        if active.size == 0:
+            continue
+        full_gain, cost, starts, partial = rows[e]
+        was, was_ended = whole[active], ended[active]
+        grown, grown_ended = was.copy(), was_ended.copy()
+        for visits in range(cap + 1):
+            by = visits * cost
+            if by > budget:
+                break
+            if visits:
+                raise_by(grown, was, by, full_gain[visits])
+                raise_by(grown_ended, was_ended, by, full_gain[visits])
+            if visits < cap:  # the partial pass after ``visits`` full ones on this row
+                for low, gain in zip(starts, partial[:, visits], strict=True):
+                    raise_by(grown_ended, was, by + int(low), full_gain[visits] + float(gain))
+        whole[active], ended[active] = grown, grown_ended
+        left = budget - (e - active) - np.maximum(0, np.maximum(active - start, start - e))
+        best = np.maximum.accumulate(np.maximum(grown, grown_ended), axis=1)[np.arange(active.size),
+                                                                             np.clip(left, 0, budget)]
+        upper[active, e] = np.where(left >= 0, np.maximum(best, 0.0), 0.0)
     return upper
 
 
