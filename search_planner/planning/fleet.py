@@ -284,22 +284,23 @@ def _split(tables: list[np.ndarray]) -> tuple[list[Band | None], float]:
     best = np.full((n + 1, full), -np.inf)
     best[0, 0] = 0.0
     back = np.full((n + 1, full, 3), -1, dtype=np.int64)  # (previous t, vehicle or -1, previous S)
+    subsets = np.arange(full)
     for t in range(n):
-        for subset in range(full):
-            here = best[t, subset]
-            if here == -np.inf:
+        better = best[t] > best[t + 1]  # row t in no band
+        best[t + 1, better] = best[t, better]
+        back[t + 1, better] = np.stack([np.full(better.sum(), t), np.full(better.sum(), -1), subsets[better]], axis=1)
+        for v in range(count):
+            without = subsets[(subsets >> v & 1) == 0]
+            without = without[best[t, without] > -np.inf]
+            if without.size == 0:
                 continue
-            if here > best[t + 1, subset]:  # row t in no band
-                best[t + 1, subset] = here
-                back[t + 1, subset] = (t, -1, subset)
-            for v in range(count):
-                if subset >> v & 1:
-                    continue
-                target = subset | 1 << v
-                total = here + tables[v][t, t:]  # the band t..e ends before row e + 1
-                better = np.flatnonzero(total > best[t + 1:, target])
-                best[t + 1 + better, target] = total[better]
-                back[t + 1 + better, target] = (t, v, subset)
+            targets = without | 1 << v
+            total = best[t, without][:, None] + tables[v][t, t:][None, :]  # band t..e ends before row e + 1
+            current = best[t + 1:, targets].T
+            improved = total > current
+            best[t + 1:, targets] = np.where(improved, total, current).T
+            k, e = np.nonzero(improved)
+            back[t + 1 + e, targets[k]] = np.stack([np.full(k.size, t), np.full(k.size, v), without[k]], axis=1)
     subset = int(np.argmax(best[n]))
     total = float(best[n, subset])
     bands: list[Band | None] = [None] * count
