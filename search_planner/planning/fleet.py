@@ -145,21 +145,26 @@ class _BandGains:
         self.plan_of[rows, cols][fill] = index
 
     def _optimise(self, s: int, e: int) -> tuple[float, LanePlan]:
-        """The best gain and plan with band ``s .. e`` (absolute rows). On the whole rectangle every
-        edge step is one move and every U-turn two, and a shortest route to the recovery cell is as
-        long in any box of rows holding both its ends, so the rows beyond the start, the band and the
-        recovery cell change no path's cost: the optimiser then runs on those rows only."""
+        """The best gain and plan with band ``s .. e`` (absolute rows); docs/fleets.md "Cropping"."""
         lanes = self.lanes
         if not lanes.area.is_full:
             solution = band_model(lanes, (s, e)).optimise(self.values)
             return solution.value - self.base, solution.plan
-        ends = [lanes.start_row] + ([] if lanes.end is None else [lanes.end[0]])
-        lo, hi = min(s, *ends), max(e, *ends)
-        end = None if lanes.end is None else (lanes.end[0] - lo, lanes.end[1])
-        crop = dataclasses.replace(lanes, rows=hi - lo + 1, start_row=lanes.start_row - lo, geometry=None, end=end)
-        values = self.values[lo: hi + 1]
-        solution = band_model(crop, (s - lo, e - lo)).optimise(values)
-        plan = LanePlan(tuple(Pass(p.row + lo, p.cells) for p in solution.plan.passes))
+        # the rectangle: the band's rows as a grid of their own, the start moved to the band's
+        # nearest row and the recovery cell to its row nearest the band, their distances off the budget
+        start = min(max(lanes.start_row, s), e)
+        budget = lanes.budget - abs(lanes.start_row - start)
+        end = None
+        if lanes.end is not None:
+            end_row = min(max(lanes.end[0], s), e)
+            budget -= abs(lanes.end[0] - end_row)
+            end = (end_row - s, lanes.end[1])
+        if budget < 1:
+            raise PlanError(f"budget {lanes.budget}: no cell of rows {s}..{e} within reach")
+        crop = dataclasses.replace(lanes, rows=e - s + 1, start_row=start - s, budget=budget, geometry=None, end=end)
+        values = self.values[s: e + 1]
+        solution = crop.optimise(values)
+        plan = LanePlan(tuple(Pass(p.row + s, p.cells) for p in solution.plan.passes))
         return solution.value - float(values[..., 0].sum()), plan
 
     def plan(self, s: int, e: int) -> LanePlan:
