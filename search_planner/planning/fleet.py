@@ -18,6 +18,9 @@ Method (docs/fleets.md "The optimal split"):
   more cell, which bounds ``n`` by the budget.
 - ``gain_v`` is monotone in the band and a plan that measures rows ``a .. b`` is optimal for every
   band between ``a .. b`` and the band it was computed on, so each optimisation fills many bands.
+- Branch and bound: the split runs on exact gains where known and on an upper bound of every tight
+  path's value elsewhere; only the bands its best split uses are optimised, until that split is
+  exact. On the rectangle each band is a fresh problem on its own rows.
 """
 
 from __future__ import annotations
