@@ -205,3 +205,9 @@ def test_cropping_the_rectangle_changes_no_optimum(end):
             assert gain == pytest.approx(whole.value - base, abs=1e-9)
             lanes.validate(plan)
             assert all(s <= p.row <= e for p in plan.passes)
+
+
+def test_recovery_distance_without_blocked_cells_is_the_breadth_first_search():
+    geometry = LaneGeometry.full(5, 4)
+    for end in [(0, -1), (2, 2), (4, 4), (3, 0)]:
+        assert np.array_equal(geometry.recovery_distance(end), geometry._bfs(end))

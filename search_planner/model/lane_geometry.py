@@ -225,8 +225,14 @@ class LaneGeometry:
         (``-1`` where none); column index ``c + 1``."""
         key = ("distance", end)
         if key not in self._recovery:
-            self._recovery[key] = self._bfs(end)
+            open_water = not self.blocked.any() and self.in_range(*end)
+            self._recovery[key] = self._manhattan(end) if open_water else self._bfs(end)
         return self._recovery[key]
+
+    def _manhattan(self, end: Cell) -> np.ndarray:
+        """:meth:`_bfs` with nothing blocked: the 4-connected distance over the whole range."""
+        rows, cols = np.arange(self.rows)[:, None], np.arange(-1, self.cols + 1)[None, :]
+        return (np.abs(rows - end[0]) + np.abs(cols - end[1])).astype(np.int64)
 
     def _bfs(self, end: Cell) -> np.ndarray:
         dist = np.full((self.rows, self.cols + 2), -1, dtype=np.int64)
