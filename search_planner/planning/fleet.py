@@ -291,12 +291,14 @@ def _split(tables: list[np.ndarray]) -> tuple[list[Band | None], float]:
     full = 1 << count
     best = np.full((n + 1, full), -np.inf)
     best[0, 0] = 0.0
-    back = np.full((n + 1, full, 3), -1, dtype=np.int64)  # (previous t, vehicle or -1, previous S)
+    back_t = np.full((n + 1, full), -1, dtype=np.int64)  # where each best comes from: the previous t,
+    back_v = np.full((n + 1, full), -1, dtype=np.int64)  # the vehicle of the band ending here (-1: none)
+    back_s = np.full((n + 1, full), -1, dtype=np.int64)  # and the previous set of vehicles
     subsets = np.arange(full)
     for t in range(n):
         better = best[t] > best[t + 1]  # row t in no band
         best[t + 1, better] = best[t, better]
-        back[t + 1, better] = np.stack([np.full(better.sum(), t), np.full(better.sum(), -1), subsets[better]], axis=1)
+        back_t[t + 1, better], back_v[t + 1, better], back_s[t + 1, better] = t, -1, subsets[better]
         for v in range(count):
             without = subsets[(subsets >> v & 1) == 0]
             without = without[best[t, without] > -np.inf]
@@ -308,13 +310,14 @@ def _split(tables: list[np.ndarray]) -> tuple[list[Band | None], float]:
             improved = total > current
             best[t + 1:, targets] = np.where(improved, total, current).T
             k, e = np.nonzero(improved)
-            back[t + 1 + e, targets[k]] = np.stack([np.full(k.size, t), np.full(k.size, v), without[k]], axis=1)
+            back_t[t + 1 + e, targets[k]], back_v[t + 1 + e, targets[k]] = t, v
+            back_s[t + 1 + e, targets[k]] = without[k]
     subset = int(np.argmax(best[n]))
     total = float(best[n, subset])
     bands: list[Band | None] = [None] * count
     t = n
     while t > 0:
-        t0, v, s0 = (int(x) for x in back[t, subset])
+        t0, v, s0 = int(back_t[t, subset]), int(back_v[t, subset]), int(back_s[t, subset])
         if v >= 0:
             bands[v] = (t0, t - 1)
         t, subset = t0, s0
