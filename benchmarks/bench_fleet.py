@@ -19,7 +19,7 @@ _SETUP = """
 import dataclasses
 from search_planner.model.scenario import Mission, load_scenario
 from search_planner.planning.fleet_planner import plan_fleet
-from search_planner.planning.planner import Planner
+from search_planner.planning.planner import Planner, load_kernels
 scenario = load_scenario(NAME)
 if FLEET is not None:
     scenario = dataclasses.replace(scenario, fleet=tuple((n, Mission(b, r, s, 3)) for n, b, r, s in FLEET))
@@ -28,7 +28,8 @@ first = scenario.fleet[0][1]
 alone = dataclasses.replace(scenario, fleet=(), missions={**scenario.missions, "search": dataclasses.replace(
     first, budget=total, end=None)})
 fleet, single = Planner(scenario), Planner(alone)
-Planner(load_scenario('paper')).plan('search')  # warm-up: the kernels loaded
+Planner(load_scenario('paper')).plan('search')  # warm-up: the kernels loaded (those of areas and
+load_kernels(area=True)  # recovery cells too: a vehicle with a recovery cell takes the ladder DP)
 """
 
 _FOUR = [("a", 800, 0, "west"), ("b", 800, 33, "east"), ("c", 800, 66, "west"), ("d", 800, 99, "east")]
