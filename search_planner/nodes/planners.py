@@ -415,6 +415,42 @@ class SearchPlanner(PlannerNode):
         super()._configure()
         self.pub_accuracy = self.create_publisher(Float64, "search/anticipated_accuracy", LATCHED_QOS)
         self.pub_log_accuracy = self.create_publisher(Float64, "search/anticipated_log_accuracy", LATCHED_QOS)
+        # a fleet (docs/fleets.md "Interfaces"): one path per vehicle
+        self.pub_fleet = {name: self.create_publisher(Path, f"search/{name}/path", LATCHED_QOS)
+                          for name, _ in self.scenario.fleet}
+
+    def plan_and_publish(self) -> PlanResult:
+        if not (self.pub_fleet and self.vehicle() == "search"):
+            return super().plan_and_publish()
+        return self._plan_fleet()
+
+    def _plan_fleet(self) -> PlanResult:
+        """Plan the fleet on the latest belief and evidence and publish every vehicle's path from its
+        start (re-planning a fleet in flight from its poses is not supported yet)."""
+        from search_planner.planning.fleet_planner import plan_fleet
+
+        with self._planning:
+            with self._lock:
+                belief, evidence = self.belief.copy(), self.evidence
+            try:
+                result = plan_fleet(self.planner, self.param("method"),
+                                    env_belief=belief if evidence is None else None, evidence=evidence)
+            except (PlanError, MethodError) as exc:
+                self.get_logger().error(f"planning failed: {exc}")
+                raise
+            with self._lock:  # logged as the first vehicle's plan with the fleet's objective
+                self.last = result
+                self.replans.append(Replan("search", result.method, 0, 0, result.lanes.budget, result.cost,
+                                           result.objective, result.seconds * 1e3, result.lanes.start_cell()))
+            self.planned_on = (belief, evidence)
+            stamp = self.get_clock().now().to_msg()
+            for v in result.fleet.vehicles:
+                path = waypoints_to_path(v.lanes.waypoints(v.plan, self.scenario), self.scenario.frame_id, stamp)
+                self.pub_fleet[v.name].publish(path)
+                band = "no band" if v.band is None else f"band rows {v.band[0]}..{v.band[1]}"
+                self.get_logger().info(f"search/{v.name}/path: {band}, {v.lanes.cost(v.plan)} moves")
+            self._publish_extra(result)
+        return result
 
     def _declare_own(self) -> None:
         self.declare("mode", validator=self._check_mode)

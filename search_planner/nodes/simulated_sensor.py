@@ -76,7 +76,9 @@ class SimulatedSensor(ManagedNode):
         self._last: dict[str, tuple] = {}
         self.pub = {"search": self.create_publisher(PointStamped, "detections/search", DETECTION_QOS),
                     "environment": self.create_publisher(PointStamped, "detections/environment", DETECTION_QOS)}
-        self.pub_pose = {v: self.create_publisher(PoseStamped, f"{v}/pose", POSE_QOS) for v in VEHICLES}
+        # a fleet's search vehicles fly as search/<name> (docs/fleets.md "Interfaces")
+        self.kinds = VEHICLES + tuple(f"search/{name}" for name, _ in self.scenario.fleet)
+        self.pub_pose = {v: self.create_publisher(PoseStamped, f"{v}/pose", POSE_QOS) for v in self.kinds}
         self.pub_truth = self.create_publisher(OccupancyGrid, "ground_truth/environment", LATCHED_QOS)
         self._group = group = MutuallyExclusiveCallbackGroup()
         if self.speed > 0:
@@ -88,7 +90,7 @@ class SimulatedSensor(ManagedNode):
         self.pub_truth.publish(probability_grid(self.scenario, self.truth.environment / 100.0))
         # paths are taken up only while active: subscribed now, so the latest one (latched) arrives
         self._path_subs = [self.create_subscription(Path, f"{kind}/path", lambda m, kind=kind: self._on_path(kind, m),
-                                                    LATCHED_QOS, callback_group=self._group) for kind in VEHICLES]
+                                                    LATCHED_QOS, callback_group=self._group) for kind in self.kinds]
         self.log_ready()
 
     def _deactivate(self) -> None:
@@ -165,7 +167,7 @@ class SimulatedSensor(ManagedNode):
         vehicle.measured.append((row, col))
         cell = np.array([row * s.cols + col])
         stamp = self.get_clock().now().to_msg()
-        if kind == "search":
+        if kind.startswith("search"):
             z = int(draw_search(self.rng, s, self.truth, cell)[0])
             self.queue.append(("search", detection_msg(s, row, col, z, stamp)))
         if kind == "characterization" or self.param("mode") == "combined":
@@ -180,7 +182,7 @@ class SimulatedSensor(ManagedNode):
         lanes path measures at its grid cells, as before survey areas."""
         s = self.scenario
         name = "combined" if kind == "search" and self.param("mode") == "combined" else kind
-        mission = s.missions.get(name)
+        mission = s.missions.get(name) or dict(s.fleet).get(kind.removeprefix("search/"))
         start = 0 if vehicle is None else vehicle.index - index
         after_pass = start >= 1 and vehicle.measures[start - 1] and not vehicle.measures[start]
         measures = measuring_moves(s.geometry, cells, None if mission is None else mission.end, after_pass)

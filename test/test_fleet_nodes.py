@@ -1,0 +1,50 @@
+"""ROS on a fleet (docs/fleets.md "Interfaces"): search_planner publishes every vehicle's path on
+search/<name>/path, and simulated_sensor flies all of them, each measurement on detections/search."""
+
+from collections import Counter
+
+import yaml
+
+from test.optional import need
+
+need("rclpy")
+
+from geometry_msgs.msg import PointStamped  # noqa: E402
+from nav_msgs.msg import Path  # noqa: E402
+from rclpy.parameter import Parameter  # noqa: E402
+from std_srvs.srv import Trigger  # noqa: E402
+
+from msg_adapters.paths import measured_cells  # noqa: E402
+from search_planner.model.scenario import load_scenario  # noqa: E402
+from search_planner.nodes.planners import SearchPlanner  # noqa: E402
+from search_planner.nodes.simulated_sensor import SimulatedSensor  # noqa: E402
+from test.ros_helpers import Probe, wait_for  # noqa: E402
+from test.test_fleet_cli import DOC  # noqa: E402
+
+
+def test_fleet_paths_published_and_flown(ros, tmp_path):
+    path = tmp_path / "fleet.yaml"
+    path.write_text(yaml.safe_dump(DOC))
+    scenario = load_scenario(path)
+    overrides = [Parameter("scenario", value=str(path))]
+    sensor = ros.add(SimulatedSensor(context=ros.context, parameter_overrides=overrides))
+    planner = ros.add(SearchPlanner(context=ros.context, parameter_overrides=overrides))
+    probe = ros.add(Probe(ros.context))
+    names = [name for name, _ in scenario.fleet]
+    for name in names:
+        probe.listen(Path, f"search/{name}/path")
+    detections = probe.listen(PointStamped, "detections/search", latched=False)
+    answer = probe.call(Trigger, "search/plan")
+    assert answer.success, answer.message
+    wait_for(lambda: all(probe.received[f"search/{n}/path"] for n in names), what="every vehicle's path")
+    fleet = planner.last.fleet
+    measured = []
+    for v in fleet.vehicles:
+        msg = probe.received[f"search/{v.name}/path"][-1]
+        assert len(msg.poses) == 1 + v.lanes.cost(v.plan) and msg.header.frame_id == "map"
+        assert measured_cells(msg, scenario, end=v.lanes.end) == v.lanes.measured(v.plan)
+        measured += v.lanes.measured(v.plan)
+    assert any(v.band is not None for v in fleet.vehicles[1:])  # more than the first vehicle flies
+    wait_for(lambda: len(detections) == len(measured), what=f"{len(measured)} search detections")
+    assert Counter(scenario.cell_of(m.point.x, m.point.y) for m in detections) == Counter(measured)
+    assert all(sensor.vehicles[f"search/{n}"].finished for n in names if f"search/{n}" in sensor.vehicles)
