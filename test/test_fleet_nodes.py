@@ -1,6 +1,8 @@
 """ROS on a fleet (docs/fleets.md "Interfaces"): search_planner publishes every vehicle's path on
 search/<name>/path, and simulated_sensor flies all of them, each measurement on detections/search."""
 
+import re
+import subprocess
 from collections import Counter
 
 import yaml
@@ -18,6 +20,7 @@ from msg_adapters.paths import measured_cells  # noqa: E402
 from search_planner.model.scenario import load_scenario  # noqa: E402
 from search_planner.nodes.planners import SearchPlanner  # noqa: E402
 from search_planner.nodes.simulated_sensor import SimulatedSensor  # noqa: E402
+from test.processes import BIN  # noqa: E402
 from test.ros_helpers import Probe, wait_for  # noqa: E402
 from test.test_fleet_cli import DOC  # noqa: E402
 
@@ -48,3 +51,22 @@ def test_fleet_paths_published_and_flown(ros, tmp_path):
     wait_for(lambda: len(detections) == len(measured), what=f"{len(measured)} search detections")
     assert Counter(scenario.cell_of(m.point.x, m.point.y) for m in detections) == Counter(measured)
     assert all(sensor.vehicles[f"search/{n}"].finished for n in names if f"search/{n}" in sensor.vehicles)
+
+
+def test_bringup_flies_a_fleet(tmp_path):
+    path = tmp_path / "fleet.yaml"
+    path.write_text(yaml.safe_dump(DOC))
+    figure = tmp_path / "mission.png"
+    run = subprocess.run([str(BIN / "bringup"), "--ros-args", "-p", f"scenario:={path}", "-p", "speed:=50.0",
+                          "-p", f"figure:={figure}"], capture_output=True, text=True, timeout=300)
+    log = run.stdout + run.stderr
+    assert run.returncode == 0, log
+    found = re.search(r"detections applied (\d+), dropped (\d+)", log)
+    assert found is not None, log
+    applied, dropped = (int(v) for v in found.groups())
+    characterization = int(re.search(r"belief updated with (\d+) environment detections", log).group(1))
+    search = int(re.search(r"belief updated with the search vehicle's (\d+) measurements", log).group(1))
+    assert dropped == 0 and applied == characterization + search and "search: fleet plan" in log
+    flown = [int(n) for n in re.findall(r"search/\w+/path: (?:band rows \d+\.\.\d+|no band), (\d+) moves", log)]
+    assert len(flown) == 3 and search <= sum(flown)  # every vehicle's path planned; the sensor measured theirs
+    assert figure.is_file() and figure.stat().st_size > 10_000

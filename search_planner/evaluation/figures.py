@@ -151,12 +151,9 @@ def plot_fleet(scenario: Scenario, result: PlanResult, path: Path, accuracy: Mea
     fig, ax = plt.subplots(figsize=(6.5, 6.5 * min(1.4, max(0.5, scenario.rows / scenario.cols)) + 0.9))
     _draw_grid(ax, scenario, environment_image(scenario, scenario.env_prior), "prior seabed types, bands and paths")
     handles = []
-    for index, v in enumerate(result.fleet.vehicles):
-        colour = FLEET_COLOURS[index % len(FLEET_COLOURS)]
-        if v.band is not None:
-            ax.axhspan(v.band[0] - 0.5, v.band[1] + 0.5, color=colour, alpha=0.18, lw=0)
-            ax.axhline(v.band[0] - 0.5, color=colour, lw=1.0, ls="--")
-            ax.axhline(v.band[1] + 0.5, color=colour, lw=1.0, ls="--")
+    colours = _draw_bands(ax, result.fleet)
+    for v in result.fleet.vehicles:
+        colour = colours[f"search/{v.name}"]
         lanes = v.lanes
         _draw_cells(ax, [lanes.start_cell(), *lanes.positions(v.plan)], lanes.visit_counts(v.plan), colour,
                     scenario=scenario)
@@ -168,6 +165,19 @@ def plot_fleet(scenario: Scenario, result: PlanResult, path: Path, accuracy: Mea
         subtitle += f"\nmean cell accuracy {accuracy.area:.3f} over the area"
     return _save_with_key(fig, scenario, f"{scenario.name}: fleet of {len(result.fleet.vehicles)} / {result.method}"
                           f"\n{subtitle}", path, 8, 150)
+
+
+def _draw_bands(ax, fleet) -> dict[str, str]:
+    """Each vehicle's band of a fleet plan shaded and framed in its colour; the colours by vehicle
+    (``search/<name>``, as the simulated sensor names the fleet's vehicles)."""
+    colours = {}
+    for index, v in enumerate(fleet.vehicles):
+        colour = colours[f"search/{v.name}"] = FLEET_COLOURS[index % len(FLEET_COLOURS)]
+        if v.band is not None:
+            ax.axhspan(v.band[0] - 0.5, v.band[1] + 0.5, color=colour, alpha=0.18, lw=0)
+            ax.axhline(v.band[0] - 0.5, color=colour, lw=1.0, ls="--")
+            ax.axhline(v.band[1] + 0.5, color=colour, lw=1.0, ls="--")
+    return colours
 
 
 def _save_with_key(fig, scenario: Scenario, title: str, path: Path, size: int, dpi: int) -> Path:
@@ -295,10 +305,12 @@ def plot_mission(scenario: Scenario, environment_belief: np.ndarray, object_beli
         else:
             _draw_path(axes[0], result, colour, offset, style, scenario=scenario)
             axes[0].plot([], [], style, color=colour, label=name)
+    fleet = getattr(paths.get("search"), "fleet", None)  # a fleet (docs/fleets.md): its bands
+    fleet_colours = {} if fleet is None else _draw_bands(axes[0], fleet)
     for vehicle, cells in (flown or {}).items():
-        colour = VEHICLE_COLOURS.get(vehicle, "black")
+        colour = fleet_colours.get(vehicle) or VEHICLE_COLOURS.get(vehicle, "black")
         if cells:
-            mission = scenario.missions.get(vehicle)
+            mission = scenario.missions.get(vehicle) or dict(scenario.fleet).get(vehicle.removeprefix("search/"))
             counts = visit_counts(scenario, cells, None if mission is None else mission.end)
             _draw_cells(axes[0], cells, counts, colour, 0.0, "-", 1.6, scenario=scenario)
             axes[0].plot([], [], "-", color=colour, lw=1.6, label=f"{vehicle}, flown")

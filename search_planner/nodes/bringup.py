@@ -181,6 +181,17 @@ def fly_vehicle(mission: Mission, planner: PlannerNode, sensor: SimulatedSensor)
     raise TimeoutError(f"the {prefix} vehicle did not finish its mission in {timeout} s")
 
 
+def fly_fleet(mission: Mission, planner: SearchPlanner, sensor: SimulatedSensor) -> PlanResult:
+    """Plan a fleet and fly every vehicle's path to its end (no re-plans in flight yet); the plan."""
+    log, timeout = mission.get_logger(), mission.param("timeout")
+    if mission.param("replan") == "pass":
+        log.warning("search: a fleet flies open loop (re-planning a fleet in flight is not supported yet)")
+    log.info(f"search: fleet plan {mission.trigger('search')}")
+    kinds = [f"search/{v.name}" for v in planner.last.fleet.vehicles]
+    _wait(lambda: all(sensor.finished(kind) for kind in kinds), timeout, "the fleet did not finish its paths")
+    return planner.last
+
+
 def measured_trajectory(scenario, measured: list[tuple[int, int]]) -> np.ndarray:
     """Flat indices of the cells a vehicle measured (the simulated sensor's record: only moves along a
     pass measure, docs/planning.md "Which poses measure"), in order."""
@@ -207,9 +218,15 @@ def fly_mission(mission: Mission, server: BeliefServer, characterization: Charac
         _wait(lambda: np.allclose(search.belief, target), mission.param("timeout"),
               "search_planner did not receive the updated belief")
     replans_before = len(search.replans)
-    open_loop["search"] = result = fly_vehicle(mission, search, sensor)
-    trajectory = sensor.vehicles["search"].trajectory
-    cells = measured_trajectory(s, sensor.vehicles["search"].measured)
+    if search.pub_fleet and mode == "separate":  # a fleet (docs/fleets.md): every vehicle's track
+        open_loop["search"] = result = fly_fleet(mission, search, sensor)
+        flights = [sensor.vehicles[f"search/{v.name}"] for v in result.fleet.vehicles]
+        trajectory = flights[0].trajectory[:1] + [cell for f in flights for cell in f.trajectory[1:]]
+        cells = measured_trajectory(s, [cell for f in flights for cell in f.measured])
+    else:
+        open_loop["search"] = result = fly_vehicle(mission, search, sensor)
+        trajectory = sensor.vehicles["search"].trajectory
+        cells = measured_trajectory(s, sensor.vehicles["search"].measured)
     mission.wait_applied(char_cells + cells.size * (2 if mode == "combined" else 1))
     log.info(f"search done: belief updated with the search vehicle's {cells.size} measurements")
     with server.lock:
