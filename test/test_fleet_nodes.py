@@ -5,6 +5,7 @@ import re
 import subprocess
 from collections import Counter
 
+import numpy as np
 import yaml
 
 from test.optional import need
@@ -17,11 +18,13 @@ from rclpy.parameter import Parameter  # noqa: E402
 from std_srvs.srv import Trigger  # noqa: E402
 
 from msg_adapters.paths import measured_cells  # noqa: E402
+from search_planner.io.bags import replay_bag  # noqa: E402
 from search_planner.model.scenario import load_scenario  # noqa: E402
 from search_planner.nodes.planners import SearchPlanner  # noqa: E402
 from search_planner.nodes.simulated_sensor import SimulatedSensor  # noqa: E402
 from test.processes import BIN  # noqa: E402
 from test.ros_helpers import Probe, wait_for  # noqa: E402
+from test.test_bags import last_message  # noqa: E402
 from test.test_fleet_cli import DOC  # noqa: E402
 
 
@@ -57,8 +60,10 @@ def test_bringup_flies_a_fleet(tmp_path):
     path = tmp_path / "fleet.yaml"
     path.write_text(yaml.safe_dump(DOC))
     figure = tmp_path / "mission.png"
+    bag = tmp_path / "bag"
     run = subprocess.run([str(BIN / "bringup"), "--ros-args", "-p", f"scenario:={path}", "-p", "speed:=50.0",
-                          "-p", f"figure:={figure}"], capture_output=True, text=True, timeout=300)
+                          "-p", f"figure:={figure}", "-p", f"record:={bag}"], capture_output=True, text=True,
+                         timeout=300)
     log = run.stdout + run.stderr
     assert run.returncode == 0, log
     found = re.search(r"detections applied (\d+), dropped (\d+)", log)
@@ -70,3 +75,11 @@ def test_bringup_flies_a_fleet(tmp_path):
     flown = [int(n) for n in re.findall(r"search/\w+/path: (?:band rows \d+\.\.\d+|no band), (\d+) moves", log)]
     assert len(flown) == 3 and search <= sum(flown)  # every vehicle's path planned; the sensor measured theirs
     assert figure.is_file() and figure.stat().st_size > 10_000
+    # the recorded mission replays to the same belief, bit for bit (every vehicle's detections)
+    replayed = replay_bag(bag)
+    scenario = load_scenario(path)
+    live_objects = np.asarray(last_message(bag, "belief/objects").data).reshape(scenario.n_cells, -1)
+    assert np.array_equal(replayed.state.objects().reshape(scenario.n_cells, -1), live_objects)
+    live_env = np.asarray(last_message(bag, "belief/environment").data).reshape(scenario.n_cells, -1)
+    assert np.array_equal(replayed.state.environment(), live_env)
+    assert replayed.state.counters.applied == applied
