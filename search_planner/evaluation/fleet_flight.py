@@ -8,6 +8,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from search_planner.evaluation.pass_ends import first_pass_end
 from search_planner.evaluation.simulation import MeasurementTables
 from search_planner.model.cell_evidence import CellEvidence
 from search_planner.planning.flight_state import past_visits, state_on_path
@@ -30,8 +31,6 @@ class _Flying:
     replans: int = 0
 
     def load(self, result: PlanResult, began: int) -> None:
-        from search_planner.evaluation.monte_carlo import first_pass_end
-
         self.result, self.began = result, began
         self.positions = result.positions
         self.measuring = result.lanes.measuring(result.plan)

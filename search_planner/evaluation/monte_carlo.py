@@ -17,6 +17,7 @@ from typing import Any
 import numpy as np
 
 from search_planner.evaluation.intervals import mean_ci, paired_difference_ci, reduction_ci
+from search_planner.evaluation.pass_ends import first_pass_end
 from search_planner.evaluation.simulation import MeasurementTables, Truth, draw_truth
 from search_planner.evaluation.visit_beliefs import VisitBeliefs, visit_evidence
 from search_planner.model.accuracy import estimated_accuracy_combined
@@ -325,16 +326,6 @@ def scores(counts: np.ndarray, anticipated: np.ndarray, actual: np.ndarray,
     log_a = np.log(np.maximum(actual[searched], ACCURACY_FLOOR))
     log_hat = np.log(np.maximum(anticipated[searched], ACCURACY_FLOOR))
     return abs(float(log_hat.sum() - log_a.sum())), float(np.sum(log_a - log_prior_certainty))
-
-
-def first_pass_end(result: PlanResult, positions: list[tuple[int, int]] | None = None) -> int:
-    """Moves up to the end of the first completed pass of ``result``'s path (its ``positions``):
-    the move that steps off the run onto the far edge cell, the path going on; the whole path if it
-    completes no pass before its last (which the recovery route, if any, follows)."""
-    positions = result.positions if positions is None else positions
-    measuring = [False, *result.lanes.measuring(result.plan)]
-    last = max((t for t, m in enumerate(measuring) if m), default=0)
-    return next((t for t in range(1, last) if measuring[t - 1] and not measuring[t]), len(positions))
 
 
 @dataclass

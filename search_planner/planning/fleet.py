@@ -135,6 +135,8 @@ class _BandGains:
         except PlanError:  # not a single cell of the band fits the budget: stay out
             gain, plan = 0.0, self.empty
         self.optimisations += 1
+        inside = self.upper[s: e + 1, s: e + 1]  # a path within any band inside s..e is one of s..e's
+        np.minimum(inside, gain, out=inside)
         tight = tight_band(plan)
         if tight is None:  # nothing worth measuring in s..e: nor in any band inside it
             rows = cols = slice(s, e + 1)
