@@ -14,6 +14,8 @@ NON_SURVEY, BLOCKED = "-", "#"  # map marks of an unmeasured cell off the survey
 
 
 def format_plan(scenario: Scenario, result: PlanResult, accuracy: MeanAccuracy | None = None) -> str:
+    if getattr(result, "fleet", None) is not None:
+        return format_fleet(scenario, result, accuracy)
     lanes = result.lanes
     lines = [
         f"{result.vehicle} / {result.method} on {scenario.name}: cost {result.cost} of budget {lanes.budget}, "
@@ -37,9 +39,7 @@ def format_plan(scenario: Scenario, result: PlanResult, accuracy: MeanAccuracy |
         lines.append("  (no passes)")
     counts = result.visit_counts()
     lines.append("")
-    if max(scenario.rows, scenario.cols) > MAP_CELLS:
-        lines.append(f"map left out: {scenario.rows}x{scenario.cols} cells do not fit a terminal "
-                     "(--figure FILE draws it)")
+    if _map_left_out(scenario, lines):
         return "\n".join(lines)
     lines.append("map (region:visits, '.' = not measured; row 0 at the bottom, as in the map frame):")
     marks = cell_marks(scenario)
@@ -62,3 +62,45 @@ def cell_marks(scenario: Scenario) -> list[list[str]]:
     survey, blocked = geometry.survey, geometry.blocked_grid()
     return [[BLOCKED if blocked[r, c] else "." if survey[r, c] else NON_SURVEY for c in range(scenario.cols)]
             for r in range(scenario.rows)]
+
+
+def format_fleet(scenario: Scenario, result: PlanResult, accuracy: MeanAccuracy | None = None) -> str:
+    """A fleet plan (docs/fleets.md): each vehicle's band, cost and passes, and the map with each
+    row's vehicle (the band it lies in) on its right."""
+    fleet = result.fleet
+    lines = [f"fleet of {len(fleet.vehicles)} / {result.method} on {scenario.name}: objective "
+             f"{result.objective:.6f}, {'proven optimal' if result.optimal else 'not optimised'}, "
+             f"{result.seconds * 1e3:.1f} ms, {fleet.optimisations} band optimisations"]
+    if accuracy is not None:
+        lines.append(f"anticipated {accuracy.line()}")
+    owner = {}
+    for v in fleet.vehicles:
+        band = "no band" if v.band is None else f"band rows {v.band[0]}..{v.band[1]}"
+        start = f"row {v.lanes.start_row}, {'west' if v.lanes.start_side == WEST else 'east'} side"
+        lines.append(f"{v.name}: {band}, cost {v.lanes.cost(v.plan)} of budget {v.lanes.budget}, start {start}, "
+                     f"{len(v.plan.passes)} passes")
+        for p in v.plan.passes:
+            lines.append(f"  pass: row {p.row}" + ("" if p.cells == scenario.geometry.run_length(p.row)
+                                                   else f" (partial, {p.cells} cells)"))
+        if v.band is not None:
+            owner.update(dict.fromkeys(range(v.band[0], v.band[1] + 1), v.name))
+    if max(scenario.rows, scenario.cols) > MAP_CELLS:
+        return "\n".join([*lines, "", _map_left_out_line(scenario)])
+    counts, marks = result.visit_counts(), cell_marks(scenario)
+    rows = ["".join(str(counts[r, c]) if counts[r, c] else marks[r][c] for c in range(scenario.cols))
+            for r in range(scenario.rows)]
+    lines += ["", "map (visits, '.' = not measured; the row's vehicle on the right; row 0 at the bottom):"]
+    lines += [f"{r:>3d} {rows[r]}  {owner.get(r, '')}" for r in range(scenario.rows - 1, -1, -1)]
+    return "\n".join(lines)
+
+
+def _map_left_out(scenario: Scenario, lines: list[str]) -> bool:
+    """Whether the grid is too large for a terminal map (then ``lines`` says so)."""
+    if max(scenario.rows, scenario.cols) <= MAP_CELLS:
+        return False
+    lines.append(_map_left_out_line(scenario))
+    return True
+
+
+def _map_left_out_line(scenario: Scenario) -> str:
+    return f"map left out: {scenario.rows}x{scenario.cols} cells do not fit a terminal (--figure FILE draws it)"

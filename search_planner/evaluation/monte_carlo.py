@@ -17,6 +17,7 @@ from typing import Any
 import numpy as np
 
 from search_planner.evaluation.intervals import mean_ci, paired_difference_ci, reduction_ci
+from search_planner.evaluation.pass_ends import first_pass_end
 from search_planner.evaluation.simulation import MeasurementTables, Truth, draw_truth
 from search_planner.evaluation.visit_beliefs import VisitBeliefs, visit_evidence
 from search_planner.model.accuracy import estimated_accuracy_combined
@@ -164,7 +165,7 @@ class Evaluation:
         else:
             for method in self.methods:
                 if method == "none":
-                    self.paths["none"] = self.planner.plan("search", "proposed")
+                    self.paths["none"] = self._search_plan("proposed")
                     continue
                 characterization = SEPARATE_LEGS[method][0]
                 self.paths[method] = self.paths.get(characterization) or self._characterization_path(characterization)
@@ -217,9 +218,18 @@ class Evaluation:
         if method == "none":
             return self.counts["none"], none
         env_counts = self.counts[method]
-        replanned = self.planner.plan("search", SEPARATE_LEGS[method][1],
-                                      env_belief=beliefs.environment_belief(env_counts))
+        replanned = self._search_plan(SEPARATE_LEGS[method][1], beliefs.environment_belief(env_counts))
         return replanned.visit_counts().ravel(), env_counts
+
+    def _search_plan(self, method: str, env_belief: np.ndarray | None = None,
+                     evidence: CellEvidence | None = None) -> PlanResult:
+        """The search vehicle's plan, or a fleet scenario's fleet plan (docs/fleets.md), on
+        ``env_belief`` (default: the prior) and ``evidence``."""
+        if not self.scenario.fleet:
+            return self.planner.plan("search", method, env_belief=env_belief, evidence=evidence)
+        from search_planner.planning.fleet_planner import plan_fleet
+
+        return plan_fleet(self.planner, method, env_belief, evidence)
 
     def _closed_loop(self, tables: MeasurementTables, method: str, key: list[int]
                      ) -> tuple[np.ndarray, CellEvidence]:
@@ -239,8 +249,13 @@ class Evaluation:
             else:
                 fly_replanning(self.planner, self.paths[method], characterization, evidence, tables,
                                measure_z=False, key=key)
-                search = self.planner.plan("search", searcher, evidence=evidence)
-            fly_replanning(self.planner, search, searcher, evidence, tables, measure_y=False, key=key)
+                search = self._search_plan(searcher, evidence=evidence)
+            if self.scenario.fleet:  # every vehicle re-plans within its band (docs/fleets.md)
+                from search_planner.evaluation.fleet_flight import fly_fleet_replanning
+
+                fly_fleet_replanning(self.planner, search, searcher, evidence, tables)
+            else:
+                fly_replanning(self.planner, search, searcher, evidence, tables, measure_y=False, key=key)
         return evidence.search_visits.copy(), evidence
 
     def trial(self, index: int, seed: int, keep: bool = False) -> tuple[dict[str, tuple[float, float]],
@@ -311,16 +326,6 @@ def scores(counts: np.ndarray, anticipated: np.ndarray, actual: np.ndarray,
     log_a = np.log(np.maximum(actual[searched], ACCURACY_FLOOR))
     log_hat = np.log(np.maximum(anticipated[searched], ACCURACY_FLOOR))
     return abs(float(log_hat.sum() - log_a.sum())), float(np.sum(log_a - log_prior_certainty))
-
-
-def first_pass_end(result: PlanResult, positions: list[tuple[int, int]] | None = None) -> int:
-    """Moves up to the end of the first completed pass of ``result``'s path (its ``positions``):
-    the move that steps off the run onto the far edge cell, the path going on; the whole path if it
-    completes no pass before its last (which the recovery route, if any, follows)."""
-    positions = result.positions if positions is None else positions
-    measuring = [False, *result.lanes.measuring(result.plan)]
-    last = max((t for t, m in enumerate(measuring) if m), default=0)
-    return next((t for t in range(1, last) if measuring[t - 1] and not measuring[t]), len(positions))
 
 
 @dataclass

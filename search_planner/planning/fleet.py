@@ -1,0 +1,326 @@
+"""Fleets: several search vehicles on one area, each flying its own band of rows (docs/fleets.md).
+
+A vehicle's **band** is a set of consecutive rows with a run; bands are disjoint. A vehicle measures
+only cells of its band, by passes over the band's rows, while its moves between passes, before its
+first pass and to its recovery cell follow the whole area's edges. The fleet objective is
+``sum_i g_i(k_i)``, ``k_i`` counted from the one vehicle whose band holds cell ``i``.
+
+Method (docs/fleets.md "The optimal split"):
+
+- ``gain_v(s, e)``: vehicle ``v``'s best value added over the unmeasured area when its band is rows
+  ``s .. e``. It is the single-vehicle optimum (:meth:`LanesModel.optimise`) of the vehicle's own
+  mission continued from its start with every cell outside the band already at the visit cap, so
+  that no pass can touch a row outside the band while every route still uses the whole area.
+- The split: a dynamic programme over rows x subsets of vehicles, each band either skipped or given
+  to a vehicle not yet used. Only **tight** bands (the rows a vehicle measures, first to last)
+  are offered: any plan can be shrunk to its tight bands without changing the objective, and a
+  tight band of ``n`` rows costs at least ``n - 1`` edge moves, one full pass of an end row and one
+  more cell, which bounds ``n`` by the budget.
+- ``gain_v`` is monotone in the band and a plan that measures rows ``a .. b`` is optimal for every
+  band between ``a .. b`` and the band it was computed on, so each optimisation fills many bands.
+- Branch and bound: the split runs on exact gains where known and on an upper bound of every tight
+  path's value elsewhere; only the bands its best split uses are optimised, until that split is
+  exact. On the rectangle each band is a fresh problem on its own rows.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from search_planner.planning.base import LanePlan, Pass, PlanError
+from search_planner.planning.lanes import LanesModel, LaneState
+
+__all__ = ["FleetPlan", "VehiclePlan", "band_model", "fleet_value", "optimise_fleet", "tight_band"]
+
+Band = tuple[int, int]
+
+
+@dataclass(frozen=True)
+class VehiclePlan:
+    """One vehicle's part of a fleet plan: its mission (``lanes``, no state), plan and band."""
+
+    name: str
+    lanes: LanesModel
+    plan: LanePlan
+    band: Band | None
+
+
+@dataclass(frozen=True)
+class FleetPlan:
+    """The fleet's plans in the vehicles' order, the fleet objective and whether it is proven optimal."""
+
+    vehicles: tuple[VehiclePlan, ...]
+    value: float
+    optimal: bool
+    optimisations: int = 0  # single-vehicle optimisations the split needed
+
+    def visit_counts(self) -> np.ndarray:
+        """Visits per cell ``[rows, cols]`` over all vehicles."""
+        return sum(v.lanes.visit_counts(v.plan) for v in self.vehicles)
+
+
+def tight_band(plan: LanePlan) -> Band | None:
+    """The rows a plan measures, first to last (None: no pass)."""
+    if not plan.passes:
+        return None
+    rows = [p.row for p in plan.passes]
+    return min(rows), max(rows)
+
+
+def band_model(lanes: LanesModel, band: Band | None) -> LanesModel:
+    """``lanes`` continued from its start with every cell outside ``band`` at the visit cap: its
+    plans are exactly the vehicle's plans that pass only over the band's rows."""
+    visits = np.full((lanes.rows, lanes.cols), lanes.max_visits, dtype=np.int64)
+    if band is not None:
+        visits[band[0]: band[1] + 1] = 0
+    state = LaneState(used=0, row=lanes.start_row, col=None, side=lanes.start_side, last_pass_row=None,
+                      visits=visits)
+    return lanes.continuation(state)
+
+
+def fleet_value(vehicles: Sequence[VehiclePlan], values: np.ndarray) -> float:
+    """``sum_i g_i(k_i)`` with ``k_i`` from the vehicle whose band holds cell ``i`` (docs/fleets.md)."""
+    counts = np.zeros(values.shape[:2], dtype=np.int64)
+    for v in vehicles:
+        if v.band is None:
+            continue
+        mine = v.lanes.visit_counts(v.plan)
+        outside = np.ones(values.shape[0], bool)
+        outside[v.band[0]: v.band[1] + 1] = False
+        if mine[outside].any():
+            raise PlanError(f"vehicle {v.name}: measures a cell outside its band {list(v.band)}")
+        counts += mine
+    if counts.max(initial=0) >= values.shape[-1]:
+        raise PlanError(f"a cell is measured {int(counts.max())} times, max_visits = {values.shape[-1] - 1}")
+    return float(np.take_along_axis(values, counts[..., None], axis=-1).sum())
+
+
+class _BandGains:
+    """``gain_v(s, e)`` of one vehicle (rows from the first row with a run): ``table[s, e]`` where
+    ``known``, else the upper bound ``upper[s, e]``; ``-inf`` beyond the budget's reach."""
+
+    def __init__(self, lanes: LanesModel, values: np.ndarray, first: int, last: int) -> None:
+        self.lanes = lanes
+        self.values = values[..., : lanes.max_visits + 1]
+        self.first = first
+        empty = LanePlan()
+        if lanes.cost(empty) > lanes.budget:
+            raise PlanError(f"budget {lanes.budget}: the recovery cell {lanes.end} is {lanes.cost(empty)} moves "
+                            "from the start")
+        self.empty = empty
+        n = last - first + 1
+        self.table = np.full((n, n), -np.inf)
+        self.plan_of = np.full((n, n), -1, dtype=np.int64)
+        self.plans: list[LanePlan] = [empty]
+        self.optimisations = 0
+        self.reach = np.array([_longest_tight_band(lanes, first + t) - first for t in range(n)])
+        self.base = float(self.values[..., 0].sum())
+        self.upper = _upper_bounds(lanes, self.values, first, self.reach)
+
+    def current(self) -> np.ndarray:
+        """The exact gains where known, the upper bounds elsewhere."""
+        return np.where(self.plan_of >= 0, self.table, self.upper)
+
+    def known(self, s: int, e: int) -> bool:
+        return bool(self.plan_of[s, e] >= 0)
+
+    def solve(self, s: int, e: int) -> None:
+        """The exact ``gain_v(s, e)``, and of every band its plan is optimal on."""
+        try:
+            gain, plan = self._optimise(self.first + s, self.first + e)
+        except PlanError:  # not a single cell of the band fits the budget: stay out
+            gain, plan = 0.0, self.empty
+        self.optimisations += 1
+        inside = self.upper[s: e + 1, s: e + 1]  # a path within any band inside s..e is one of s..e's
+        np.minimum(inside, gain, out=inside)
+        tight = tight_band(plan)
+        if tight is None:  # nothing worth measuring in s..e: nor in any band inside it
+            rows = cols = slice(s, e + 1)
+            index = 0
+        else:  # optimal on every band between the plan's rows a..b and s..e (monotonicity)
+            rows, cols = slice(s, tight[0] - self.first + 1), slice(tight[1] - self.first, e + 1)
+            self.plans.append(plan)
+            index = len(self.plans) - 1
+        fill = self.plan_of[rows, cols] < 0
+        self.table[rows, cols][fill] = gain
+        self.plan_of[rows, cols][fill] = index
+
+    def _optimise(self, s: int, e: int) -> tuple[float, LanePlan]:
+        """The best gain and plan with band ``s .. e`` (absolute rows); docs/fleets.md "Cropping"."""
+        lanes = self.lanes
+        if not lanes.area.is_full:
+            solution = band_model(lanes, (s, e)).optimise(self.values)
+            return solution.value - self.base, solution.plan
+        # the rectangle: the band's rows as a grid of their own, the start moved to the band's
+        # nearest row and the recovery cell to its row nearest the band, their distances off the budget
+        start = min(max(lanes.start_row, s), e)
+        budget = lanes.budget - abs(lanes.start_row - start)
+        end = None
+        if lanes.end is not None:
+            end_row = min(max(lanes.end[0], s), e)
+            budget -= abs(lanes.end[0] - end_row)
+            end = (end_row - s, lanes.end[1])
+        if budget < 1:
+            raise PlanError(f"budget {lanes.budget}: no cell of rows {s}..{e} within reach")
+        crop = dataclasses.replace(lanes, rows=e - s + 1, start_row=start - s, budget=budget, geometry=None, end=end)
+        values = self.values[s: e + 1]
+        solution = crop.optimise(values)
+        plan = LanePlan(tuple(Pass(p.row + s, p.cells) for p in solution.plan.passes))
+        return solution.value - float(values[..., 0].sum()), plan
+
+    def plan(self, s: int, e: int) -> LanePlan:
+        return self.plans[int(self.plan_of[s, e])]
+
+
+PARTIAL_STEPS = 6  # the partial pass's length in the bound: rounded to this many steps per row
+
+
+def _upper_bounds(lanes: LanesModel, values: np.ndarray, first: int, reach: np.ndarray) -> np.ndarray:
+    """``upper[s, e]`` >= the value added by any path whose passes lie in rows ``s .. e`` and include
+    both (a tight band; docs/fleets.md "Bounds"): a knapsack over the band's rows that keeps only the
+    moves such a path cannot avoid (``e - s`` edge moves, one per row from the start row to the band,
+    each pass's own moves) and drops the order of the passes and the sides they enter from. Each
+    row takes ``n`` full passes up to the cap; one row may add the partial last pass, its length
+    rounded up to one of :data:`PARTIAL_STEPS` steps for its value and down for its moves."""
+    area, cap = lanes.area, lanes.max_visits
+    n, budget = len(reach), lanes.budget + 1  # + 1: the last pass needs no exit move
+    inc = values - values[..., :1]  # [rows, cols, cap + 1], gain over the unmeasured cell
+    rows = []
+    for t in range(n):
+        r = first + t
+        run = inc[r, int(area.run_start[r]): int(area.run_end[r]) + 1]  # [L, cap + 1]
+        length = run.shape[0]
+        step = run[:, 1:] - run[:, :-1]  # [L, cap]: one more visit after n
+        prefix = np.maximum.accumulate(np.maximum(np.cumsum(step, axis=0), np.cumsum(step[::-1], axis=0)), axis=0)
+        ends = np.unique(np.ceil(np.arange(1, PARTIAL_STEPS + 1) * length / PARTIAL_STEPS).astype(int))
+        starts = np.concatenate([[1], ends[:-1] + 1])  # a partial pass of starts[j] .. ends[j] cells
+        rows.append((run.sum(axis=0), length + 1, starts, prefix[ends - 1]))  # value by [j, n]
+    upper = np.full((n, n), -np.inf)
+    start = lanes.start_row - first
+
+    def raise_by(target: np.ndarray, table: np.ndarray, by: int, add: float) -> None:
+        """``target[:, c] = max(target[:, c], table[:, c - by] + add)`` in place."""
+        if by <= budget:
+            np.maximum(target[:, by:], table[:, : budget + 1 - by] + add, out=target[:, by:])
+
+    # every band start s at once: whole[s] (full passes only) and ended[s] (the partial pass placed)
+    # by moves, over the rows s .. e so far
+    whole = np.full((n, budget + 1), -np.inf)
+    whole[:, 0] = 0.0
+    ended = np.full((n, budget + 1), -np.inf)
+    band_starts = np.arange(n)
+    for e in range(n):
+        active = np.flatnonzero((band_starts <= e) & (reach >= e))
+        if active.size == 0:
+            continue
+        full_gain, cost, starts, partial = rows[e]
+        was, was_ended = whole[active], ended[active]
+        grown, grown_ended = was.copy(), was_ended.copy()
+        for visits in range(cap + 1):
+            by = visits * cost
+            if by > budget:
+                break
+            if visits:
+                raise_by(grown, was, by, full_gain[visits])
+                raise_by(grown_ended, was_ended, by, full_gain[visits])
+            if visits < cap:  # the partial pass after ``visits`` full ones on this row
+                for low, gain in zip(starts, partial[:, visits], strict=True):
+                    raise_by(grown_ended, was, by + int(low), full_gain[visits] + float(gain))
+        whole[active], ended[active] = grown, grown_ended
+        left = budget - (e - active) - np.maximum(0, np.maximum(active - start, start - e))
+        best = np.maximum.accumulate(np.maximum(grown, grown_ended), axis=1)[np.arange(active.size),
+                                                                             np.clip(left, 0, budget)]
+        upper[active, e] = np.where(left >= 0, np.maximum(best, 0.0), 0.0)
+    return upper
+
+
+def _longest_tight_band(lanes: LanesModel, first: int) -> int:
+    """The last row a tight band starting at ``first`` can reach within the budget: a tight band
+    ``first .. e`` with ``e > first`` has passes over both rows, so at least ``e - first`` edge
+    moves, one full pass of one of them (its run plus the exit move) and one more cell."""
+    area = lanes.area
+    last = area.run_rows[1]
+    e = first
+    while e + 1 <= last and (e + 1 - first) + min(area.run_length(first), area.run_length(e + 1)) + 2 <= lanes.budget:
+        e += 1
+    return e
+
+
+def optimise_fleet(names: Sequence[str], missions: Sequence[LanesModel], values: np.ndarray) -> FleetPlan:
+    """The proven-optimal fleet plan: bands, which vehicle flies which, and each vehicle's path,
+    for per-cell values ``values[r, c, k]`` (``k = 0 .. max_visits``, the largest of the missions').
+
+    A single vehicle is planned exactly as on its own (the whole area, its band the rows it
+    measures)."""
+    if len(names) != len(missions) or not names:
+        raise ValueError("a fleet needs one name per mission and at least one vehicle")
+    values = np.asarray(values, dtype=float)
+    if len(missions) == 1:
+        lanes = missions[0]
+        solution = lanes.optimise(values[..., : lanes.max_visits + 1])
+        return FleetPlan((VehiclePlan(names[0], lanes, solution.plan, tight_band(solution.plan)),),
+                         solution.value, solution.optimal, 1)
+    first, last = missions[0].area.run_rows
+    gains = [_BandGains(lanes, values, first, last) for lanes in missions]
+    while True:  # branch and bound: the split on exact gains where known, upper bounds elsewhere
+        bands, total = _split([g.current() for g in gains])
+        open_bands = [(g, band) for g, band in zip(gains, bands, strict=True)
+                      if band is not None and not g.known(*band)]
+        if not open_bands:
+            break  # every band of the best split is exact: no other split can beat it
+        for g, band in open_bands:
+            g.solve(*band)
+    plans = []
+    for v, (name, lanes) in enumerate(zip(names, missions, strict=True)):
+        plan = gains[v].empty if bands[v] is None else gains[v].plan(*bands[v])
+        plans.append(VehiclePlan(name, lanes, plan, tight_band(plan)))
+        lanes.validate(plan)
+    value = fleet_value(plans, values)
+    expected = float(values[..., 0].sum()) + total
+    if abs(value - expected) > 1e-7 * max(1.0, abs(value)):
+        raise RuntimeError(f"fleet optimiser: plan value {value} != optimum {expected}")  # a bug
+    return FleetPlan(tuple(plans), value, True, sum(g.optimisations for g in gains))
+
+
+def _split(tables: list[np.ndarray]) -> tuple[list[Band | None], float]:
+    """The best disjoint bands and their vehicles: ``best[t, S]`` = the largest total gain of bands
+    within the first ``t`` rows flown by exactly the vehicles in the set ``S`` (a bit mask)."""
+    count, n = len(tables), tables[0].shape[0]
+    full = 1 << count
+    best = np.full((n + 1, full), -np.inf)
+    best[0, 0] = 0.0
+    back_t = np.full((n + 1, full), -1, dtype=np.int64)  # where each best comes from: the previous t,
+    back_v = np.full((n + 1, full), -1, dtype=np.int64)  # the vehicle of the band ending here (-1: none)
+    back_s = np.full((n + 1, full), -1, dtype=np.int64)  # and the previous set of vehicles
+    subsets = np.arange(full)
+    for t in range(n):
+        better = best[t] > best[t + 1]  # row t in no band
+        best[t + 1, better] = best[t, better]
+        back_t[t + 1, better], back_v[t + 1, better], back_s[t + 1, better] = t, -1, subsets[better]
+        for v in range(count):
+            without = subsets[(subsets >> v & 1) == 0]
+            without = without[best[t, without] > -np.inf]
+            if without.size == 0:
+                continue
+            targets = without | 1 << v
+            total = best[t, without][:, None] + tables[v][t, t:][None, :]  # band t..e ends before row e + 1
+            current = best[t + 1:, targets].T
+            improved = total > current
+            best[t + 1:, targets] = np.where(improved, total, current).T
+            k, e = np.nonzero(improved)
+            back_t[t + 1 + e, targets[k]], back_v[t + 1 + e, targets[k]] = t, v
+            back_s[t + 1 + e, targets[k]] = without[k]
+    subset = int(np.argmax(best[n]))
+    total = float(best[n, subset])
+    bands: list[Band | None] = [None] * count
+    t = n
+    while t > 0:
+        t0, v, s0 = int(back_t[t, subset]), int(back_v[t, subset]), int(back_s[t, subset])
+        if v >= 0:
+            bands[v] = (t0, t - 1)
+        t, subset = t0, s0
+    return bands, total
