@@ -35,16 +35,20 @@ _first_finite.python_version = _first_finite_numpy
 
 
 @njit(cache=True, nogil=True, fastmath=FAST)
-def terminal_convolve(row: np.ndarray, gains: np.ndarray, costs: np.ndarray, length: int, out: np.ndarray) -> None:
-    """``out[c] = max_{p=1..length} row[c - costs[p]] + gains[p]`` (the last pass and the route home)."""
+def terminal_convolve(row: np.ndarray, gains: np.ndarray, costs: np.ndarray, length: int, lo: int,
+                      out: np.ndarray) -> bool:
+    """``out[c] = max_{p=1..length} row[c - costs[p]] + gains[p]`` (the last pass and the route home),
+    ``lo`` being ``row``'s first finite index; whether any ``out[c]`` is finite (``row[lo]`` is)."""
     n_c = row.shape[0]
     out[:] = -np.inf
-    lo = _first_finite(row)
+    alive = False
     for p in range(1, length + 1):
         cost = costs[p]
         if cost + lo >= n_c or gains[p] == -np.inf:
             continue
         _add_max(out[cost + lo:], row[lo: n_c - cost], gains[p])
+        alive = True
+    return alive
 
 
 @njit(cache=True, nogil=True, fastmath=FAST)
@@ -151,8 +155,15 @@ def ladder_step(new: np.ndarray, state: np.ndarray, full_r: np.ndarray, gain_r: 
     _suffix(state, suf_a)
     # the suffix over b of each distinct W-side aggregate (0: a = 0, u: a >= u), built once per
     # (variant, n), and the first reachable cost of each of its blocks (-1: not looked at yet)
+    # (the W-side aggregates of the state itself serve every n of the variant without the last pass)
     have = np.zeros(k1 + 2, np.bool_)
     first = np.full((k1 + 2, k1 + 2, 2, 2), -1, np.int64)
+    lo_unplaced = np.empty((k1, k1, 2), np.int64)  # the first reachable cost of each state not yet placed
+    if variants & 0b110:
+        for a in range(k1):
+            for b in range(k1):
+                for g in range(2):
+                    lo_unplaced[a, b, g] = _first_finite(state[a, b, g, 0])
     for tv in range(3):
         if not (variants >> tv) & 1:
             continue
@@ -170,19 +181,20 @@ def ladder_step(new: np.ndarray, state: np.ndarray, full_r: np.ndarray, gain_r: 
                 for a in range(k1):
                     for b in range(k1):
                         for g in range(2):
-                            if _first_finite(state[a, b, g, 0]) >= n_c:  # nothing reaches it
+                            if lo_unplaced[a, b, g] >= n_c:  # nothing reaches it
                                 term_src[a, b, g, 0] = -np.inf
                                 continue
-                            terminal_convolve(state[a, b, g, 0], gain_r[side, n], cost_r[side], length,
-                                              term_src[a, b, g, 0])
-                            alive = alive or term_src[a, b, g, 0].max() > -np.inf
+                            if terminal_convolve(state[a, b, g, 0], gain_r[side, n], cost_r[side], length,
+                                                 lo_unplaced[a, b, g], term_src[a, b, g, 0]):
+                                alive = True
                 if not alive:
                     continue
                 src = term_src
                 _suffix(src, suf_a[:, :, :, :1])  # (the terminal variants come after every tv = 0 one)
             n_e = src.shape[3]
-            have[:] = False
-            first[:] = -1
+            if tv or not have.any():  # a new source: its aggregates are built afresh
+                have[:] = False
+                first[:] = -1
             for a2 in range(outs):
                 u_a, hi_a, zero_a, act0_w = _bounds(a2, n, t_w, start_w, nsp, bounce_out_ok, bounce_in_ok)
                 for za in range(2):
