@@ -61,6 +61,7 @@ def _tables(model: LanesModel, values: np.ndarray) -> _Rows:
     survey = area.survey
     constant = float(np.where(survey, 0.0, values[..., 0]).sum())
     length, full, gain, term_cost = [], [], [], []
+    home = None if model.end is None else area.recovery_distance(model.end)  # moves to the recovery cell
     for r in rows:
         cells = values[r, area.run_start[r]: area.run_end[r] + 1]  # [L, M+1]
         length.append(cells.shape[0])
@@ -72,10 +73,11 @@ def _tables(model: LanesModel, values: np.ndarray) -> _Rows:
         east = np.concatenate([zero, np.cumsum(inc[::-1], axis=0)])
         gain.append(np.stack([west.T, east.T]))  # [2, M, L+1]
         cost = np.zeros((2, cells.shape[0] + 1), dtype=np.int64)
+        moves = np.arange(1, cells.shape[0] + 1)
         for side in (WEST, EAST):
-            for p, cell in enumerate(area.pass_cells(r, side), start=1):
-                back = 0 if model.end is None else area.recovery_cost(cell, model.end)
-                cost[side, p] = p + back if back >= 0 else np.iinfo(np.int64).max // 4
+            on = np.array(area.pass_cells(r, side)).reshape(-1, 2)
+            back = np.zeros(on.shape[0], dtype=np.int64) if home is None else home[on[:, 0], on[:, 1] + 1]
+            cost[side, 1:] = np.where(back >= 0, moves + back, np.iinfo(np.int64).max // 4)
         term_cost.append(cost)
     step = np.array([[area.step_cost(r, r + 1, s) for s in (WEST, EAST)] for r in rows[:-1]], dtype=np.int64)
     widest = max(length) + 1
@@ -215,12 +217,16 @@ class LadderDP:
                 int(self.start == (i, WEST)), int(self.start == (i, EAST)), self.no_start_pass, out_ok, in_ok,
                 0 if last else self._out_limit(i), JOIN_ARRAY)
         mine, helper, other = self._buffers(state.shape)
+        every_n = (1 << (self.max_visits + 1)) - 1
         if not self.threaded or variants != 0b111:
-            ladder_step(new, *args, variants, mine)
+            ladder_step(new, *args, variants, every_n, mine)
             return new
         other.fill(NEG)
-        job = helper_thread().submit(ladder_step, other, *args, 0b010, helper)  # the last pass from the west
-        ladder_step(new, *args, 0b101, mine)  # no last pass here, and the last pass from the east
+        # about half the work each: the last pass from the west and the rows without it with the most
+        # passes there; the last pass from the east and the rows without it with the fewest passes here
+        half = every_n >> ((self.max_visits + 1) // 2) << ((self.max_visits + 1) // 2)
+        job = helper_thread().submit(ladder_step, other, *args, 0b011, half, helper)
+        ladder_step(new, *args, 0b101, every_n ^ half, mine)
         job.result()
         return np.maximum(new, other, out=new)
 

@@ -136,10 +136,12 @@ def _scratch(scratch: np.ndarray, k1: int, n_c: int):
 @njit(cache=True, nogil=True, fastmath=FAST)
 def ladder_step(new: np.ndarray, state: np.ndarray, full_r: np.ndarray, gain_r: np.ndarray, cost_r: np.ndarray,
                 length: int, step_w: int, step_e: int, start_w: int, start_e: int, nsp: bool, bounce_out_ok: bool,
-                bounce_in_ok: bool, out_limit: int, join: np.ndarray, variants: int, scratch: np.ndarray) -> None:
+                bounce_in_ok: bool, out_limit: int, join: np.ndarray, variants: int, plain_ns: int,
+                scratch: np.ndarray) -> None:
     """One row of the ladder DP: ``state`` before the row -> ``new`` (``-inf`` on entry), for the
     variants in the bit mask ``variants`` (bit 0: no last pass on this row; bits 1, 2: the last
-    pass entering from the west / east), so that two threads can share a row.
+    pass entering from the west / east) and, for the variant without it, the pass counts ``n`` in
+    the bit mask ``plain_ns``, so that two threads can share a row.
 
     ``full_r[n]``: the run's value with ``n`` passes; ``gain_r[side, n, p]``/``cost_r[side, p]``:
     what a last pass of ``p`` cells from ``side`` adds and costs (with the route home); ``join``:
@@ -169,7 +171,7 @@ def ladder_step(new: np.ndarray, state: np.ndarray, full_r: np.ndarray, gain_r: 
             continue
         for n in range(max_visits + 1 - (1 if tv else 0)):
             w = full_r[n]
-            if w == -np.inf:
+            if w == -np.inf or tv == 0 and not (plain_ns >> n) & 1:
                 continue
             t_w = 1 if tv == 1 else 0
             t_e = 1 if tv == 2 else 0
