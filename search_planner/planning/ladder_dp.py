@@ -147,6 +147,19 @@ for _key, _flag in JOIN.items():
 HISTORY_LIMIT_BYTES = 192 * 2**20  # states kept for back-tracking; beyond, every K-th and recomputed
 
 
+class _Reachable:
+    """A DP state's blocks ``[a, b, flag, placed]`` with a reachable cost (the others all ``-inf``),
+    read ``kept[a, b, flag, placed, c]`` like the state: about a third of its memory."""
+
+    def __init__(self, state: np.ndarray) -> None:
+        live = state.max(axis=-1) > NEG
+        self.blocks = {tuple(int(x) for x in key): state[tuple(key)].copy() for key in np.argwhere(live)}
+
+    def __getitem__(self, index: tuple[int, int, int, int, int]) -> float:
+        block = self.blocks.get(index[:4])
+        return NEG if block is None else block[index[4]]
+
+
 class LadderDP:
     """The ladder DP for ``model``'s area from edge cell ``(row, side)`` within ``budget`` moves, on
     ``values[r, c, k]`` (``-inf``: past a cell's cap). ``no_start_pass``: the vehicle has just ended
@@ -203,11 +216,16 @@ class LadderDP:
             yield n, EAST
 
     def step(self, i: int, state: np.ndarray, full: np.ndarray | None = None, gain: np.ndarray | None = None,
-             cost: np.ndarray | None = None, variants: int = 0b111) -> np.ndarray:
+             cost: np.ndarray | None = None, variants: int = 0b111, out: np.ndarray | None = None) -> np.ndarray:
         """The state ``[a, b, flag, placed, cost]`` after row ``i`` from the one before it (compiled:
-        :func:`~.ladder_kernel.ladder_step`); ``full``/``gain``/``cost`` replace the row's tables, and
-        only the ``variants`` (bit 0: no last pass here, bits 1, 2: the last pass from west / east)."""
-        new = np.full(state.shape, NEG)
+        :func:`~.ladder_kernel.ladder_step`), in ``out`` if given; ``full``/``gain``/``cost`` replace
+        the row's tables, and only the ``variants`` (bit 0: no last pass here, bits 1, 2: the last
+        pass from west / east)."""
+        if out is None:
+            new = np.full(state.shape, NEG)
+        else:
+            new = out
+            new.fill(NEG)
         last = i == self.n_rows - 1
         step = self.t.step[i] if not last else np.zeros(2, dtype=np.int64)
         # the last row's U-turn via the row before it: two edges up meet there (in-edges when reversed)
@@ -254,10 +272,16 @@ class LadderDP:
         state[0, 0, BEFORE, 0, 0] = 0.0
         self.history = {}
         every = self.every()
+        # every row's state kept for back-tracking only: its reachable blocks, the DP in two buffers
+        kept = every == 1 and not self.keep_all
+        spare = np.empty_like(state) if kept else None
         for i in range(self.n_rows):
             if i % every == 0:
-                self.history[i] = state
-            state = self.step(i, state)
+                self.history[i] = _Reachable(state) if kept else state
+            new = self.step(i, state, out=spare)
+            if kept:
+                spare = state
+            state = new
         return state
 
     def states_backwards(self):
