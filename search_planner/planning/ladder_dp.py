@@ -61,6 +61,7 @@ def _tables(model: LanesModel, values: np.ndarray) -> _Rows:
     survey = area.survey
     constant = float(np.where(survey, 0.0, values[..., 0]).sum())
     length, full, gain, term_cost = [], [], [], []
+    home = None if model.end is None else area.recovery_distance(model.end)  # moves to the recovery cell
     for r in rows:
         cells = values[r, area.run_start[r]: area.run_end[r] + 1]  # [L, M+1]
         length.append(cells.shape[0])
@@ -72,10 +73,11 @@ def _tables(model: LanesModel, values: np.ndarray) -> _Rows:
         east = np.concatenate([zero, np.cumsum(inc[::-1], axis=0)])
         gain.append(np.stack([west.T, east.T]))  # [2, M, L+1]
         cost = np.zeros((2, cells.shape[0] + 1), dtype=np.int64)
+        moves = np.arange(1, cells.shape[0] + 1)
         for side in (WEST, EAST):
-            for p, cell in enumerate(area.pass_cells(r, side), start=1):
-                back = 0 if model.end is None else area.recovery_cost(cell, model.end)
-                cost[side, p] = p + back if back >= 0 else np.iinfo(np.int64).max // 4
+            on = np.array(area.pass_cells(r, side)).reshape(-1, 2)
+            back = np.zeros(on.shape[0], dtype=np.int64) if home is None else home[on[:, 0], on[:, 1] + 1]
+            cost[side, 1:] = np.where(back >= 0, moves + back, np.iinfo(np.int64).max // 4)
         term_cost.append(cost)
     step = np.array([[area.step_cost(r, r + 1, s) for s in (WEST, EAST)] for r in rows[:-1]], dtype=np.int64)
     widest = max(length) + 1
@@ -145,6 +147,19 @@ for _key, _flag in JOIN.items():
 HISTORY_LIMIT_BYTES = 192 * 2**20  # states kept for back-tracking; beyond, every K-th and recomputed
 
 
+class _Reachable:
+    """A DP state's blocks ``[a, b, flag, placed]`` with a reachable cost (the others all ``-inf``),
+    read ``kept[a, b, flag, placed, c]`` like the state: about a third of its memory."""
+
+    def __init__(self, state: np.ndarray) -> None:
+        live = state.max(axis=-1) > NEG
+        self.blocks = {tuple(int(x) for x in key): state[tuple(key)].copy() for key in np.argwhere(live)}
+
+    def __getitem__(self, index: tuple[int, int, int, int, int]) -> float:
+        block = self.blocks.get(index[:4])
+        return NEG if block is None else block[index[4]]
+
+
 class LadderDP:
     """The ladder DP for ``model``'s area from edge cell ``(row, side)`` within ``budget`` moves, on
     ``values[r, c, k]`` (``-inf``: past a cell's cap). ``no_start_pass``: the vehicle has just ended
@@ -201,11 +216,16 @@ class LadderDP:
             yield n, EAST
 
     def step(self, i: int, state: np.ndarray, full: np.ndarray | None = None, gain: np.ndarray | None = None,
-             cost: np.ndarray | None = None, variants: int = 0b111) -> np.ndarray:
+             cost: np.ndarray | None = None, variants: int = 0b111, out: np.ndarray | None = None) -> np.ndarray:
         """The state ``[a, b, flag, placed, cost]`` after row ``i`` from the one before it (compiled:
-        :func:`~.ladder_kernel.ladder_step`); ``full``/``gain``/``cost`` replace the row's tables, and
-        only the ``variants`` (bit 0: no last pass here, bits 1, 2: the last pass from west / east)."""
-        new = np.full(state.shape, NEG)
+        :func:`~.ladder_kernel.ladder_step`), in ``out`` if given; ``full``/``gain``/``cost`` replace
+        the row's tables, and only the ``variants`` (bit 0: no last pass here, bits 1, 2: the last
+        pass from west / east)."""
+        if out is None:
+            new = np.full(state.shape, NEG)
+        else:
+            new = out
+            new.fill(NEG)
         last = i == self.n_rows - 1
         step = self.t.step[i] if not last else np.zeros(2, dtype=np.int64)
         # the last row's U-turn via the row before it: two edges up meet there (in-edges when reversed)
@@ -215,12 +235,16 @@ class LadderDP:
                 int(self.start == (i, WEST)), int(self.start == (i, EAST)), self.no_start_pass, out_ok, in_ok,
                 0 if last else self._out_limit(i), JOIN_ARRAY)
         mine, helper, other = self._buffers(state.shape)
+        every_n = (1 << (self.max_visits + 1)) - 1
         if not self.threaded or variants != 0b111:
-            ladder_step(new, *args, variants, mine)
+            ladder_step(new, *args, variants, every_n, mine)
             return new
         other.fill(NEG)
-        job = helper_thread().submit(ladder_step, other, *args, 0b010, helper)  # the last pass from the west
-        ladder_step(new, *args, 0b101, mine)  # no last pass here, and the last pass from the east
+        # about half the work each: the last pass from the west and the rows without it with the most
+        # passes there; the last pass from the east and the rows without it with the fewest passes here
+        half = every_n >> ((self.max_visits + 1) // 2) << ((self.max_visits + 1) // 2)
+        job = helper_thread().submit(ladder_step, other, *args, 0b011, half, helper)
+        ladder_step(new, *args, 0b101, every_n ^ half, mine)
         job.result()
         return np.maximum(new, other, out=new)
 
@@ -248,10 +272,16 @@ class LadderDP:
         state[0, 0, BEFORE, 0, 0] = 0.0
         self.history = {}
         every = self.every()
+        # every row's state kept for back-tracking only: its reachable blocks, the DP in two buffers
+        kept = every == 1 and not self.keep_all
+        spare = np.empty_like(state) if kept else None
         for i in range(self.n_rows):
             if i % every == 0:
-                self.history[i] = state
-            state = self.step(i, state)
+                self.history[i] = _Reachable(state) if kept else state
+            new = self.step(i, state, out=spare)
+            if kept:
+                spare = state
+            state = new
         return state
 
     def states_backwards(self):
