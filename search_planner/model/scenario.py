@@ -10,26 +10,13 @@ import math
 from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
-from typing import Any, NoReturn
+from typing import TYPE_CHECKING, Any, NoReturn
 
 import numpy as np
-import yaml
-from pydantic import ValidationError
 
 from search_planner.io.rasters import PriorRaster, RasterError, read_classes_prior, read_geotiff_prior, read_npy_prior
 from search_planner.model.lane_geometry import EAST, WEST, GeometryError, LaneGeometry
 from search_planner.model.likelihood import environment_sensor_from_accuracy
-from search_planner.model.scenario_file import (
-    ROW_SUM_TOLERANCE,
-    ClassesPrior,
-    Distance,
-    EnvironmentSensor,
-    GeoJsonPolygon,
-    GeoTiffPrior,
-    Grid,
-    ScenarioFile,
-    error_message,
-)
 from search_planner.model.survey_area import (
     Polygon,
     SurveyArea,
@@ -40,6 +27,9 @@ from search_planner.model.survey_area import (
     grid_units,
     polygon_problem,
 )
+
+if TYPE_CHECKING:  # pydantic and yaml are imported where a file is validated, not by a cached one's reader
+    from search_planner.model.scenario_file import Distance, EnvironmentSensor, Grid, ScenarioFile
 
 SIDES = ("west", "east")
 VEHICLES = ("search", "characterization", "combined")
@@ -169,6 +159,10 @@ def parse_scenario(data: Any, default_name: str = "scenario", base_dir: str | Pa
     ``base_dir`` is where relative ``environment_prior`` paths are found (default: the working
     directory; :func:`load_scenario` passes the scenario file's folder).
     """
+    from pydantic import ValidationError
+
+    from search_planner.model.scenario_file import ScenarioFile, error_message
+
     try:
         doc = ScenarioFile.model_validate(data)
     except ValidationError as exc:
@@ -262,6 +256,8 @@ def _env_sensor(sensor: EnvironmentSensor, m: int) -> np.ndarray:
 
 
 def _columns_sum_to_one(a: np.ndarray, key: str) -> np.ndarray:
+    from search_planner.model.scenario_file import ROW_SUM_TOLERANCE
+
     for j in range(a.shape[1]):
         if abs(a[:, j].sum() - 1.0) > ROW_SUM_TOLERANCE:
             _fail(f"{key}[*][{j}]", a[:, j].tolist(), f"column must sum to 1 (sums to {a[:, j].sum():.12g})")
@@ -295,6 +291,8 @@ def _raster_prior(doc: ScenarioFile, m: int, base_dir: Path) -> PriorRaster | No
     prior = doc.environment_prior
     if prior is None:
         return None
+    from search_planner.model.scenario_file import ClassesPrior, GeoTiffPrior
+
     for key in ("regions", "layout"):
         if getattr(doc, key) is not None:
             raise ScenarioError(f"{key}: give either environment_prior or regions + layout, not both")
@@ -417,6 +415,8 @@ def _geojson_polygon(key: str, file: str, grid: _GridGeometry, base_dir: Path) -
 
 def _polygon(key: str, spec: Any, grid: _GridGeometry, base_dir: Path) -> Polygon:
     """One ``area`` / ``no_go`` polygon in map coordinates, checked (docs/survey-areas.md)."""
+    from search_planner.model.scenario_file import GeoJsonPolygon
+
     if isinstance(spec, GeoJsonPolygon):
         polygon = _geojson_polygon(f"{key}.geojson", spec.geojson, grid, base_dir)
         problem = polygon_problem(polygon)
@@ -526,6 +526,8 @@ def scenario_text(source: str | Path) -> str:
 def scenario_document(source: str | Path) -> tuple[Any, str, Path]:
     """A scenario file's (or packaged scenario's) parsed YAML, its default name, and the folder its
     relative ``environment_prior`` paths are read from (the file's own)."""
+    import yaml
+
     text = scenario_text(source)
     is_file = Path(source).is_file()
     default_name = Path(source).stem if is_file else str(source)
@@ -538,5 +540,16 @@ def scenario_document(source: str | Path) -> tuple[Any, str, Path]:
 
 
 def load_scenario(source: str | Path) -> Scenario:
-    """Load a scenario from a YAML path or a packaged scenario's name (e.g. ``paper``)."""
-    return parse_scenario(*scenario_document(source))
+    """Load a scenario from a YAML path or a packaged scenario's name (e.g. ``paper``); a file
+    validated before comes from the cache of validated scenarios (``scenario_cache``)."""
+    from search_planner.model.scenario_cache import cached_scenario, self_contained, store_scenario
+
+    text = scenario_text(source)
+    default_name = Path(source).stem if Path(source).is_file() else str(source)
+    scenario = cached_scenario(text, default_name)
+    if scenario is None:
+        data, default_name, base_dir = scenario_document(source)
+        scenario = parse_scenario(data, default_name, base_dir)
+        if self_contained(data) and scenario_text(source) == text:  # the file did not change meanwhile
+            store_scenario(text, default_name, scenario)
+    return scenario
