@@ -4,8 +4,12 @@ Whole processes (``python -m search_planner ...``, a fresh interpreter each, med
 the two trees alternating so both see the same load): ``plan paper`` and ``inspect paper`` within
 1.5x of 4bc3659; ``plan`` at 100x100 / budget 2,000 at least 5x faster than 4bc3659; at 200x200 /
 4,000 at most 3 s and 300 MiB peak, with CPU and wall time (its two DP threads pay off when wall <=
-0.7 x CPU). And a planner node's first plan after start (trigger to path) at most 0.3 s on
-``paper``. ``python -m benchmarks startup``.
+0.7 x CPU), and the same plan confined to one CPU, where the DPs run without their helper thread
+(``planning/threads.py``): the thread pays off when it shortens the wall time. And a planner node's
+first plan after start (trigger to path) at most 0.3 s on ``paper``. The current tree's runs share
+one fresh cache of validated scenarios (``model/scenario_cache.py``; the warm-up run fills it, as
+any earlier run of the same file would); the small commands are also timed with the cache off
+(a file's first run). ``python -m benchmarks startup``.
 """
 
 from __future__ import annotations
@@ -16,6 +20,7 @@ import re
 import statistics
 import subprocess
 import sys
+import tempfile
 import time
 from pathlib import Path
 
@@ -24,17 +29,22 @@ from .timing import table
 
 RUNS = 7
 SCENARIOS = ROOT / "search_planner" / "scenarios"
+CACHE = tempfile.mkdtemp(prefix="bench-startup-cache-")  # this run's cache of validated scenarios
 
 
-def _measured(argv: list[str], baseline: bool) -> dict:
+def _measured(argv: list[str], baseline: bool, cache: bool = True, one_cpu: bool = False) -> dict:
     """Wall and CPU seconds, peak RSS (MiB, the child's own rusage from ``os.wait4``) and the JSON
-    output of one ``python -m search_planner ARGV`` run from one tree."""
+    output of one ``python -m search_planner ARGV`` run from one tree (``cache``: the current tree's
+    scenario cache on; ``one_cpu``: the process confined to one CPU, so no DP runs threaded)."""
     source = tree(baseline)
     env = _env(source)
     env.pop("PYTHONDONTWRITEBYTECODE", None)  # bytecode cached, as in an installed package
+    env.update(XDG_CACHE_HOME=CACHE, SEARCH_PLANNER_SCENARIO_CACHE="1" if cache else "0")
+    cpu = min(os.sched_getaffinity(0))
     start = time.perf_counter()
     proc = subprocess.Popen([sys.executable, "-m", "search_planner", *argv], cwd=source, env=env,
-                            stdout=subprocess.PIPE, stderr=subprocess.DEVNULL)
+                            stdout=subprocess.PIPE, stderr=subprocess.DEVNULL,
+                            preexec_fn=(lambda: os.sched_setaffinity(0, {cpu})) if one_cpu else None)
     out = proc.stdout.read()
     _, status, usage = os.wait4(proc.pid, 0)
     wall = time.perf_counter() - start
@@ -45,13 +55,13 @@ def _measured(argv: list[str], baseline: bool) -> dict:
             "out": json.loads(out)}
 
 
-def side_by_side(argv: list[str], runs: int = RUNS) -> tuple[list[dict], list[dict]]:
+def side_by_side(argv: list[str], runs: int = RUNS, cache: bool = True) -> tuple[list[dict], list[dict]]:
     """``runs`` whole processes of each tree, alternating (one warm-up each first: numba's cache)."""
-    _measured(argv, True), _measured(argv, False)
+    _measured(argv, True), _measured(argv, False, cache)
     old, new = [], []
     for _ in range(runs):
         old.append(_measured(argv, True))
-        new.append(_measured(argv, False))
+        new.append(_measured(argv, False, cache))
     return old, new
 
 
@@ -114,8 +124,9 @@ def main() -> None:
     rows = []
     small = [(["plan", "paper", "--vehicle", "search", "--method", "proposed", "--json"], "plan paper (search)", 1.5),
              (["inspect", "paper", "--json"], "inspect paper", 1.5)]
-    for argv, name, limit in small:
-        old, new = side_by_side(argv)
+    for (argv, name, limit), cache in [(case, cache) for cache in (True, False) for case in small]:
+        name = name if cache else f"{name}, scenario cache off"
+        old, new = side_by_side(argv, cache=cache)
         ratio = median(new, "wall") / median(old, "wall")
         cpu = median(new, "cpu") / median(old, "cpu")
         rows.append([name, f"{median(new, 'wall'):.3f} s", f"{median(old, 'wall'):.3f} s", f"{ratio:.2f}x",
@@ -130,11 +141,19 @@ def main() -> None:
                  f"{speedup:.2f}x faster", ">= 5x faster", "yes" if speedup >= 5 else "NO",
                  f"cpu {median(new, 'cpu'):.3f} / {median(old, 'cpu'):.3f} s = "
                  f"{median(old, 'cpu') / median(new, 'cpu'):.2f}x faster; same objective: {same}"])
-    big = [_measured(["plan", str(SCENARIOS / "paper200.yaml"), "--json"], False) for _ in range(3)]
+    p200 = ["plan", str(SCENARIOS / "paper200.yaml"), "--json"]
+    big, single = [], []
+    for _ in range(3):  # alternating: two CPUs (threaded DPs) and one CPU (no helper thread)
+        big.append(_measured(p200, False))
+        single.append(_measured(p200, False, one_cpu=True))
+    same = all(r["out"]["objective"] == big[0]["out"]["objective"] for r in big + single)
     wall, cpu, rss = median(big, "wall"), median(big, "cpu"), max(r["rss"] for r in big)
     rows.append(["plan paper200 (budget 4000)", f"{wall:.3f} s", "", "", "<= 3 s", "yes" if wall <= 3 else "NO",
                  f"cpu {cpu:.3f} s, wall/cpu {wall / cpu:.2f} (<= 0.7: {'yes' if wall <= 0.7 * cpu else 'NO'})"])
     rows.append(["  peak RSS", f"{rss:.0f} MiB", "", "", "<= 300 MiB", "yes" if rss <= 300 else "NO", ""])
+    rows.append(["  on one CPU (no helper thread)", f"{median(single, 'wall'):.3f} s", "",
+                 f"{median(single, 'wall') / wall:.2f}x the 2-CPU wall", "", "",
+                 f"cpu {median(single, 'cpu'):.3f} s; same objective on 1 and 2 CPUs: {same}"])
     try:
         firsts, planning = first_plan_after_start()
         rows.append(["search_planner node: first plan after start (paper)", f"{statistics.median(firsts):.3f} s",
