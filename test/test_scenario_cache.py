@@ -64,6 +64,18 @@ def test_a_second_load_is_the_cached_scenario_equal_to_a_validated_one(cache, mo
     assert not second.env_prior.flags.writeable  # pickle alone would hand back writeable arrays
 
 
+def test_a_survey_area_and_no_go_zone_come_back_from_the_cache(cache, tmp_path):
+    doc, _, _ = scenario_document("small")  # 3 x 4 cells of 5 m
+    doc["area"] = {"exterior": [[0, 0], [20, 0], [20, 15], [0, 15]]}
+    doc["no_go"] = [{"exterior": [[15, 10], [20, 10], [20, 15], [15, 15]]}]  # over cell (2, 3)
+    (tmp_path / "area.yaml").write_text(json.dumps(doc))
+    first = load_scenario(tmp_path / "area.yaml")
+    second = load_scenario(tmp_path / "area.yaml")
+    assert len(list(cache.glob("*.pickle"))) == 1
+    assert second.lanes.is_blocked(2, 3) and not second.lanes.is_blocked(2, 2)  # (2, 2) only shares an edge
+    _same(second, first)
+
+
 def test_the_default_name_is_part_of_the_key(cache, tmp_path):
     text = (SCENARIOS / "small.yaml").read_text().replace("\nname: small\n", "\n", 1)
     assert "name: small" not in text  # the name comes from the file
@@ -82,7 +94,7 @@ def test_a_refused_file_is_never_stored_and_refused_alike_every_time(cache, tmp_
         with pytest.raises(ScenarioError) as refused:
             load_scenario(path)
         messages.append(str(refused.value))
-    assert messages[0] == messages[1] and messages[0] == "environments[1].detection = 1.5: must be in (0, 1]"  # the second entry
+    assert messages == ["environments[1].detection = 1.5: must be in (0, 1]"] * 2  # the second entry
     assert not list(cache.glob("*.pickle"))
 
 
