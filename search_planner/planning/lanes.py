@@ -22,7 +22,9 @@ import numpy as np
 from search_planner.model.lane_geometry import LaneGeometry
 from search_planner.model.scenario import Mission, Scenario
 from search_planner.planning.base import LanePlan, MotionModel, Pass, PlanError, plan_value
+from search_planner.planning.heap import freed_memory_kept
 from search_planner.planning.lane_optimizer import Solution, optimise_lanes
+from search_planner.planning.threads import THREADED_ROW_WORK
 
 __all__ = ["EAST", "WEST", "LanePlan", "LaneState", "LanesModel", "MotionModel", "Pass", "PlanError",
            "plan_value"]
@@ -290,8 +292,10 @@ class LanesModel:
 
     def optimise(self, values: np.ndarray) -> Solution:
         """The proven-optimal plan (or continuation) for per-cell values ``values[r, c, k]``,
-        ``k`` = further visits (see :mod:`lane_optimizer`)."""
-        return optimise_lanes(self, values)
+        ``k`` = further visits (see :mod:`lane_optimizer`); a large DP keeps the memory it frees
+        until it is done (:mod:`.heap`)."""
+        with freed_memory_kept(large=self.cols * (self.budget + 1) >= THREADED_ROW_WORK):
+            return optimise_lanes(self, values)
 
     # ------------------------------------------------------------------ map frame
 
