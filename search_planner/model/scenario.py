@@ -546,7 +546,7 @@ def load_scenario(source: str | Path) -> Scenario:
 
     text = scenario_text(source)
     default_name = Path(source).stem if Path(source).is_file() else str(source)
-    scenario = cached_scenario(text, default_name)
+    scenario = cached_scenario(text, default_name, Scenario)
     if scenario is None:
         data, default_name, base_dir = scenario_document(source)
         scenario = parse_scenario(data, default_name, base_dir)

@@ -28,7 +28,6 @@ from typing import Any
 import numpy as np
 
 from search_planner import __version__
-from search_planner.model.scenario import Scenario
 
 SWITCH = "SEARCH_PLANNER_SCENARIO_CACHE"
 _MODEL_DIR = Path(__file__).resolve().parent
@@ -81,8 +80,9 @@ def self_contained(data: Any) -> bool:
     return not any(isinstance(p, dict) and "geojson" in p for p in polygons)
 
 
-def cached_scenario(text: str, default_name: str) -> Scenario | None:
-    """The scenario stored for this text and default name, None when there is no usable entry."""
+def cached_scenario(text: str, default_name: str, kind: type) -> Any | None:
+    """The scenario (an instance of ``kind``, the ``Scenario`` class) stored for this text and
+    default name, None when there is no usable entry."""
     folder = cache_dir()
     if folder is None:
         return None
@@ -93,7 +93,7 @@ def cached_scenario(text: str, default_name: str) -> Scenario | None:
             scenario, writeable = pickle.load(file)
     except Exception:  # noqa: BLE001 - no entry, or an unreadable one: validate the file instead
         return None
-    arrays = list(_arrays(scenario)) if isinstance(scenario, Scenario) else []
+    arrays = list(_arrays(scenario)) if isinstance(scenario, kind) else []
     if not arrays or len(arrays) != len(writeable):
         return None
     for array, flag in zip(arrays, writeable, strict=True):
@@ -102,7 +102,7 @@ def cached_scenario(text: str, default_name: str) -> Scenario | None:
     return scenario
 
 
-def store_scenario(text: str, default_name: str, scenario: Scenario) -> None:
+def store_scenario(text: str, default_name: str, scenario: Any) -> None:
     """Store a scenario validated from ``text`` (atomically; nothing when the cache cannot be written)."""
     folder = cache_dir()
     if folder is None:
