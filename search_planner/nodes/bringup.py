@@ -351,15 +351,17 @@ def main(args: Sequence[str] | None = None) -> int:
                                 sensor.truth.environment, open_loop, figure, flown=flown)
             mission.get_logger().info(f"figure: {path}")
         return 0
-    except STARTUP_ERRORS as exc:
+    except STARTUP_ERRORS + (TimeoutError, RuntimeError) as exc:
+        if not rclpy.ok():  # a stop signal shut ROS down while a node was being made or called: stopped
+            return 0
+        if isinstance(exc, (TimeoutError, RuntimeError)) and not isinstance(exc, STARTUP_ERRORS):
+            print(f"bringup: error: {exc}")
+            return 1
         if started:  # the mission failed on the way
             print(f"bringup: error: {exc}")
             return 1
         print(f"bringup: error: {exc}", file=sys.stderr)  # it could not start: the reason, exit 2
         return 2
-    except (TimeoutError, RuntimeError) as exc:
-        print(f"bringup: error: {exc}")
-        return 1
     except KeyboardInterrupt:
         return 0  # stopped (SIGINT/SIGTERM), as the nodes are
     finally:
