@@ -31,7 +31,7 @@ from search_planner.io.planner_state import (
     write_planner_state,
 )
 from search_planner.model.fingerprint import model_fingerprint
-from search_planner.planning.path_tracking import PathTracker
+from search_planner.planning.path_tracking import PathTracker, path_measures
 from search_planner.planning.planner import PlanResult
 
 if TYPE_CHECKING:
@@ -79,7 +79,7 @@ class FlightStore:
             if saved is None:
                 return None
             result = saved.result
-            tracker = PathTracker(path_cells_of(result, node.scenario), [False, *result.lanes.measuring(result.plan)])
+            tracker = PathTracker(path_cells_of(result, node.scenario), path_measures(result.lanes, result.plan))
             tracker.reached = saved.reached
             return self._flight(saved.result, tracker)
 

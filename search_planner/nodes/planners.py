@@ -33,7 +33,7 @@ from msg_adapters.paths import pose_cell, waypoints_to_path
 from search_planner.model.cell_evidence import CellEvidence
 from search_planner.planning.flight_state import mission_start, past_visits, replan_point
 from search_planner.planning.lanes import LaneState, PlanError
-from search_planner.planning.path_tracking import PathTracker
+from search_planner.planning.path_tracking import PathTracker, path_measures
 from search_planner.planning.planner import METHODS_OF, MethodError, Planner, PlanResult, load_kernels
 
 from .common import LATCHED_QOS, POSE_QOS, ManagedNode, Throttle, at_least, one_of, run
@@ -359,7 +359,7 @@ class PlannerNode(ManagedNode):
                 record = Replan(result.vehicle, result.method, passes, used, result.lanes.budget - used,
                                 result.cost, result.objective, result.seconds * 1e3, cells[0])
                 with self._lock:
-                    tracker = PathTracker(cells, [False, *result.lanes.measuring(result.plan)])
+                    tracker = PathTracker(cells, path_measures(result.lanes, result.plan))
                     retry = attempt < REPLAN_TRIES
                     if flight is not None and self.flight is not flight and retry:
                         continue  # it went back to the path before the one planned from: plan from there

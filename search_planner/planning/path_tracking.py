@@ -12,6 +12,11 @@ from collections.abc import Sequence
 Cell = tuple[int, int]
 
 
+def path_measures(lanes, plan) -> list[bool]:
+    """Per waypoint of a plan's path (the start first): whether the move into it measures."""
+    return [False, *lanes.measuring(plan)]
+
+
 class PathTracker:
     """Progress of one vehicle along ``cells`` (the start first); ``measures[i]``: whether the move
     into ``cells[i]`` measures it (only moves along a pass do, docs/planning.md "Which poses measure")."""
