@@ -90,8 +90,8 @@ def play_bag(args: argparse.Namespace) -> tuple[dict[str, Any], str]:
         for topic, stamp, raw in messages:
             if args.rate > 0:
                 due = start + (stamp - first) / 1e9 / args.rate
-                while time.monotonic() < due:
-                    time.sleep(min(0.005, due - time.monotonic()))
+                while (left := due - time.monotonic()) > 0:
+                    time.sleep(min(0.005, left))
             _publish(publishers[topic], raw, topic)
         time.sleep(0.2)
     except RCLError as exc:
