@@ -24,6 +24,7 @@ from msg_adapters.detections import detection_msg  # noqa: E402
 from search_planner.io.bags import BagError, belief_equal, replay_bag, typestore  # noqa: E402
 from search_planner.model.belief import BeliefState  # noqa: E402
 from search_planner.model.scenario import load_scenario  # noqa: E402
+from search_planner.nodes.bag_tools import sleep_until  # noqa: E402
 from search_planner.nodes.belief_server import BeliefServer  # noqa: E402
 from test.processes import popen  # noqa: E402
 from test.ros_helpers import Probe, wait_for  # noqa: E402
@@ -210,3 +211,14 @@ def test_record_command(ros, tmp_path):
     assert summary["messages"]["/detections/search"] >= len(sent)
     result = replay_bag(bag)  # the scenario was stored in the bag
     assert result.state.counters.applied >= len(sent)
+
+
+def test_play_never_sleeps_a_negative_time_when_a_message_falls_due_between_clock_reads():
+    """The CI failure of a submission: ``due`` passed between the loop's check and the sleep's own
+    clock read, and ``time.sleep`` got a negative length. A clock that moves past ``due`` between
+    reads must end the wait, with every sleep in (0, 5 ms]."""
+    reads = iter([0.0, 0.999, 1.001])
+    slept: list[float] = []
+    sleep_until(1.0, clock=lambda: next(reads), sleep=slept.append)
+    assert slept == pytest.approx([0.005, 0.001])
+    assert all(0 < s <= 0.005 for s in slept)

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import time
+from collections.abc import Callable
 from typing import Any
 
 import rclpy
@@ -74,6 +75,14 @@ def _publish(publisher, raw: bytes, topic: str, patience: float = 1.0) -> None:
             time.sleep(0.01)
 
 
+def sleep_until(due: float, clock: Callable[[], float] = time.monotonic,
+                sleep: Callable[[float], None] = time.sleep) -> None:
+    """Sleep in steps of at most 5 ms until ``clock()`` reaches ``due``; one clock read per step, so
+    a step never asks for a negative time when ``due`` passes between two reads."""
+    while (left := due - clock()) > 0:
+        sleep(min(0.005, left))
+
+
 def play_bag(args: argparse.Namespace) -> tuple[dict[str, Any], str]:
     if args.rate < 0:
         raise BagError(f"--rate = {args.rate}: must be >= 0 (0: as fast as possible)")
@@ -90,8 +99,7 @@ def play_bag(args: argparse.Namespace) -> tuple[dict[str, Any], str]:
         for topic, stamp, raw in messages:
             if args.rate > 0:
                 due = start + (stamp - first) / 1e9 / args.rate
-                while (left := due - time.monotonic()) > 0:
-                    time.sleep(min(0.005, left))
+                sleep_until(due)
             _publish(publishers[topic], raw, topic)
         time.sleep(0.2)
     except RCLError as exc:
