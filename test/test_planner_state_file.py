@@ -105,6 +105,11 @@ def test_foreign_and_corrupt_files_are_refused(tmp_path, flights):
     assert "written for another search mission" in _refused(path, longer)
     other_model = edited(lambda d: d["objects"].update(prior=[0.5, 0.5]))
     assert "another scenario model" in _refused(path, other_model)
+    # the same mission in a survey area whose no-go zone takes row 2's east end off its run: its
+    # model (the surveyed cells are part of the fingerprint) is not the file's
+    no_go = edited(lambda d: d.update(no_go=[{"exterior": [[15.0, 10.0], [20.0, 10.0], [20.0, 15.0], [15.0, 15.0]]}]))
+    assert no_go.lanes.run_end[2] < SMALL.geometry.run_end[2] and no_go.mission("search") == SMALL.mission("search")
+    assert "another scenario model" in _refused(path, no_go)
     # a belief server's state file is not a planner's
     belief = tmp_path / "belief.npz"
     BeliefState(SMALL).save(belief)
