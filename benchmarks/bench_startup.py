@@ -9,7 +9,9 @@ the two trees alternating so both see the same load): ``plan paper`` and ``inspe
 first plan after start (trigger to path) at most 0.3 s on ``paper``. The current tree's runs share
 one fresh cache of validated scenarios (``model/scenario_cache.py``; the warm-up run fills it, as
 any earlier run of the same file would); the small commands are also timed with the cache off
-(a file's first run). ``python -m benchmarks startup``.
+(a file's first run). The large plans are also run with the kernels compiled ahead of time turned off
+(``SEARCH_PLANNER_AOT_KERNELS=0``: numba's JIT loaded from its cache, as before them).
+``python -m benchmarks startup``.
 """
 
 from __future__ import annotations
@@ -32,14 +34,16 @@ SCENARIOS = ROOT / "search_planner" / "scenarios"
 CACHE = tempfile.mkdtemp(prefix="bench-startup-cache-")  # this run's cache of validated scenarios
 
 
-def _measured(argv: list[str], baseline: bool, cache: bool = True, one_cpu: bool = False) -> dict:
+def _measured(argv: list[str], baseline: bool, cache: bool = True, one_cpu: bool = False, aot: bool = True) -> dict:
     """Wall and CPU seconds, peak RSS (MiB, the child's own rusage from ``os.wait4``) and the JSON
     output of one ``python -m search_planner ARGV`` run from one tree (``cache``: the current tree's
-    scenario cache on; ``one_cpu``: the process confined to one CPU, so no DP runs threaded)."""
+    scenario cache on; ``one_cpu``: the process confined to one CPU, so no DP runs threaded; ``aot``:
+    the kernels compiled ahead of time used where built)."""
     source = tree(baseline)
     env = _env(source)
     env.pop("PYTHONDONTWRITEBYTECODE", None)  # bytecode cached, as in an installed package
-    env.update(XDG_CACHE_HOME=CACHE, SEARCH_PLANNER_SCENARIO_CACHE="1" if cache else "0")
+    env.update(XDG_CACHE_HOME=CACHE, SEARCH_PLANNER_SCENARIO_CACHE="1" if cache else "0",
+               SEARCH_PLANNER_AOT_KERNELS="1" if aot else "0")
     cpu = min(os.sched_getaffinity(0))
     start = time.perf_counter()
     proc = subprocess.Popen([sys.executable, "-m", "search_planner", *argv], cwd=source, env=env,
@@ -135,25 +139,33 @@ def main() -> None:
                      f"wall {min(r['wall'] for r in new):.3f}-{max(r['wall'] for r in new):.3f} s"])
     p100 = ["plan", str(SCENARIOS / "paper100.yaml"), "--json"]
     old, new = side_by_side(p100, runs=3)
+    jit = [_measured(p100, False, aot=False) for _ in range(3)]
     same = all(abs(n["out"]["objective"] - old[0]["out"]["objective"]) < 1e-9 for n in new)
+    same_jit = all(r["out"]["objective"] == new[0]["out"]["objective"] for r in jit + new)
     speedup = median(old, "wall") / median(new, "wall")
     rows.append(["plan paper100 (budget 2000)", f"{median(new, 'wall'):.3f} s", f"{median(old, 'wall'):.3f} s",
                  f"{speedup:.2f}x faster", ">= 5x faster", "yes" if speedup >= 5 else "NO",
                  f"cpu {median(new, 'cpu'):.3f} / {median(old, 'cpu'):.3f} s = "
                  f"{median(old, 'cpu') / median(new, 'cpu'):.2f}x faster; same objective: {same}"])
+    rows.append(["  the same, JIT kernels (no AOT module)", f"{median(jit, 'wall'):.3f} s", "",
+                 f"{median(old, 'wall') / median(jit, 'wall'):.2f}x faster", "", "",
+                 f"cpu {median(jit, 'cpu'):.3f} s; same plan as with the module: {same_jit}"])
     p200 = ["plan", str(SCENARIOS / "paper200.yaml"), "--json"]
-    big, single = [], []
-    for _ in range(3):  # alternating: two CPUs (threaded DPs) and one CPU (no helper thread)
+    big, single, big_jit = [], [], []
+    for _ in range(3):  # alternating: two CPUs (threaded DPs), one CPU (no helper thread), JIT kernels
         big.append(_measured(p200, False))
         single.append(_measured(p200, False, one_cpu=True))
-    same = all(r["out"]["objective"] == big[0]["out"]["objective"] for r in big + single)
+        big_jit.append(_measured(p200, False, aot=False))
+    same = all(r["out"]["objective"] == big[0]["out"]["objective"] for r in big + single + big_jit)
     wall, cpu, rss = median(big, "wall"), median(big, "cpu"), max(r["rss"] for r in big)
     rows.append(["plan paper200 (budget 4000)", f"{wall:.3f} s", "", "", "<= 3 s", "yes" if wall <= 3 else "NO",
                  f"cpu {cpu:.3f} s, wall/cpu {wall / cpu:.2f} (<= 0.7: {'yes' if wall <= 0.7 * cpu else 'NO'})"])
     rows.append(["  peak RSS", f"{rss:.0f} MiB", "", "", "<= 300 MiB", "yes" if rss <= 300 else "NO", ""])
     rows.append(["  on one CPU (no helper thread)", f"{median(single, 'wall'):.3f} s", "",
                  f"{median(single, 'wall') / wall:.2f}x the 2-CPU wall", "", "",
-                 f"cpu {median(single, 'cpu'):.3f} s; same objective on 1 and 2 CPUs: {same}"])
+                 f"cpu {median(single, 'cpu'):.3f} s; same objective on 1 and 2 CPUs, AOT and JIT: {same}"])
+    rows.append(["  JIT kernels (no AOT module)", f"{median(big_jit, 'wall'):.3f} s", "", "", "", "",
+                 f"cpu {median(big_jit, 'cpu'):.3f} s, peak {max(r['rss'] for r in big_jit):.0f} MiB"])
     try:
         firsts, planning = first_plan_after_start()
         rows.append(["search_planner node: first plan after start (paper)", f"{statistics.median(firsts):.3f} s",

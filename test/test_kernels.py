@@ -1,6 +1,7 @@
 """The kernels run interpreted or compiled with identical results (search_planner/planning/kernels.py,
 docs/scaling.md "Start-up"); a small plan in a fresh process never imports numba."""
 
+import os
 import subprocess
 import sys
 
@@ -59,7 +60,8 @@ def test_a_small_plan_runs_without_numba_and_a_large_call_compiles():
             "import numpy as np\nfrom search_planner.planning.maxplus import _convolve\n"
             "n = kernels.SMALL_ELEMENTS\n_convolve(np.zeros(n), np.zeros(4), 3, np.empty(n))\n"
             "print('numba' in sys.modules, kernels.RUNTIME.compiled)\n")
-    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=600)
+    env = {**os.environ, "SEARCH_PLANNER_AOT_KERNELS": "0"}  # the JIT path (test_aot_kernels.py: the other)
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=600, env=env)
     assert done.stdout.split() == ["False", "False", "True", "True"], done.stderr
 
 

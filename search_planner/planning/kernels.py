@@ -12,6 +12,11 @@ what loading the machine code costs: the interpreter never wastes more than that
 version otherwise; once compiled code is loaded, every call uses it. Both run the same operations
 on float64 in the same order (no NaN ever reaches the kernels, so ``fastmath={"nnan"}`` changes
 nothing), so they give identical results (test/test_kernels.py).
+
+When the kernels compiled ahead of time at install are present and were built from the current
+sources (:mod:`.aot_kernels`), every call of an exported kernel whose arguments have the exported
+types runs them instead, small or large, without numba being imported; they are built from the
+same functions with the same options and give the same results as the JIT kernels.
 """
 
 from __future__ import annotations
@@ -25,6 +30,8 @@ from typing import Any
 
 import numpy as np
 
+from search_planner.planning import aot_kernels
+
 SMALL_ELEMENTS = 20_000
 PYTHON_SECONDS = 0.25
 
@@ -35,8 +42,15 @@ class _Runtime:
     def __init__(self) -> None:
         self.compiled = False
         self.python_seconds = 0.0
-        self.forced: str | None = None  # "python" or "compiled": tests and benchmarks choose
+        self.forced: str | None = None  # "python", "compiled" or "jit": tests and benchmarks choose
         self.lock = threading.RLock()
+        self._aot: Any = False  # the ahead-of-time module (None: none usable); False: not looked for
+
+    @property
+    def aot(self) -> Any | None:
+        if self._aot is False:
+            self._aot = aot_kernels.load()
+        return self._aot
 
 
 RUNTIME = _Runtime()
@@ -50,6 +64,7 @@ class Kernel:
         self.options = options
         self.python_version: Callable | None = None  # set to replace the interpreted version (e.g. vectorised)
         self._compiled: Callable | None = None
+        self._aot: tuple[Callable, Callable[[tuple], bool]] | None | bool = False
         self.__name__, self.__doc__, self.__wrapped__ = func.__name__, func.__doc__, func
 
     def _clone(self, version: Callable[[Kernel], Callable]) -> Callable:
@@ -77,7 +92,19 @@ class Kernel:
                     self._compiled = njit(**self.options)(self._clone(lambda k: k.compiled))
         return self._compiled
 
+    @property
+    def aot(self) -> tuple[Callable, Callable[[tuple], bool]] | None:
+        """The ahead-of-time compiled function and the test of its argument types, if there is one."""
+        if self._aot is False:
+            module, name = self.func.__module__.rpartition(".")[2], self.__name__
+            export = aot_kernels.EXPORTS.get((module, name))
+            function = getattr(RUNTIME.aot, aot_kernels.exported_name(module, name), None) if export else None
+            self._aot = (function, aot_kernels.fits(export[1])) if function is not None else None
+        return self._aot
+
     def __call__(self, *args: Any) -> Any:
+        if RUNTIME.forced not in ("python", "jit") and self.aot is not None and self.aot[1](args):
+            return self.aot[0](*args)
         if self._use_compiled(args):
             RUNTIME.compiled = True
             return self.compiled(*args)
@@ -90,7 +117,7 @@ class Kernel:
     @staticmethod
     def _use_compiled(args: tuple) -> bool:
         if RUNTIME.forced:
-            return RUNTIME.forced == "compiled"
+            return RUNTIME.forced != "python"
         if RUNTIME.compiled or RUNTIME.python_seconds > PYTHON_SECONDS:
             return True
         return sum(a.size for a in args if isinstance(a, np.ndarray)) > SMALL_ELEMENTS
@@ -103,10 +130,11 @@ def njit(**options: Any) -> Callable[[Callable], Kernel]:
 
 @contextmanager
 def forced(how: str) -> Iterator[None]:
-    """Run every kernel call in the block ``"python"`` or ``"compiled"`` (tests, benchmarks,
+    """Run every kernel call in the block ``"python"``, ``"compiled"`` (ahead of time where it can,
+    else JIT) or ``"jit"`` (numba's JIT, never the ahead-of-time module) (tests, benchmarks,
     ``planner.load_kernels``)."""
-    if how not in ("python", "compiled"):
-        raise ValueError(f"how = {how!r}: must be python or compiled")
+    if how not in ("python", "compiled", "jit"):
+        raise ValueError(f"how = {how!r}: must be python, compiled or jit")
     before, RUNTIME.forced = RUNTIME.forced, how
     try:
         yield
