@@ -1,10 +1,11 @@
 """The kernels compiled ahead of time into an ordinary extension module (built at install by
 ``compile_kernels``; docs/scaling.md "Start-up"), which loads in milliseconds without numba.
 
-The module is built with ``numba.pycc`` from the same numba-compilable functions and options as the
-JIT kernels (kernels.py), one exported function per kernel called from Python, with fixed
-argument types (:data:`EXPORTS`). Its file name holds a digest of everything it was built from
-(the kernels' source files, this file, kernels.py, numpy's version, the CPU it was built for), so a
+The module is built (``compile_kernels.build_aot``) with ``numba.pycc`` from the same
+numba-compilable functions and options as the JIT kernels (kernels.py), one exported function per
+kernel called from Python, with fixed argument types (:data:`EXPORTS`). Its file name holds a
+digest of everything it was built from (the kernels' source files, this file, kernels.py,
+compile_kernels.py, numpy's version, the CPU it was built for), so a
 module left from other sources is never found: an edited kernel runs JIT-compiled (or interpreted)
 until the module is rebuilt. A call whose arguments do not have the exported types (an array's
 dtype, its number of dimensions, contiguity where required) is not given to the module, whose
@@ -16,7 +17,6 @@ from __future__ import annotations
 import hashlib
 import importlib
 import os
-import sys
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
@@ -25,7 +25,7 @@ import numpy as np
 
 HERE = Path(__file__).resolve().parent
 KERNEL_MODULES = ("maxplus", "ladder_kernel", "measured_cells")
-SOURCES = tuple(HERE / f"{name}.py" for name in (*KERNEL_MODULES, "kernels", "aot_kernels"))
+SOURCES = tuple(HERE / f"{name}.py" for name in (*KERNEL_MODULES, "kernels", "aot_kernels", "compile_kernels"))
 DISABLE = "SEARCH_PLANNER_AOT_KERNELS"  # "0": never use the module (benchmarks, the JIT path's tests)
 PREFIX = "_aot_kernels_"
 
@@ -107,57 +107,3 @@ def fits(args: tuple[Arg, ...]) -> Callable[[tuple], bool]:
                 return False
         return True
     return test
-
-
-def build(out_dir: Path = HERE) -> Path:
-    """Compile every exported kernel into ``out_dir``/``_aot_kernels_<digest>``, removing modules
-    built from other sources; needs numba (``numba.pycc``) and a C compiler."""
-    import warnings
-
-    import numba
-    import numba.pycc.compiler as pycc_compiler
-    from numba.core.cpu import FastMathOptions
-
-    warnings.filterwarnings("ignore", module="numba")  # pycc's deprecation notice
-    from numba.pycc import CC
-
-    from search_planner.planning.kernels import Kernel
-
-    options: dict[Callable, dict] = {}
-    dispatchers: dict[Kernel, Callable] = {}
-
-    def jitted(kernel: Kernel) -> Callable:  # a callee: numba's njit, not from numba's disk cache
-        if kernel not in dispatchers:
-            opts = {k: v for k, v in kernel.options.items() if k != "cache"}
-            dispatchers[kernel] = numba.njit(**opts)(kernel._clone(jitted))
-        return dispatchers[kernel]
-
-    name = module_name()
-    cc = CC(name, source_module=__name__)
-    cc.output_dir = str(out_dir)
-    cc.target_cpu = "host"
-    for (module, kernel_name), (ret, args) in EXPORTS.items():
-        kernel = getattr(importlib.import_module(f"{__package__}.{module}"), kernel_name)
-        func = kernel._clone(jitted)
-        options[func] = kernel.options
-        cc.export(exported_name(module, kernel_name), signature(ret, args))(func)
-
-    compile_extra = pycc_compiler.compile_extra
-
-    def with_kernel_options(typingctx, targetctx, func, args, return_type, flags, locals, library):
-        """pycc compiles its exports with default flags: give each the kernel's own (as the JIT)."""
-        flags.release_gil = bool(options[func].get("nogil", False))
-        flags.fastmath = FastMathOptions(options[func].get("fastmath", False))
-        return compile_extra(typingctx, targetctx, func, args, return_type, flags, locals=locals, library=library)
-
-    pycc_compiler.compile_extra = with_kernel_options
-    try:
-        cc.compile()
-    finally:
-        pycc_compiler.compile_extra = compile_extra
-    built = next(out_dir.glob(name + ".*"))
-    for old in out_dir.glob(PREFIX + "*"):
-        if not old.name.startswith(name + "."):
-            old.unlink()
-    sys.modules.pop(f"{__package__}.{name}", None)
-    return built

@@ -11,12 +11,69 @@ on this machine's two cores.
 from __future__ import annotations
 
 import argparse
+import importlib
 import os
 import sys
 import time
+from collections.abc import Callable
+from pathlib import Path
 
 from search_planner.planning import aot_kernels
+from search_planner.planning.kernels import Kernel
 from search_planner.planning.planner import load_kernels
+
+
+def build_aot(out_dir: Path = aot_kernels.HERE) -> Path:
+    """Compile every exported kernel (:data:`.aot_kernels.EXPORTS`) into
+    ``out_dir``/``_aot_kernels_<digest>``, removing modules built from other sources; needs numba
+    (``numba.pycc``) and a C compiler."""
+    import warnings
+
+    import numba
+    import numba.pycc.compiler as pycc_compiler
+    from numba.core.cpu import FastMathOptions
+
+    warnings.filterwarnings("ignore", module="numba")  # pycc's deprecation notice
+    from numba.pycc import CC
+
+    options: dict[Callable, dict] = {}
+    dispatchers: dict[Kernel, Callable] = {}
+
+    def jitted(kernel: Kernel) -> Callable:  # a callee: numba's njit, not from numba's disk cache
+        if kernel not in dispatchers:
+            opts = {k: v for k, v in kernel.options.items() if k != "cache"}
+            dispatchers[kernel] = numba.njit(**opts)(kernel._clone(jitted))
+        return dispatchers[kernel]
+
+    name = aot_kernels.module_name()
+    cc = CC(name, source_module=aot_kernels.__name__)
+    cc.output_dir = str(out_dir)
+    cc.target_cpu = "host"
+    for (module, kernel_name), (ret, args) in aot_kernels.EXPORTS.items():
+        kernel = getattr(importlib.import_module(f"{aot_kernels.__package__}.{module}"), kernel_name)
+        func = kernel._clone(jitted)
+        options[func] = kernel.options
+        cc.export(aot_kernels.exported_name(module, kernel_name), aot_kernels.signature(ret, args))(func)
+
+    compile_extra = pycc_compiler.compile_extra
+
+    def with_kernel_options(typingctx, targetctx, func, args, return_type, flags, locals, library):
+        """pycc compiles its exports with default flags: give each the kernel's own (as the JIT)."""
+        flags.release_gil = bool(options[func].get("nogil", False))
+        flags.fastmath = FastMathOptions(options[func].get("fastmath", False))
+        return compile_extra(typingctx, targetctx, func, args, return_type, flags, locals=locals, library=library)
+
+    pycc_compiler.compile_extra = with_kernel_options
+    try:
+        cc.compile()
+    finally:
+        pycc_compiler.compile_extra = compile_extra
+    built = next(out_dir.glob(name + ".*"))
+    for old in out_dir.glob(aot_kernels.PREFIX + "*"):
+        if not old.name.startswith(name + "."):
+            old.unlink()
+    sys.modules.pop(f"{aot_kernels.__package__}.{name}", None)
+    return built
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -33,7 +90,7 @@ def main(argv: list[str] | None = None) -> int:
     if not args.no_aot:
         started = time.monotonic()
         try:
-            built = aot_kernels.build()
+            built = build_aot()
         except Exception as error:  # noqa: BLE001 - any failure leaves the JIT path, which still works
             print(f"ahead-of-time kernels not built ({type(error).__name__}: {error}); the kernels will run "
                   "JIT-compiled", file=sys.stderr)
