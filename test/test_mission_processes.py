@@ -102,21 +102,23 @@ def stamp_ns(msg) -> int:
 
 
 class Timeline(Probe):
-    """Records search poses, search paths and detections, and when the latest pose arrived."""
+    """Records the poses and paths of ``vehicles`` (``search``, or a fleet's ``search/<name>``) and
+    the search detections, and when the latest pose arrived."""
 
-    def __init__(self, context, namespace: str) -> None:
+    def __init__(self, context, namespace: str, vehicles: tuple[str, ...] = ("search",)) -> None:
         super().__init__(context, "timeline", namespace)
         self.events: list[tuple[str, object]] = []
         self.last_pose = 0.0  # time.monotonic() of the latest pose
         self._lock = threading.Lock()
-        for topic, msg_type, qos in (("search/pose", PoseStamped, POSE_QOS), ("search/path", PathMsg, LATCHED_QOS),
-                                     ("detections/search", PointStamped, DETECTION_QOS)):
+        topics = [(f"{v}/{what}", msg_type, qos) for v in vehicles
+                  for what, msg_type, qos in (("pose", PoseStamped, POSE_QOS), ("path", PathMsg, LATCHED_QOS))]
+        for topic, msg_type, qos in [*topics, ("detections/search", PointStamped, DETECTION_QOS)]:
             self.create_subscription(msg_type, topic, lambda m, t=topic: self._record(t, m), qos)
 
     def _record(self, topic: str, msg) -> None:
         with self._lock:
             self.events.append((topic, msg))
-            if topic == "search/pose":
+            if topic.endswith("/pose"):
                 self.last_pose = time.monotonic()
 
     def of(self, topic: str) -> list:

@@ -11,6 +11,7 @@ import numpy as np
 from search_planner.evaluation.pass_ends import first_pass_end
 from search_planner.evaluation.simulation import MeasurementTables
 from search_planner.model.cell_evidence import CellEvidence
+from search_planner.planning.fleet_planner import plan_in_band, replan_band, vehicle_result
 from search_planner.planning.flight_state import past_visits, state_on_path
 from search_planner.planning.planner import Planner, PlanResult
 
@@ -47,12 +48,10 @@ def fly_fleet_replanning(planner: Planner, fleet: PlanResult, method: str, evide
     A vehicle's band for re-plans is the band of the fleet plan; a vehicle without one has nothing
     to re-plan; a one-vehicle fleet re-plans on the whole area, as the single mission does."""
     s = planner.scenario
-    first, last = s.geometry.run_rows
     visits = np.zeros(s.n_cells, dtype=np.int64)
     flying = []
     for part in fleet.fleet.vehicles:
-        band = (first, last) if len(fleet.fleet.vehicles) == 1 else part.band
-        craft = _Flying(PlanResult("search", method, part.lanes, part.plan, 0.0, True, 0.0), 0, band)
+        craft = _Flying(vehicle_result(fleet, part), 0, replan_band(fleet, part))
         craft.load(craft.result, 0)
         flying.append(craft)
     moves = [0] * len(flying)
@@ -76,18 +75,8 @@ def fly_fleet_replanning(planner: Planner, fleet: PlanResult, method: str, evide
 
 
 def _replan(planner: Planner, craft: _Flying, method: str, evidence: CellEvidence) -> PlanResult:
-    """The rest of ``craft``'s mission within its band on ``evidence``: its own past visits, and the
-    cap on every cell outside the band (no pass may touch those rows)."""
-    result = craft.result
-    lanes = result.lanes
-    visits = past_visits(evidence, "search", lanes).copy()
-    outside = np.ones(lanes.rows, dtype=bool)
-    outside[craft.band[0]: craft.band[1] + 1] = False
-    visits[outside] = lanes.max_visits
-    state = state_on_path(lanes, result.plan, craft.stop, visits, craft.positions)
-    flying = lanes.continuation(state)
-    values = planner.cell_values("search", method, planner.scenario.env_prior, evidence=evidence,
-                                 max_visits=lanes.max_visits).reshape(lanes.rows, lanes.cols, -1)
-    solution = flying.optimise(values)
+    """The rest of ``craft``'s mission within its band on ``evidence`` (its own past visits)."""
+    lanes = craft.result.lanes
+    state = state_on_path(lanes, craft.result.plan, craft.stop, past_visits(evidence, "search", lanes), craft.positions)
     craft.replans += 1
-    return PlanResult("search", method, flying, solution.plan, solution.value, solution.optimal, 0.0)
+    return plan_in_band(planner, method, lanes, state, craft.band, evidence)

@@ -7,14 +7,20 @@ the vehicle's state on the last published path (the latest waypoint it has reach
 has flown), or at the mission start before any pose. Plans are made on the trigger service, and,
 with ``replan_on_update``, whenever the belief changes or the vehicle completes a pass. Planning
 runs on its own thread, so beliefs and poses keep arriving while a plan is computed.
+
+On a fleet (docs/fleets.md "Interfaces") search_planner plans the whole fleet first (bands
+included) and publishes every vehicle's path on ``search/<name>/path``; from then on it tracks each
+vehicle on its own path from ``search/<name>/pose`` and re-plans a vehicle by the same rules, from
+its own state, within its band of that first plan, on everything every vehicle has measured.
 """
 
 from __future__ import annotations
 
 import math
 import threading
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, replace
+from functools import partial
 
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray
@@ -30,6 +36,7 @@ from msg_adapters.diagnostics import counters_status
 from msg_adapters.evidence import evidence_from_multiarray
 from msg_adapters.markers import path_markers
 from msg_adapters.paths import pose_cell, waypoints_to_path
+from search_planner.io.belief_file import StateFileError
 from search_planner.model.cell_evidence import CellEvidence
 from search_planner.planning.flight_state import mission_start, past_visits, replan_point
 from search_planner.planning.lanes import LaneState, PlanError
@@ -37,7 +44,7 @@ from search_planner.planning.path_tracking import PathTracker, path_measures
 from search_planner.planning.planner import METHODS_OF, MethodError, Planner, PlanResult, load_kernels
 
 from .common import LATCHED_QOS, POSE_QOS, ManagedNode, Throttle, at_least, one_of, run
-from .flight_store import FlightStore
+from .flight_store import FlightStore, path_cells_of
 from .parameters import CHARACTERIZATION_PLANNER, SEARCH_PLANNER
 
 
@@ -69,6 +76,28 @@ class Replan:
         return (f"{prefix}/path {self.vehicle}/{self.method}: after pass {self.passes}, at move {self.used} "
                 f"(cell {self.start}), budget left {self.budget_left}, {self.milliseconds:.1f} ms, {value}, "
                 f"cost {self.cost}")
+
+
+@dataclass
+class FleetVehicle:
+    """A fleet vehicle as search_planner knows it (docs/fleets.md "Interfaces"): the band it
+    re-plans within (None: none, never re-planned) and its flights, kept as the node keeps its own
+    vehicle's (``flight``, ``previous``, ``passes``, ``last``)."""
+
+    name: str
+    band: tuple[int, int] | None
+    flight: Flight
+    previous: Flight | None = None
+    passes: int = 0
+    last: PlanResult | None = None
+
+    @property
+    def prefix(self) -> str:
+        return f"search/{self.name}"
+
+    def complete(self) -> bool:
+        """Its budget is spent at its latest known position."""
+        return self.flight.result.lanes.remaining - self.flight.tracker.reached <= 0
 
 
 REPLAN_TRIES = 3  # plans made for one request when the vehicle keeps moving past them
@@ -116,7 +145,7 @@ class PlannerNode(ManagedNode):
         self.pub_markers = self.create_publisher(MarkerArray, f"{self.prefix}/markers", LATCHED_QOS)
         self.pub_diag = self.create_publisher(DiagnosticArray, "diagnostics", 10)
         self.create_timer(1.0, self._report, callback_group=MutuallyExclusiveCallbackGroup())
-        inputs = MutuallyExclusiveCallbackGroup()
+        self._inputs = inputs = MutuallyExclusiveCallbackGroup()  # beliefs and poses, one at a time
         self.create_subscription(Float64MultiArray, "belief/environment", self._on_belief, LATCHED_QOS,
                                  callback_group=inputs)
         self.create_subscription(Float64MultiArray, "belief/evidence", self._on_evidence, LATCHED_QOS,
@@ -196,35 +225,42 @@ class PlannerNode(ManagedNode):
         self._updated()
 
     def _on_pose(self, msg: PoseStamped) -> None:
+        if self._track(self, self.prefix, msg) and self.may_replan():
+            self._replan.set()
+
+    def _track(self, holder, prefix: str, msg: PoseStamped) -> bool:
+        """Move the progress of the vehicle flying ``holder``'s paths (this node's own vehicle, or a
+        fleet vehicle: anything with ``flight``, ``previous`` and ``passes``) on to its pose ``msg``
+        heard on ``{prefix}/pose``; whether a re-plan is due (it completed a pass, went back to the
+        path before, or placed a resumed flight)."""
         try:
             cell = pose_cell(msg, self.scenario)
         except ValueError as exc:
-            self._warn(f"{self.prefix}/pose ignored: {exc}", "poses_ignored")
-            return
+            self._warn(f"{prefix}/pose ignored: {exc}", "poses_ignored")
+            return False
         if not self.scenario.on_lanes(*cell):  # with or without a path: the last known progress is kept
-            self._warn(f"{self.prefix}/pose at cell {cell} is off the grid and its outside lane cells: kept the "
+            self._warn(f"{prefix}/pose at cell {cell} is off the grid and its outside lane cells: kept the "
                        "last known progress", "poses_off_path")
-            return
+            return False
         replan = False
         with self._lock:
-            if self.flight is None:  # no path to place it on: the first plan starts at the mission start
-                return
-            completed = self.flight.tracker.advance(cell)
-            if completed is None and self.previous:
-                completed = self.previous.tracker.advance(cell)
+            if holder.flight is None:  # no path to place it on: the first plan starts at the mission start
+                return False
+            completed = holder.flight.tracker.advance(cell)
+            if completed is None and holder.previous:
+                completed = holder.previous.tracker.advance(cell)
                 if completed is not None:  # the vehicle is still on the path before the last one
-                    self.flight, self.previous, replan = self.previous, None, True
+                    holder.flight, holder.previous, replan = holder.previous, None, True
             if completed is None:  # neither the pose nor anything else of it is taken
-                self._warn(f"{self.prefix}/pose at cell {cell} is not on the rest of the last path: kept the last "
+                self._warn(f"{prefix}/pose at cell {cell} is not on the rest of the last path: kept the last "
                            "known progress", "poses_off_path")
             elif completed:
-                self.passes += completed
+                holder.passes += completed
                 replan = True
             if completed is not None:
                 replan |= self._store.placed()  # the first pose after a resume: re-plan from there
                 self._store.save()
-        if replan and self.may_replan():
-            self._replan.set()
+        return replan
 
     def _updated(self) -> None:
         if self.may_replan() and not self._store.waiting:
@@ -332,58 +368,70 @@ class PlannerNode(ManagedNode):
         return mission_start(lanes, past_visits(evidence, self.vehicle(), lanes))
 
     def plan_and_publish(self) -> PlanResult:
-        """Plan from the vehicle's state and publish the path from where the vehicle is. If the
-        vehicle flew on along its path while this was planned, to a cell the new path does not
-        pass, the plan no longer starts at the vehicle: it is made again from the new state (at
-        most ``REPLAN_TRIES`` times; docs/ros.md "Planning while taking in data")."""
+        """Plan from the vehicle's state and publish the path from where the vehicle is
+        (:meth:`_plan_flight`)."""
         with self._planning:
-            for attempt in range(1, REPLAN_TRIES + 1):
-                with self._lock:
-                    belief = self.belief.copy()
-                    evidence, flight, passes = self.evidence, self.flight, self.passes
-                    moves = flight.tracker.reached if flight else 0
-                    if flight:  # mid edge step (a survey area): from the last state passed, flown on since
-                        moves = replan_point(flight.result.lanes, flight.result.plan, moves)
-                try:
-                    state = self._state(flight, moves, evidence) if flight else self._start(evidence)
-                    # with evidence the values are conditioned on it, from the prior (docs/replanning.md)
-                    result = self.planner.plan(self.vehicle(), self.param("method"),
-                                               env_belief=belief if evidence is None else None, state=state,
-                                               evidence=evidence, **self._options())
-                except (PlanError, MethodError) as exc:
-                    self.get_logger().error(f"planning failed: {exc}")
-                    raise
-                waypoints = result.lanes.waypoints(result.plan, self.scenario)
-                cells = [self.scenario.cell_of(x, y) for x, y, _ in waypoints]
-                used = state.used if state is not None else 0
-                record = Replan(result.vehicle, result.method, passes, used, result.lanes.budget - used,
-                                result.cost, result.objective, result.seconds * 1e3, cells[0])
-                with self._lock:
-                    tracker = PathTracker(cells, path_measures(result.lanes, result.plan))
-                    retry = attempt < REPLAN_TRIES
-                    if flight is not None and self.flight is not flight and retry:
-                        continue  # it went back to the path before the one planned from: plan from there
-                    if flight is not None and self.flight is flight:
-                        since = flight.tracker.cells[moves: flight.tracker.reached + 1]  # flown while planning
-                        if cells[: len(since)] == since:
-                            tracker.reached = len(since) - 1  # the new path's first moves: installed from there
-                        elif retry:
-                            continue  # it flew on another way than the new path: plan from where it is
-                    self.previous, self.flight, self.last = self.flight, Flight(result, tracker), result
-                    self.replans.append(record)
-                    ahead = tracker.reached
-                    self._store.save()
-                break
-            self.planned_on = (belief, evidence)  # what _publish_extra reports on
-            self._store.flush()  # on disk before any vehicle can fly it
-            stamp = self.get_clock().now().to_msg()
-            # published from the vehicle's latest pose: the moves it has already flown are left out
-            path = waypoints_to_path(waypoints[ahead:], self.scenario.frame_id, stamp)
+            result, path, record = self._plan_flight(self, self._plan_vehicle)
             self.pub_path.publish(path)
             self.pub_markers.publish(path_markers(path, self.scenario, self.prefix))
             self._publish_extra(result)
         self.get_logger().info(record.line(self.prefix))
         return result
+
+    def _plan_vehicle(self, flight: Flight | None, moves: int, belief: np.ndarray,
+                      evidence: CellEvidence | None) -> tuple[PlanResult, int]:
+        """This node's vehicle's plan from its state after ``moves`` moves of ``flight`` (None: the
+        mission start), and the moves it had flown."""
+        state = self._state(flight, moves, evidence) if flight else self._start(evidence)
+        # with evidence the values are conditioned on it, from the prior (docs/replanning.md)
+        result = self.planner.plan(self.vehicle(), self.param("method"), state=state, evidence=evidence,
+                                   env_belief=belief if evidence is None else None, **self._options())
+        return result, state.used if state is not None else 0
+
+    def _plan_flight(self, holder, plan: Callable[..., tuple[PlanResult, int]]) -> tuple[PlanResult, Path, Replan]:
+        """Plan the rest of the flight of ``holder``'s vehicle (see :meth:`_track`) with ``plan(flight,
+        moves, belief, evidence)`` and install it; the path to publish, from where the vehicle is. If
+        the vehicle flew on along its path while this was planned, to a cell the new path does not
+        pass, the plan no longer starts at the vehicle: it is made again from the new state (at
+        most ``REPLAN_TRIES`` times; docs/ros.md "Planning while taking in data"). Call with
+        ``_planning`` held."""
+        for attempt in range(1, REPLAN_TRIES + 1):
+            with self._lock:
+                belief = self.belief.copy()
+                evidence, flight, passes = self.evidence, holder.flight, holder.passes
+                moves = flight.tracker.reached if flight else 0
+                if flight:  # mid edge step (a survey area): from the last state passed, flown on since
+                    moves = replan_point(flight.result.lanes, flight.result.plan, moves)
+            try:
+                result, used = plan(flight, moves, belief, evidence)
+            except (PlanError, MethodError) as exc:
+                self.get_logger().error(f"planning failed: {exc}")
+                raise
+            waypoints = result.lanes.waypoints(result.plan, self.scenario)
+            cells = [self.scenario.cell_of(x, y) for x, y, _ in waypoints]
+            record = Replan(result.vehicle, result.method, passes, used, result.lanes.budget - used,
+                            result.cost, result.objective, result.seconds * 1e3, cells[0])
+            with self._lock:
+                tracker = PathTracker(cells, path_measures(result.lanes, result.plan))
+                retry = attempt < REPLAN_TRIES
+                if flight is not None and holder.flight is not flight and retry:
+                    continue  # it went back to the path before the one planned from: plan from there
+                if flight is not None and holder.flight is flight:
+                    since = flight.tracker.cells[moves: flight.tracker.reached + 1]  # flown while planning
+                    if cells[: len(since)] == since:
+                        tracker.reached = len(since) - 1  # the new path's first moves: installed from there
+                    elif retry:
+                        continue  # it flew on another way than the new path: plan from where it is
+                holder.previous, holder.flight, holder.last = holder.flight, Flight(result, tracker), result
+                self.replans.append(record)
+                ahead = tracker.reached
+                self._store.save()
+            break
+        self.planned_on = (belief, evidence)  # what _publish_extra reports on
+        self._store.flush()  # on disk before any vehicle can fly it
+        # published from the vehicle's latest pose: the moves it has already flown are left out
+        path = waypoints_to_path(waypoints[ahead:], self.scenario.frame_id, self.get_clock().now().to_msg())
+        return result, path, record
 
 
 class CharacterizationPlanner(PlannerNode):
@@ -418,42 +466,118 @@ class SearchPlanner(PlannerNode):
         # a fleet (docs/fleets.md "Interfaces"): one path per vehicle
         self.pub_fleet = {name: self.create_publisher(Path, f"search/{name}/path", LATCHED_QOS)
                           for name, _ in self.scenario.fleet}
+        self.fleet_vehicles: dict[str, FleetVehicle] = {}  # from the first fleet plan on
+        self._due: set[str] = set()  # fleet vehicles a re-plan is due for
+        for name in self.pub_fleet:  # each vehicle's pose, taken in with the beliefs
+            self.create_subscription(PoseStamped, f"search/{name}/pose",
+                                     lambda msg, name=name: self._on_fleet_pose(name, msg), POSE_QOS,
+                                     callback_group=self._inputs)
+
+    def _flies_fleet(self) -> bool:
+        return bool(self.pub_fleet) and self.vehicle() == "search"
 
     def plan_and_publish(self) -> PlanResult:
-        if not (self.pub_fleet and self.vehicle() == "search"):
+        if not self._flies_fleet():
             return super().plan_and_publish()
-        return self._plan_fleet()
+        with self._planning:
+            return self._replan_fleet() if self.fleet_vehicles else self._plan_fleet()
 
     def _plan_fleet(self) -> PlanResult:
         """Plan the fleet on the latest belief and evidence and publish every vehicle's path from its
-        start (re-planning a fleet in flight from its poses is not supported yet)."""
-        from search_planner.planning.fleet_planner import plan_fleet
+        start; its bands are those every later re-plan keeps to (call with ``_planning`` held)."""
+        from search_planner.planning.fleet_planner import plan_fleet, replan_band, vehicle_result
 
-        with self._planning:
-            with self._lock:
-                belief, evidence = self.belief.copy(), self.evidence
-            try:
-                result = plan_fleet(self.planner, self.param("method"),
-                                    env_belief=belief if evidence is None else None, evidence=evidence)
-            except (PlanError, MethodError) as exc:
-                self.get_logger().error(f"planning failed: {exc}")
-                raise
-            with self._lock:  # logged as the first vehicle's plan with the fleet's objective
-                self.last = result
-                self.replans.append(Replan("search", result.method, 0, 0, result.lanes.budget, result.cost,
-                                           result.objective, result.seconds * 1e3, result.lanes.start_cell()))
-            self.planned_on = (belief, evidence)
-            stamp = self.get_clock().now().to_msg()
+        with self._lock:
+            belief, evidence = self.belief.copy(), self.evidence
+        try:
+            result = plan_fleet(self.planner, self.param("method"),
+                                env_belief=belief if evidence is None else None, evidence=evidence)
+        except (PlanError, MethodError) as exc:
+            self.get_logger().error(f"planning failed: {exc}")
+            raise
+        with self._lock:  # logged as the first vehicle's plan with the fleet's objective
+            self.last = result
+            self.replans.append(Replan("search", result.method, 0, 0, result.lanes.budget, result.cost,
+                                       result.objective, result.seconds * 1e3, result.lanes.start_cell()))
             for v in result.fleet.vehicles:
-                path = waypoints_to_path(v.lanes.waypoints(v.plan, self.scenario), self.scenario.frame_id, stamp)
-                self.pub_fleet[v.name].publish(path)
-                band = "no band" if v.band is None else f"band rows {v.band[0]}..{v.band[1]}"
-                self.get_logger().info(f"search/{v.name}/path: {band}, {v.lanes.cost(v.plan)} moves")
-            self._publish_extra(result)
+                own = vehicle_result(result, v)
+                tracker = PathTracker(path_cells_of(own, self.scenario), path_measures(v.lanes, v.plan))
+                self.fleet_vehicles[v.name] = FleetVehicle(v.name, replan_band(result, v), Flight(own, tracker),
+                                                           last=own)
+        self.planned_on = (belief, evidence)
+        stamp = self.get_clock().now().to_msg()
+        for v in result.fleet.vehicles:
+            path = waypoints_to_path(v.lanes.waypoints(v.plan, self.scenario), self.scenario.frame_id, stamp)
+            self.pub_fleet[v.name].publish(path)
+            band = "no band" if v.band is None else f"band rows {v.band[0]}..{v.band[1]}"
+            self.get_logger().info(f"search/{v.name}/path: {band}, {v.lanes.cost(v.plan)} moves")
+        self._publish_extra(result)
         return result
+
+    def _replan_fleet(self) -> PlanResult:
+        """Re-plan every fleet vehicle a re-plan is due for, in the scenario's order: the rest of its
+        mission from its state, within its band, on everything every vehicle measured; its new path
+        published from where it is (docs/fleets.md "Interfaces"). A vehicle without a band or whose
+        budget is spent is not re-planned. The fleet plan; call with ``_planning`` held."""
+        with self._lock:
+            due, self._due = self._due, set()
+        for vehicle in self.fleet_vehicles.values():
+            if vehicle.name not in due or vehicle.band is None or vehicle.complete():
+                continue
+            _, path, record = self._plan_flight(vehicle, partial(self._plan_in_band, vehicle.band))
+            self.pub_fleet[vehicle.name].publish(path)
+            self.get_logger().info(record.line(vehicle.prefix))
+        return self.last
+
+    def _plan_in_band(self, band: tuple[int, int], flight: Flight, moves: int, belief: np.ndarray,
+                      evidence: CellEvidence | None) -> tuple[PlanResult, int]:
+        """A fleet vehicle's plan from its state after ``moves`` moves of ``flight``, within ``band``."""
+        from search_planner.planning.fleet_planner import plan_in_band
+
+        state = self._state(flight, moves, evidence)
+        result = plan_in_band(self.planner, self.param("method"), flight.result.lanes, state, band, evidence,
+                              env_belief=belief if evidence is None else None)
+        return result, state.used
+
+    def _on_fleet_pose(self, name: str, msg: PoseStamped) -> None:
+        vehicle = self.fleet_vehicles.get(name)
+        if vehicle is None:  # before the first fleet plan: it starts at the mission start
+            return
+        if self._track(vehicle, vehicle.prefix, msg):
+            with self._lock:
+                self._due.add(name)
+            if self.may_replan():
+                self._replan.set()
+
+    def _updated(self) -> None:
+        with self._lock:  # a new belief: every fleet vehicle re-plans on it
+            self._due.update(self.fleet_vehicles)
+        super()._updated()
+
+    def _on_trigger(self, request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
+        with self._lock:  # asked for: every fleet vehicle re-plans (the first call plans the fleet)
+            self._due.update(self.fleet_vehicles)
+        return super()._on_trigger(request, response)
+
+    def mission_complete(self) -> bool:
+        """A single vehicle's rule; a fleet's mission is complete once every vehicle with a band has
+        spent its budget."""
+        if not (self._flies_fleet() and self.fleet_vehicles):
+            return super().mission_complete()
+        with self._lock:
+            vehicles = list(self.fleet_vehicles.values())
+        if not all(v.band is None or v.complete() for v in vehicles):
+            return False
+        if not self._complete_logged:
+            self._complete_logged = True
+            self.get_logger().info("search: fleet mission complete, every vehicle's budget spent: no more re-plans")
+        return True
 
     def _declare_own(self) -> None:
         self.declare("mode", validator=self._check_mode)
+        if self.scenario.fleet and self.param("mode") == "separate" and self.declare("state_file"):
+            raise StateFileError(f"state_file = {self.param('state_file')!r}: a fleet's flights are not persisted "
+                                 "(docs/fleets.md \"Interfaces\"); leave state_file empty")
 
     def _check_mode(self, mode: str) -> str | None:
         reason = one_of("separate", "combined")(mode)

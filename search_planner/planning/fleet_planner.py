@@ -12,8 +12,8 @@ import numpy as np
 
 from search_planner.model.cell_evidence import CellEvidence
 from search_planner.model.scenario import Scenario
-from search_planner.planning.fleet import FleetPlan, optimise_fleet
-from search_planner.planning.lanes import LanesModel
+from search_planner.planning.fleet import FleetPlan, VehiclePlan, optimise_fleet
+from search_planner.planning.lanes import LanesModel, LaneState
 from search_planner.planning.planner import MethodError, Planner, PlanResult
 
 FLEET_METHODS = ("proposed", "no-env", "calibrated")  # the search methods that optimise
@@ -60,3 +60,38 @@ def plan_fleet(planner: Planner, method: str = "proposed", env_belief: np.ndarra
     first = fleet.vehicles[0]
     return FleetResult("search", method, dataclasses.replace(first.lanes, max_visits=cap), first.plan, fleet.value,
                        fleet.optimal, time.perf_counter() - start, fleet)
+
+
+def vehicle_result(fleet: FleetResult, part: VehiclePlan) -> PlanResult:
+    """``part`` of the fleet plan ``fleet`` as a plan of its own (for flying and re-planning it; its
+    own share of the objective is not computed: 0)."""
+    return PlanResult("search", fleet.method, part.lanes, part.plan, 0.0, fleet.optimal, 0.0)
+
+
+def replan_band(fleet: FleetResult, part: VehiclePlan) -> tuple[int, int] | None:
+    """The rows ``part``'s vehicle re-plans within in flight (docs/fleets.md "Missions in flight"): its
+    band in ``fleet`` (None: it has nothing to re-plan), or every row with a run in a one-vehicle fleet."""
+    if len(fleet.fleet.vehicles) == 1:
+        return fleet.lanes.area.run_rows
+    return part.band
+
+
+def plan_in_band(planner: Planner, method: str, lanes: LanesModel, state: LaneState, band: tuple[int, int],
+                 evidence: CellEvidence | None, env_belief: np.ndarray | None = None) -> PlanResult:
+    """The rest of a fleet vehicle's mission (``lanes``, flown to ``state``) within the rows ``band``,
+    on ``evidence`` (everything every vehicle has measured, or None; the values conditioned on it from
+    ``env_belief``, default the prior): every cell outside the band counts as visited up to the cap,
+    so no pass leaves it (docs/fleets.md "Missions in flight")."""
+    start = time.perf_counter()
+    if method not in FLEET_METHODS:
+        raise MethodError(f"method {method!r} is not planned for a fleet (choose from {', '.join(FLEET_METHODS)})")
+    visits = np.array(state.visits, dtype=np.int64)
+    outside = np.ones(lanes.rows, dtype=bool)
+    outside[band[0]: band[1] + 1] = False
+    visits[outside] = lanes.max_visits
+    flying = lanes.continuation(dataclasses.replace(state, visits=visits))
+    belief = planner.scenario.env_prior if env_belief is None else np.asarray(env_belief, dtype=float)
+    values = planner.cell_values("search", method, belief, evidence=evidence, max_visits=lanes.max_visits)
+    solution = flying.optimise(values.reshape(lanes.rows, lanes.cols, -1))
+    return PlanResult("search", method, flying, solution.plan, solution.value, solution.optimal,
+                      time.perf_counter() - start)

@@ -1,0 +1,114 @@
+"""A fleet re-planned in flight on ROS (docs/fleets.md "Interfaces"): search_planner tracks every
+vehicle on ``search/<name>/pose`` and re-plans each within its band while simulated_sensor flies
+them all; and a fleet's planner refuses a ``state_file``."""
+
+import bisect
+import subprocess
+import time
+from collections import Counter
+
+import numpy as np
+import yaml
+
+from test.optional import need
+
+need("rclpy")
+
+from std_msgs.msg import Float64MultiArray  # noqa: E402
+
+from msg_adapters.evidence import evidence_from_multiarray  # noqa: E402
+from msg_adapters.paths import pose_cell  # noqa: E402
+from search_planner.model.scenario import load_scenario  # noqa: E402
+from search_planner.planning.path_tracking import resume_index  # noqa: E402
+from test.processes import BIN, start, stop  # noqa: E402
+from test.ros_helpers import unique_namespace, wait_for  # noqa: E402
+from test.test_fleet_scenario import fleet  # noqa: E402
+from test.test_mission_processes import Timeline, stamp_ns  # noqa: E402
+
+# 6 x 4 cells, two vehicles from opposite corners: on the whole rectangle every move off a pass runs
+# along an outside column, so a vehicle measures exactly at the grid cells it reports (the test reads
+# its measurements off its poses). No recovery cell: the ladder DP's kernel it would need is not in the
+# cache a fresh install compiles for the whole rectangle (a minute to compile on this machine).
+DOC = fleet({"name": "alpha", "budget": 16, "start": {"row": 0, "side": "west"}},
+            {"name": "bravo", "budget": 14, "start": {"row": 5, "side": "east"}})
+DOC["grid"].update(rows=6, cols=4)
+DOC["layout"] = ["A B A A", "B A A B", "A A B B", "B B A A", "A B B A", "B A A B"]
+DOC["regions"] = {"A": [0.7, 0.3], "B": [0.2, 0.8]}
+BUDGETS = {"alpha": 16, "bravo": 14}
+STARTS = {"alpha": (0, -1), "bravo": (5, 4)}
+
+
+def rows_of(cells, scenario) -> set[int]:
+    return {r for r, c in cells if scenario.contains(r, c)}
+
+
+def test_fleet_replanned_in_flight_by_separate_processes(ros, tmp_path):
+    path = tmp_path / "fleet.yaml"
+    path.write_text(yaml.safe_dump(DOC))
+    scenario = load_scenario(path)
+    cap = DOC["missions"]["search"]["max_visits"]
+    kinds = tuple(f"search/{name}" for name in BUDGETS)
+    ns = unique_namespace("fleet_in_flight")
+    timeline = ros.add(Timeline(ros.context, ns, kinds))
+    evidence = timeline.listen(Float64MultiArray, "belief/evidence")
+    processes = [start(BIN / "belief_server", f"scenario:={path}", namespace=ns),
+                 start(BIN / "simulated_sensor", f"scenario:={path}", "speed:=4.0", "seed:=5", namespace=ns)]
+    try:
+        wait_for(lambda: evidence and all(timeline.count_publishers(f"{k}/pose") for k in kinds)
+                 and timeline.count_subscribers("detections/search") > 1, timeout=30, what="server and sensor")
+        time.sleep(1.0)  # the sensor matches the timeline's subscriptions too
+        processes.append(start(BIN / "search_planner", f"scenario:={path}", "replan_on_update:=true",
+                               "plan_on_start:=true", namespace=ns))
+        wait_for(lambda: timeline.last_pose and time.monotonic() - timeline.last_pose > 1.5, timeout=60,
+                 what="the end of the fleet's mission (no move for 1.5 s)")
+        bands, flown_cells = {}, []
+        for name, kind in zip(BUDGETS, kinds, strict=True):
+            poses = [pose_cell(m, scenario) for m in timeline.of(f"{kind}/pose")]
+            stamps = [stamp_ns(m) for m in timeline.of(f"{kind}/pose")]
+            paths = timeline.of(f"{kind}/path")
+            # flown from its start, one move per pose, within its budget
+            assert poses[0] == STARTS[name]
+            assert all(abs(r1 - r0) + abs(c1 - c0) == 1 for (r0, c0), (r1, c1) in zip(poses, poses[1:], strict=False))
+            assert 1 <= len(poses) - 1 <= BUDGETS[name], name
+            # its band: the rows its first path measures; everything it measured lies in it
+            first = rows_of([pose_cell(p, scenario) for p in paths[0].poses], scenario)
+            bands[name] = (min(first), max(first))
+            assert rows_of(poses, scenario) <= set(range(bands[name][0], bands[name][1] + 1)), name
+            flown_cells += [p for p in poses if scenario.contains(*p)]
+            # each re-published path starts at a cell the vehicle had reached when it was published, agrees
+            # with its moves since and fits the budget left there
+            for index, msg in enumerate(paths[1:], start=1):
+                cells = [pose_cell(p, scenario) for p in msg.poses]
+                flown = poses[: bisect.bisect_left(stamps, stamp_ns(msg))]
+                at = resume_index(flown, cells)
+                assert at is not None, f"{kind} path {index} (from {cells[0]}) is not the way the vehicle flew"
+                begin = len(flown) - 1 - at
+                assert flown[begin] == cells[0] and begin + len(cells) - 1 <= BUDGETS[name], (kind, index)
+            # a completed pass (a grid cell, then an outside cell, the flight going on) is followed by a re-plan
+            ends = [t + 1 for t in range(len(poses) - 2)
+                    if scenario.contains(*poses[t]) and not scenario.contains(*poses[t + 1])]
+            if ends:
+                assert any(stamp_ns(m) > stamps[ends[0]] for m in paths[1:]), f"{kind}: no re-plan after its pass"
+        assert all(len(timeline.of(f"{k}/path")) >= 2 for k in kinds)  # both vehicles complete a pass here
+        (a0, a1), (b0, b1) = bands.values()
+        assert a1 < b0 or b1 < a0  # disjoint bands
+        counts = Counter(flown_cells)
+        assert max(counts.values()) <= cap
+        # every measurement on the wire is one of those, and the belief server counted exactly them
+        assert Counter(scenario.cell_of(m.point.x, m.point.y) for m in timeline.of("detections/search")) == counts
+        expected = np.bincount([r * scenario.cols + c for r, c in flown_cells], minlength=scenario.n_cells)
+        wait_for(lambda: np.array_equal(evidence_from_multiarray(evidence[-1], scenario).search_visits, expected),
+                 what="the visit counts")
+    finally:
+        codes = stop(processes)
+    assert codes == [0, 0, 0], [p.stdout.read() for p in processes]
+
+
+def test_fleet_planner_refuses_a_state_file(tmp_path):
+    path = tmp_path / "fleet.yaml"
+    path.write_text(yaml.safe_dump(DOC))
+    run = subprocess.run([str(BIN / "search_planner"), "--ros-args", "-p", f"scenario:={path}",
+                          "-p", f"state_file:={tmp_path / 'state.npz'}"], capture_output=True, text=True, timeout=60)
+    assert run.returncode == 2, run.stdout + run.stderr
+    assert "state_file = " in run.stderr and "a fleet's flights are not persisted" in run.stderr
+    assert not (tmp_path / "state.npz").exists()
