@@ -1,7 +1,7 @@
 """PathTracker and resume_index: progress along a published path from reported poses (no ROS)."""
 
-from search_planner.planning.lanes import LanePlan, LanesModel, Pass
-from search_planner.planning.path_tracking import PathTracker, resume_index
+from search_planner.planning.lanes import EAST, LanePlan, LanesModel, LaneState, Pass
+from search_planner.planning.path_tracking import PathTracker, path_measures, resume_index
 
 # 2 x 4 grid from (0, west): a full pass over row 0, a U-turn via (1, east), row 0 again, 2 cells
 LANES = LanesModel(rows=2, cols=4, start_row=0, start_side=0, budget=20, max_visits=2)
@@ -32,6 +32,22 @@ def test_progress_counts_passes_and_moves_forward_only():
 def test_skipped_poses_still_count_the_passes_between():
     tracker = PathTracker(CELLS, [False, *LANES.measuring(PLAN)])
     assert tracker.advance((1, 4)) == 1 and tracker.reached == 6 and tracker.remaining == 3
+
+
+def test_a_path_from_a_cell_just_measured_completes_its_pass_on_stepping_off():
+    # a re-plan at (0, 2), heading east on row 0's pass (3 moves flown, (0, 0..2) measured): the rest of
+    # the pass is (0, 3), then the exit onto (0, 4) completes it; the start counts as measured
+    state = LaneState(3, 0, 2, EAST, None, None)
+    rest = LanePlan((Pass(1, 2),), lead=1)  # the pass's last cell, the exit, a step, 2 cells of row 1
+    cells = [(0, 2), *LANES.continuation(state).positions(rest)]
+    flags = path_measures(LANES.continuation(state), rest)
+    assert cells == [(0, 2), (0, 3), (0, 4), (1, 4), (1, 3), (1, 2)]
+    assert flags == [True, True, False, False, True, True]
+    tracker = PathTracker(cells, flags)
+    assert tracker.advance((0, 3)) == 0 and tracker.advance((0, 4)) == 1
+    tracker = PathTracker(cells[1:], flags[1:])  # the same from (0, 3) on: a plan from there
+    assert tracker.advance((0, 4)) == 1
+    assert path_measures(LANES, PLAN)[0] is False  # a mission start measures nothing
 
 
 def test_resume_index():

@@ -13,8 +13,11 @@ Cell = tuple[int, int]
 
 
 def path_measures(lanes, plan) -> list[bool]:
-    """Per waypoint of a plan's path (the start first): whether the move into it measures."""
-    return [False, *lanes.measuring(plan)]
+    """Per waypoint of a plan's path (the start first): whether the move into it measures. The start
+    of a continuation from a cell just measured on a pass counts as measured (the move into it, on the
+    path before, measured it), so stepping off the run from there completes that pass."""
+    start = lanes.state is not None and lanes.state.col is not None
+    return [start, *lanes.measuring(plan)]
 
 
 class PathTracker:
