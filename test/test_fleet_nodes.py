@@ -73,7 +73,11 @@ def test_bringup_flies_a_fleet(tmp_path):
     search = int(re.search(r"belief updated with the search vehicle's (\d+) measurements", log).group(1))
     assert dropped == 0 and applied == characterization + search and "search: fleet plan" in log
     flown = [int(n) for n in re.findall(r"search/\w+/path: (?:band rows \d+\.\.\d+|no band), (\d+) moves", log)]
-    assert len(flown) == 3 and search <= sum(flown)  # every vehicle's path planned; the sensor measured theirs
+    assert len(flown) == 3  # every vehicle's path planned
+    assert search <= sum(v["budget"] for v in DOC["missions"]["search"]["vehicles"])  # at most one a move
+    # re-planned after its passes (replan: pass, the default): north, given two rows, completes a pass on
+    # one before it flies the other
+    assert re.search(r"search: re-plan search/north/path search/proposed: after pass 1", log), log
     assert figure.is_file() and figure.stat().st_size > 10_000
     # the recorded mission replays to the same belief, bit for bit (every vehicle's detections)
     replayed = replay_bag(bag)

@@ -192,14 +192,29 @@ def fly_vehicle(mission: Mission, planner: PlannerNode, sensor: SimulatedSensor)
 
 
 def fly_fleet(mission: Mission, planner: SearchPlanner, sensor: SimulatedSensor) -> PlanResult:
-    """Plan a fleet and fly every vehicle's path to its end (no re-plans in flight yet); the plan."""
+    """Plan a fleet and fly every vehicle's path to its end, each vehicle re-planned within its band
+    after every pass it completes when asked (docs/fleets.md "Interfaces"); the fleet plan."""
     log, timeout = mission.get_logger(), mission.param("timeout")
-    if mission.param("replan") == "pass":
-        log.warning("search: a fleet flies open loop (re-planning a fleet in flight is not supported yet)")
     log.info(f"search: fleet plan {mission.trigger('search')}")
-    kinds = [f"search/{v.name}" for v in planner.last.fleet.vehicles]
-    _wait(lambda: all(sensor.finished(kind) for kind in kinds), timeout, "the fleet did not finish its paths")
-    return planner.last
+    vehicles = list(planner.fleet_vehicles.values())
+    passes = {v.name: v.passes for v in vehicles}
+    deadline = idle = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        done = [v.name for v in vehicles if v.passes > passes[v.name]]
+        if mission.param("replan") == "pass" and done:
+            passes.update({v.name: v.passes for v in vehicles})
+            for line in planner.replan_vehicles(done):
+                log.info(f"search: re-plan {line}")
+            continue
+        if not all(sensor.finished(f"search/{v.name}") for v in vehicles):
+            idle = time.monotonic()
+        elif all(v.flight.tracker.finished for v in vehicles):
+            return planner.last
+        elif time.monotonic() - idle > 2.0:  # a vehicle did not take up its last path
+            log.warning("search: a fleet vehicle stopped at the end of a path it was not given last")
+            return planner.last
+        time.sleep(0.005)
+    raise TimeoutError(f"the fleet did not finish its mission in {timeout} s")
 
 
 def measured_trajectory(scenario, measured: list[tuple[int, int]]) -> np.ndarray:

@@ -480,7 +480,10 @@ class SearchPlanner(PlannerNode):
         if not self._flies_fleet():
             return super().plan_and_publish()
         with self._planning:
-            return self._replan_fleet() if self.fleet_vehicles else self._plan_fleet()
+            if not self.fleet_vehicles:
+                return self._plan_fleet()
+            self._replan_fleet()
+            return self.last
 
     def _plan_fleet(self) -> PlanResult:
         """Plan the fleet on the latest belief and evidence and publish every vehicle's path from its
@@ -514,20 +517,30 @@ class SearchPlanner(PlannerNode):
         self._publish_extra(result)
         return result
 
-    def _replan_fleet(self) -> PlanResult:
+    def _replan_fleet(self) -> list[str]:
         """Re-plan every fleet vehicle a re-plan is due for, in the scenario's order: the rest of its
         mission from its state, within its band, on everything every vehicle measured; its new path
         published from where it is (docs/fleets.md "Interfaces"). A vehicle without a band or whose
-        budget is spent is not re-planned. The fleet plan; call with ``_planning`` held."""
+        budget is spent is not re-planned. The lines logged; call with ``_planning`` held."""
         with self._lock:
             due, self._due = self._due, set()
+        lines = []
         for vehicle in self.fleet_vehicles.values():
             if vehicle.name not in due or vehicle.band is None or vehicle.complete():
                 continue
             _, path, record = self._plan_flight(vehicle, partial(self._plan_in_band, vehicle.band))
             self.pub_fleet[vehicle.name].publish(path)
-            self.get_logger().info(record.line(vehicle.prefix))
-        return self.last
+            lines.append(record.line(vehicle.prefix))
+            self.get_logger().info(lines[-1])
+        return lines
+
+    def replan_vehicles(self, names: Sequence[str]) -> list[str]:
+        """Re-plan the fleet vehicles ``names`` now, after the first fleet plan (bringup's ``replan:
+        pass``); the lines logged for their plans."""
+        with self._lock:
+            self._due.update(names)
+        with self._planning:
+            return self._replan_fleet()
 
     def _plan_in_band(self, band: tuple[int, int], flight: Flight, moves: int, belief: np.ndarray,
                       evidence: CellEvidence | None) -> tuple[PlanResult, int]:
@@ -543,15 +556,15 @@ class SearchPlanner(PlannerNode):
         vehicle = self.fleet_vehicles.get(name)
         if vehicle is None:  # before the first fleet plan: it starts at the mission start
             return
-        if self._track(vehicle, vehicle.prefix, msg):
+        if self._track(vehicle, vehicle.prefix, msg) and self.may_replan():
             with self._lock:
                 self._due.add(name)
-            if self.may_replan():
-                self._replan.set()
+            self._replan.set()
 
     def _updated(self) -> None:
-        with self._lock:  # a new belief: every fleet vehicle re-plans on it
-            self._due.update(self.fleet_vehicles)
+        if self.may_replan():
+            with self._lock:  # a new belief: every fleet vehicle re-plans on it
+                self._due.update(self.fleet_vehicles)
         super()._updated()
 
     def _on_trigger(self, request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
