@@ -14,14 +14,22 @@ from test.optional import need
 
 need("rclpy")
 
+from geometry_msgs.msg import PoseStamped  # noqa: E402
+from nav_msgs.msg import Path  # noqa: E402
+from rclpy.parameter import Parameter  # noqa: E402
 from std_msgs.msg import Float64MultiArray  # noqa: E402
+from std_srvs.srv import Trigger  # noqa: E402
 
-from msg_adapters.evidence import evidence_from_multiarray  # noqa: E402
-from msg_adapters.paths import pose_cell  # noqa: E402
+from msg_adapters.evidence import evidence_from_multiarray, evidence_to_multiarray  # noqa: E402
+from msg_adapters.paths import measured_cells, pose_cell, pose_msg  # noqa: E402
+from search_planner.model.belief import BeliefState  # noqa: E402
 from search_planner.model.scenario import load_scenario  # noqa: E402
+from search_planner.nodes.planners import SearchPlanner  # noqa: E402
+from search_planner.planning.lanes import EAST, LaneState  # noqa: E402
 from search_planner.planning.path_tracking import resume_index  # noqa: E402
+from search_planner.planning.planner import Planner  # noqa: E402
 from test.processes import BIN, start, stop  # noqa: E402
-from test.ros_helpers import unique_namespace, wait_for  # noqa: E402
+from test.ros_helpers import Probe, unique_namespace, wait_for  # noqa: E402
 from test.test_fleet_scenario import fleet  # noqa: E402
 from test.test_mission_processes import Timeline, stamp_ns  # noqa: E402
 
@@ -40,6 +48,83 @@ STARTS = {"alpha": (0, -1), "bravo": (5, 4)}
 
 def rows_of(cells, scenario) -> set[int]:
     return {r for r, c in cells if scenario.contains(r, c)}
+
+
+def test_a_vehicle_that_completes_a_pass_is_replanned_within_its_band(ros, tmp_path):
+    path = tmp_path / "fleet.yaml"
+    path.write_text(yaml.safe_dump(DOC))
+    scenario = load_scenario(path)
+    node = ros.add(SearchPlanner(context=ros.context, parameter_overrides=[
+        Parameter("scenario", value=str(path)), Parameter("replan_on_update", value=True)]))
+    probe = ros.add(Probe(ros.context))
+    paths = {name: probe.listen(Path, f"search/{name}/path") for name in BUDGETS}
+    assert probe.call(Trigger, "search/plan").success
+    wait_for(lambda: all(paths.values()), what="the fleet plan")
+    first = [pose_cell(p, scenario) for p in paths["alpha"][0].poses]
+    rows = rows_of(first, scenario)
+    band = (min(rows), max(rows))
+    assert first[:7] == [(0, -1), (0, 0), (0, 1), (0, 2), (0, 3), (0, 4), (1, 4)]  # row 0 first, then row 1
+    for r, c in first[:5]:  # along row 0: no pass completed yet, nothing re-planned (no belief changes here)
+        probe.publish(PoseStamped, "search/alpha/pose", pose_msg(scenario, r, c, 0.0))
+    wait_for(lambda: node.fleet_vehicles["alpha"].flight.tracker.reached == 4, what="alpha's poses")
+    assert len(paths["alpha"]) == 1 and node.fleet_vehicles["alpha"].passes == 0
+    probe.publish(PoseStamped, "search/alpha/pose", pose_msg(scenario, 0, 4, 0.0))  # steps out east: pass 1 done
+    wait_for(lambda: len(paths["alpha"]) == 2, what="alpha's path re-planned after its pass")
+    # by hand: 5 moves used, on row 0's east outside cell after a pass over row 0, row 0 visited once; the
+    # rows outside alpha's band at the visit cap, so that its rest stays in the band
+    visits = np.zeros((6, 4), int)
+    visits[0] = 1
+    visits[[r for r in range(6) if not band[0] <= r <= band[1]]] = DOC["missions"]["search"]["max_visits"]
+    state = LaneState(used=5, row=0, col=None, side=EAST, last_pass_row=0, visits=visits)
+    expected = Planner(scenario).plan("search", "proposed", state=state)
+    second = paths["alpha"][-1]
+    assert pose_cell(second.poses[0], scenario) == (0, 4) and len(second.poses) == 1 + expected.cost
+    assert measured_cells(second, scenario) == expected.measured and expected.cost <= BUDGETS["alpha"] - 5
+    assert rows_of(expected.measured, scenario) <= set(range(band[0], band[1] + 1))
+    assert node.fleet_vehicles["alpha"].passes == 1 and node.replans[-1].budget_left == BUDGETS["alpha"] - 5
+    time.sleep(0.3)
+    assert len(paths["bravo"]) == 1  # the other vehicle flies on undisturbed
+
+
+def test_a_replan_keeps_to_the_band_where_the_rows_beyond_are_worth_more(ros, tmp_path):
+    """Rows 1 and 2 of alpha's band already searched to the cap (evidence from elsewhere): re-planned on
+    that evidence, alpha can only fly row 0 again, though bravo's rows would be worth more to it."""
+    path = tmp_path / "fleet.yaml"
+    path.write_text(yaml.safe_dump(DOC))
+    scenario = load_scenario(path)
+    cap = DOC["missions"]["search"]["max_visits"]
+    node = ros.add(SearchPlanner(context=ros.context, parameter_overrides=[
+        Parameter("scenario", value=str(path)), Parameter("replan_on_update", value=True)]))
+    probe = ros.add(Probe(ros.context))
+    paths = probe.listen(Path, "search/alpha/path")
+    assert probe.call(Trigger, "search/plan").success
+    wait_for(lambda: paths, what="the fleet plan")
+    first = [pose_cell(p, scenario) for p in paths[0].poses]
+    assert rows_of(first, scenario) == {0, 1, 2}  # alpha's band: rows 0..2
+    for r, c in first[:5]:  # to (0, 3), heading east on its first pass
+        probe.publish(PoseStamped, "search/alpha/pose", pose_msg(scenario, r, c, 0.0))
+    wait_for(lambda: node.fleet_vehicles["alpha"].flight.tracker.reached == 4, what="alpha's poses")
+    core = BeliefState(scenario)
+    for r in (1, 2):
+        for c in range(4):
+            for _ in range(cap):
+                core.apply("search", r * 4 + c, 0)
+    probe.publish(Float64MultiArray, "belief/evidence", evidence_to_multiarray(scenario, core.evidence), latched=True)
+    wait_for(lambda: len(paths) == 2, what="alpha's path re-planned on the evidence")
+    # by hand: 4 moves used, at (0, 3) heading east, row 0's first 4 cells measured once, rows 1 and 2 at the
+    # cap (the evidence), rows 3..5 at the cap (not alpha's band)
+    visits = np.full((6, 4), cap)
+    visits[0] = 1
+    state = LaneState(used=4, row=0, col=3, side=EAST, last_pass_row=None, visits=visits)
+    expected = Planner(scenario).plan("search", "proposed", state=state, evidence=core.evidence)
+    second = paths[-1]
+    assert pose_cell(second.poses[0], scenario) == (0, 3) and len(second.poses) == 1 + expected.cost
+    assert measured_cells(second, scenario) == expected.measured
+    assert rows_of(measured_cells(second, scenario), scenario) <= {0}
+    visits[3:] = 0  # the same vehicle free to leave its band would fly to bravo's rows
+    free = Planner(scenario).plan("search", "proposed", state=LaneState(4, 0, 3, EAST, None, visits),
+                                  evidence=core.evidence)
+    assert rows_of(free.measured, scenario) & {3, 4, 5}
 
 
 def test_fleet_replanned_in_flight_by_separate_processes(ros, tmp_path):
