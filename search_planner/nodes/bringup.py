@@ -199,6 +199,7 @@ def fly_fleet(mission: Mission, planner: SearchPlanner, sensor: SimulatedSensor)
     vehicles = list(planner.fleet_vehicles.values())
     passes = {v.name: v.passes for v in vehicles}
     deadline = idle = time.monotonic() + timeout
+    progress = None
     while time.monotonic() < deadline:
         done = [v.name for v in vehicles if v.passes > passes[v.name]]
         if mission.param("replan") == "pass" and done:
@@ -206,8 +207,10 @@ def fly_fleet(mission: Mission, planner: SearchPlanner, sensor: SimulatedSensor)
             for line in planner.replan_vehicles(done):
                 log.info(f"search: re-plan {line}")
             continue
-        if not all(sensor.finished(f"search/{v.name}") for v in vehicles):
-            idle = time.monotonic()
+        # idle: every vehicle at the end of its path, and the planner heard no pose for 2 s (it may lag)
+        now = [(id(v.flight), v.flight.tracker.reached) for v in vehicles]
+        if now != progress or not all(sensor.finished(f"search/{v.name}") for v in vehicles):
+            progress, idle = now, time.monotonic()
         elif all(v.flight.tracker.finished for v in vehicles):
             return planner.last
         elif time.monotonic() - idle > 2.0:  # a vehicle did not take up its last path
