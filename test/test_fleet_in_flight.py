@@ -35,8 +35,8 @@ from test.test_mission_processes import Timeline, stamp_ns  # noqa: E402
 
 # 6 x 4 cells, two vehicles from opposite corners: on the whole rectangle every move off a pass runs
 # along an outside column, so a vehicle measures exactly at the grid cells it reports (the test reads
-# its measurements off its poses). No recovery cell: the ladder DP's kernel it would need is not in the
-# cache a fresh install compiles for the whole rectangle (a minute to compile on this machine).
+# its measurements off its poses). No recovery cell (test_fleet_nodes.py flies one): the plans stay on
+# the whole rectangle's fastest optimiser.
 DOC = fleet({"name": "alpha", "budget": 16, "start": {"row": 0, "side": "west"}},
             {"name": "bravo", "budget": 14, "start": {"row": 5, "side": "east"}})
 DOC["grid"].update(rows=6, cols=4)
