@@ -74,6 +74,8 @@ def test_bringup_flies_a_fleet(tmp_path):
     assert dropped == 0 and applied == characterization + search and "search: fleet plan" in log
     flown = [int(n) for n in re.findall(r"search/\w+/path: (?:band rows \d+\.\.\d+|no band), (\d+) moves", log)]
     assert len(flown) == 3  # every vehicle's path planned
+    # the summary's open-loop plan is the whole fleet's: every vehicle's moves
+    assert re.search(rf"open-loop plan: cost {sum(flown)}, ", log), log
     assert search <= sum(v["budget"] for v in DOC["missions"]["search"]["vehicles"])  # at most one a move
     # re-planned after its passes (replan: pass, the default): north, given two rows, completes a pass on
     # one before it flies the other

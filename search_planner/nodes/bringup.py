@@ -61,7 +61,7 @@ class MissionSummary:
     search_cells: int  # measurements of the flown search path
     applied: int
     dropped: int
-    open_loop_cost: int  # the search vehicle's first plan
+    open_loop_cost: int  # the search vehicle's first plan (a fleet's: every vehicle's)
     open_loop_cells: int
     flown_moves: int
     replans: int  # search plans after the first
@@ -261,13 +261,16 @@ def fly_mission(mission: Mission, server: BeliefServer, characterization: Charac
         objects = server.state.objects()
         post, _ = server.state.evidence.object_posteriors(s)
         counters = server.state.counters
+    parts = result.fleet.vehicles if getattr(result, "fleet", None) else [result]  # a fleet: all its vehicles
+    open_cost = sum(p.lanes.cost(p.plan) for p in parts)
+    open_cells = sum(len(p.lanes.measured(p.plan)) for p in parts)
     flown_counts = np.bincount(cells, minlength=s.n_cells)
     searched = flown_counts > 0
     changed = int(np.maximum(flown_counts - result.visit_counts().ravel(), 0).sum())
     actual = post[np.arange(s.n_cells), sensor.truth.environment].max(axis=-1)
     summary = MissionSummary(
         mode=mode, characterization_cells=char_cells, search_cells=cells.size, applied=counters.applied,
-        dropped=counters.dropped, open_loop_cost=result.cost, open_loop_cells=len(result.measured),
+        dropped=counters.dropped, open_loop_cost=open_cost, open_loop_cells=open_cells,
         flown_moves=len(trajectory) - 1, flown_length=moves_text(s, len(trajectory) - 1),
         replans=len(search.replans) - replans_before - 1, changed=changed,
         planned_accuracy=float(np.exp(result.objective)),
