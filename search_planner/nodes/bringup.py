@@ -61,7 +61,7 @@ class MissionSummary:
     search_cells: int  # measurements of the flown search path
     applied: int
     dropped: int
-    open_loop_cost: int  # the search vehicle's first plan
+    open_loop_cost: int  # the search vehicle's first plan (a fleet's: every vehicle's)
     open_loop_cells: int
     flown_moves: int
     replans: int  # search plans after the first
@@ -192,14 +192,32 @@ def fly_vehicle(mission: Mission, planner: PlannerNode, sensor: SimulatedSensor)
 
 
 def fly_fleet(mission: Mission, planner: SearchPlanner, sensor: SimulatedSensor) -> PlanResult:
-    """Plan a fleet and fly every vehicle's path to its end (no re-plans in flight yet); the plan."""
+    """Plan a fleet and fly every vehicle's path to its end, each vehicle re-planned within its band
+    after every pass it completes when asked (docs/fleets.md "Interfaces"); the fleet plan."""
     log, timeout = mission.get_logger(), mission.param("timeout")
-    if mission.param("replan") == "pass":
-        log.warning("search: a fleet flies open loop (re-planning a fleet in flight is not supported yet)")
     log.info(f"search: fleet plan {mission.trigger('search')}")
-    kinds = [f"search/{v.name}" for v in planner.last.fleet.vehicles]
-    _wait(lambda: all(sensor.finished(kind) for kind in kinds), timeout, "the fleet did not finish its paths")
-    return planner.last
+    vehicles = list(planner.fleet_vehicles.values())
+    passes = {v.name: v.passes for v in vehicles}
+    deadline = idle = time.monotonic() + timeout
+    progress = None
+    while time.monotonic() < deadline:
+        done = [v.name for v in vehicles if v.passes > passes[v.name]]
+        if mission.param("replan") == "pass" and done:
+            passes.update({v.name: v.passes for v in vehicles})
+            for line in planner.replan_vehicles(done):
+                log.info(f"search: re-plan {line}")
+            continue
+        # idle: every vehicle at the end of its path, and the planner heard no pose for 2 s (it may lag)
+        now = [(id(v.flight), v.flight.tracker.reached) for v in vehicles]
+        if now != progress or not all(sensor.finished(f"search/{v.name}") for v in vehicles):
+            progress, idle = now, time.monotonic()
+        elif all(v.flight.tracker.finished for v in vehicles):
+            return planner.last
+        elif time.monotonic() - idle > 2.0:  # a vehicle did not take up its last path
+            log.warning("search: a fleet vehicle stopped at the end of a path it was not given last")
+            return planner.last
+        time.sleep(0.005)
+    raise TimeoutError(f"the fleet did not finish its mission in {timeout} s")
 
 
 def measured_trajectory(scenario, measured: list[tuple[int, int]]) -> np.ndarray:
@@ -243,13 +261,16 @@ def fly_mission(mission: Mission, server: BeliefServer, characterization: Charac
         objects = server.state.objects()
         post, _ = server.state.evidence.object_posteriors(s)
         counters = server.state.counters
+    parts = result.fleet.vehicles if getattr(result, "fleet", None) else [result]  # a fleet: all its vehicles
+    open_cost = sum(p.lanes.cost(p.plan) for p in parts)
+    open_cells = sum(len(p.lanes.measured(p.plan)) for p in parts)
     flown_counts = np.bincount(cells, minlength=s.n_cells)
     searched = flown_counts > 0
     changed = int(np.maximum(flown_counts - result.visit_counts().ravel(), 0).sum())
     actual = post[np.arange(s.n_cells), sensor.truth.environment].max(axis=-1)
     summary = MissionSummary(
         mode=mode, characterization_cells=char_cells, search_cells=cells.size, applied=counters.applied,
-        dropped=counters.dropped, open_loop_cost=result.cost, open_loop_cells=len(result.measured),
+        dropped=counters.dropped, open_loop_cost=open_cost, open_loop_cells=open_cells,
         flown_moves=len(trajectory) - 1, flown_length=moves_text(s, len(trajectory) - 1),
         replans=len(search.replans) - replans_before - 1, changed=changed,
         planned_accuracy=float(np.exp(result.objective)),
