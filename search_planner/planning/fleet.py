@@ -32,7 +32,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from search_planner.planning.base import LanePlan, Pass, PlanError
-from search_planner.planning.lanes import LanesModel, LaneState
+from search_planner.planning.lanes import EAST, WEST, LanesModel, LaneState
 
 __all__ = ["FleetPlan", "VehiclePlan", "band_model", "fleet_value", "optimise_fleet", "tight_band"]
 
@@ -176,64 +176,110 @@ class _BandGains:
         return self.plans[int(self.plan_of[s, e])]
 
 
-PARTIAL_STEPS = 6  # the partial pass's length in the bound: rounded to this many steps per row
+PARTIAL_STEPS = 6  # the last pass's length in the bound: 1 .. L - 1 rounded to this many steps, and L
+
+
+def _terminal_options(lanes: LanesModel, run: np.ndarray, row: int) -> list[tuple[int, np.ndarray, np.ndarray]]:
+    """The last pass over ``row`` in the bound: ``(side, moves[j], value[j, n])`` per length step
+    ``j`` (docs/fleets.md "Bounds"). A pass of ``p`` cells after ``n`` full ones adds at most
+    ``value[j, n]`` (the best prefix of at most the step's longest ``p``) for at least ``moves[j]``
+    moves (the step's fewest: its cells plus the columns its last cell lies from the recovery cell).
+    Without a recovery cell the side is immaterial to the moves and is dropped (side -1, the better
+    of the two prefixes)."""
+    area, length = lanes.area, run.shape[0]
+    step = run[:, 1:] - run[:, :-1]  # [L, cap]: one more visit after n
+    ends = np.unique(np.ceil(np.arange(1, PARTIAL_STEPS + 1) * (length - 1) / PARTIAL_STEPS).astype(int))
+    ends = np.concatenate([ends[ends >= 1], [length]])  # a last pass of starts[j] .. ends[j] cells
+    starts = np.concatenate([[1], ends[:-1] + 1])
+    p = np.arange(1, length + 1)
+    options = []
+    for side in (WEST, EAST) if lanes.end is not None else (-1,):
+        if side == -1:
+            prefix = np.maximum(np.cumsum(step, axis=0), np.cumsum(step[::-1], axis=0))
+            moves = p
+        else:
+            prefix = np.cumsum(step if side == WEST else step[::-1], axis=0)
+            last = int(area.run_start[row]) + p - 1 if side == WEST else int(area.run_end[row]) - p + 1
+            moves = p + np.abs(last - lanes.end[1])
+        best = np.maximum.accumulate(prefix, axis=0)
+        low = np.array([moves[a - 1: b].min() for a, b in zip(starts, ends, strict=True)])
+        options.append((side, low, best[ends - 1]))
+    return options
+
+
+def _unavoidable_moves(lanes: LanesModel, first: int, n: int) -> np.ndarray:
+    """``moves[s, e]``: the edge moves no path whose passes span rows ``s .. e`` avoids. From the
+    start row ``a`` it reaches both ``s`` and ``e`` and ends its passes on a row ``x`` of the band
+    (``e - s`` rows plus the way from ``a`` to the first end it reaches and from the other end back to
+    ``x``), then its recovery route goes at least ``|x - end row|`` rows; minimised over ``x``."""
+    a = lanes.start_row
+    s = first + np.arange(n)[:, None]
+    e = first + np.arange(n)[None, :]
+    if lanes.end is None:
+        return (e - s) + np.minimum(np.abs(a - s), np.abs(a - e))
+    best = np.full((n, n), np.iinfo(np.int64).max // 4)
+    for x in range(first, first + n):
+        moves = (e - s) + np.minimum(np.abs(a - s) + (e - x), np.abs(a - e) + (x - s)) + abs(x - lanes.end[0])
+        np.minimum(best, np.where((s <= x) & (x <= e), moves, best), out=best)
+    return best
 
 
 def _upper_bounds(lanes: LanesModel, values: np.ndarray, first: int, reach: np.ndarray) -> np.ndarray:
     """``upper[s, e]`` >= the value added by any path whose passes lie in rows ``s .. e`` and include
-    both (a tight band; docs/fleets.md "Bounds"): a knapsack over the band's rows that keeps only the
-    moves such a path cannot avoid (``e - s`` edge moves, one per row from the start row to the band,
-    each pass's own moves) and drops the order of the passes and the sides they enter from. Each
-    row takes ``n`` full passes up to the cap; one row may add the partial last pass, its length
-    rounded up to one of :data:`PARTIAL_STEPS` steps for its value and down for its moves."""
+    both (a tight band; docs/fleets.md "Bounds"): a knapsack over the band's rows of full passes
+    (each its run plus the exit move) and one last pass (:func:`_terminal_options`), within the budget
+    less :func:`_unavoidable_moves`; the order of the passes is dropped, the sides kept as far as a
+    recovery cell needs them: the last pass enters from the start side after an even number of full
+    passes, from the other after an odd one."""
     area, cap = lanes.area, lanes.max_visits
-    n, budget = len(reach), lanes.budget + 1  # + 1: the last pass needs no exit move
+    n, budget = len(reach), lanes.budget
+    sided = lanes.end is not None
+    kinds = 2 if sided else 1  # whole[par]: full passes of parity par; ended[k]: a last pass placed whose
+    # side xor the parity of the full passes so far is k (k == start side at the end: a consistent path)
     inc = values - values[..., :1]  # [rows, cols, cap + 1], gain over the unmeasured cell
     rows = []
     for t in range(n):
         r = first + t
         run = inc[r, int(area.run_start[r]): int(area.run_end[r]) + 1]  # [L, cap + 1]
-        length = run.shape[0]
-        step = run[:, 1:] - run[:, :-1]  # [L, cap]: one more visit after n
-        prefix = np.maximum.accumulate(np.maximum(np.cumsum(step, axis=0), np.cumsum(step[::-1], axis=0)), axis=0)
-        ends = np.unique(np.ceil(np.arange(1, PARTIAL_STEPS + 1) * length / PARTIAL_STEPS).astype(int))
-        starts = np.concatenate([[1], ends[:-1] + 1])  # a partial pass of starts[j] .. ends[j] cells
-        rows.append((run.sum(axis=0), length + 1, starts, prefix[ends - 1]))  # value by [j, n]
+        rows.append((run.sum(axis=0), run.shape[0] + 1, _terminal_options(lanes, run, r)))
     upper = np.full((n, n), -np.inf)
-    start = lanes.start_row - first
+    need = _unavoidable_moves(lanes, first, n)
 
-    def raise_by(target: np.ndarray, table: np.ndarray, by: int, add: float) -> None:
-        """``target[:, c] = max(target[:, c], table[:, c - by] + add)`` in place."""
+    def raise_by(target: np.ndarray, table: np.ndarray, by: int, add) -> None:
+        """``target[..., c] = max(target[..., c], table[..., c - by] + add)`` in place."""
         if by <= budget:
-            np.maximum(target[:, by:], table[:, : budget + 1 - by] + add, out=target[:, by:])
+            np.maximum(target[..., by:], table[..., : budget + 1 - by] + add, out=target[..., by:])
 
-    # every band start s at once: whole[s] (full passes only) and ended[s] (the partial pass placed)
-    # by moves, over the rows s .. e so far
-    whole = np.full((n, budget + 1), -np.inf)
-    whole[:, 0] = 0.0
-    ended = np.full((n, budget + 1), -np.inf)
+    # every band start s at once: whole[par, s] and ended[k, s] by moves, over the rows s .. e so far
+    whole = np.full((kinds, n, budget + 1), -np.inf)
+    whole[0, :, 0] = 0.0
+    ended = np.full((kinds, n, budget + 1), -np.inf)
     band_starts = np.arange(n)
+    keep, swap = np.arange(kinds), np.arange(kinds)[::-1]
     for e in range(n):
         active = np.flatnonzero((band_starts <= e) & (reach >= e))
         if active.size == 0:
             continue
-        full_gain, cost, starts, partial = rows[e]
-        was, was_ended = whole[active], ended[active]
+        full_gain, cost, options = rows[e]
+        was, was_ended = whole[:, active], ended[:, active]
         grown, grown_ended = was.copy(), was_ended.copy()
         for visits in range(cap + 1):
             by = visits * cost
             if by > budget:
                 break
+            flip = swap if sided and visits % 2 else keep  # target index i from source flip[i]
             if visits:
-                raise_by(grown, was, by, full_gain[visits])
-                raise_by(grown_ended, was_ended, by, full_gain[visits])
-            if visits < cap:  # the partial pass after ``visits`` full ones on this row
-                for low, gain in zip(starts, partial[:, visits], strict=True):
-                    raise_by(grown_ended, was, by + int(low), full_gain[visits] + float(gain))
-        whole[active], ended[active] = grown, grown_ended
-        left = budget - (e - active) - np.maximum(0, np.maximum(active - start, start - e))
-        best = np.maximum.accumulate(np.maximum(grown, grown_ended), axis=1)[np.arange(active.size),
-                                                                             np.clip(left, 0, budget)]
+                raise_by(grown, was[flip], by, full_gain[visits])
+                raise_by(grown_ended, was_ended[flip], by, full_gain[visits])
+            if visits < cap:  # the last pass after ``visits`` full ones on this row
+                for side, low, gain in options:
+                    source = was[flip ^ side] if sided else was  # ended[k] from whole[k ^ side] (flipped)
+                    for moves, value in zip(low, gain[:, visits], strict=True):
+                        raise_by(grown_ended, source, by + int(moves), full_gain[visits] + float(value))
+        whole[:, active], ended[:, active] = grown, grown_ended
+        final = ended[lanes.start_side if sided else 0, active]
+        left = budget - need[active, e]
+        best = np.maximum.accumulate(final, axis=1)[np.arange(active.size), np.clip(left, 0, budget)]
         upper[active, e] = np.where(left >= 0, np.maximum(best, 0.0), 0.0)
     return upper
 
