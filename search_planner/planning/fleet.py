@@ -31,6 +31,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from search_planner.planning.band_bound_kernel import band_bounds
 from search_planner.planning.base import LanePlan, Pass, PlanError
 from search_planner.planning.lanes import EAST, WEST, LanesModel, LaneState
 
@@ -176,35 +177,21 @@ class _BandGains:
         return self.plans[int(self.plan_of[s, e])]
 
 
-PARTIAL_STEPS = 6  # the last pass's length in the bound: 1 .. L - 1 rounded to this many steps, and L
-
-
-def _terminal_options(lanes: LanesModel, run: np.ndarray, row: int) -> list[tuple[int, np.ndarray, np.ndarray]]:
-    """The last pass over ``row`` in the bound: ``(side, moves[j], value[j, n])`` per length step
-    ``j`` (docs/fleets.md "Bounds"). A pass of ``p`` cells after ``n`` full ones adds at most
-    ``value[j, n]`` (the best prefix of at most the step's longest ``p``) for at least ``moves[j]``
-    moves (the step's fewest: its cells plus the columns its last cell lies from the recovery cell).
-    Without a recovery cell the side is immaterial to the moves and is dropped (side -1, the better
-    of the two prefixes)."""
+def _last_passes(lanes: LanesModel, run: np.ndarray, row: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Row ``row``'s last passes in the bound, one per side and length ``p`` (docs/fleets.md
+    "Bounds"): ``(moves[o], value[o, n], side[o])``. After ``n`` full passes a last pass of ``p``
+    cells adds the first ``p`` cells' next visit, for its ``p`` moves plus the columns its last cell
+    lies from the recovery cell. Without a recovery cell the side changes no move and is dropped
+    (side 0, the better of the two directions)."""
     area, length = lanes.area, run.shape[0]
     step = run[:, 1:] - run[:, :-1]  # [L, cap]: one more visit after n
-    ends = np.unique(np.ceil(np.arange(1, PARTIAL_STEPS + 1) * (length - 1) / PARTIAL_STEPS).astype(int))
-    ends = np.concatenate([ends[ends >= 1], [length]])  # a last pass of starts[j] .. ends[j] cells
-    starts = np.concatenate([[1], ends[:-1] + 1])
     p = np.arange(1, length + 1)
-    options = []
-    for side in (WEST, EAST) if lanes.end is not None else (-1,):
-        if side == -1:
-            prefix = np.maximum(np.cumsum(step, axis=0), np.cumsum(step[::-1], axis=0))
-            moves = p
-        else:
-            prefix = np.cumsum(step if side == WEST else step[::-1], axis=0)
-            last = int(area.run_start[row]) + p - 1 if side == WEST else int(area.run_end[row]) - p + 1
-            moves = p + np.abs(last - lanes.end[1])
-        best = np.maximum.accumulate(prefix, axis=0)
-        low = np.array([moves[a - 1: b].min() for a, b in zip(starts, ends, strict=True)])
-        options.append((side, low, best[ends - 1]))
-    return options
+    west, east = np.cumsum(step, axis=0), np.cumsum(step[::-1], axis=0)
+    if lanes.end is None:
+        return p, np.maximum(west, east), np.zeros(length, dtype=np.int64)
+    last_west, last_east = int(area.run_start[row]) + p - 1, int(area.run_end[row]) - p + 1
+    moves = np.concatenate([p + np.abs(last_west - lanes.end[1]), p + np.abs(last_east - lanes.end[1])])
+    return moves, np.concatenate([west, east]), np.repeat(np.array([WEST, EAST], dtype=np.int64), length)
 
 
 def _unavoidable_moves(lanes: LanesModel, first: int, n: int) -> np.ndarray:
@@ -227,60 +214,26 @@ def _unavoidable_moves(lanes: LanesModel, first: int, n: int) -> np.ndarray:
 def _upper_bounds(lanes: LanesModel, values: np.ndarray, first: int, reach: np.ndarray) -> np.ndarray:
     """``upper[s, e]`` >= the value added by any path whose passes lie in rows ``s .. e`` and include
     both (a tight band; docs/fleets.md "Bounds"): a knapsack over the band's rows of full passes
-    (each its run plus the exit move) and one last pass (:func:`_terminal_options`), within the budget
-    less :func:`_unavoidable_moves`; the order of the passes is dropped, the sides kept as far as a
-    recovery cell needs them: the last pass enters from the start side after an even number of full
-    passes, from the other after an odd one."""
-    area, cap = lanes.area, lanes.max_visits
-    n, budget = len(reach), lanes.budget
-    sided = lanes.end is not None
-    kinds = 2 if sided else 1  # whole[par]: full passes of parity par; ended[k]: a last pass placed whose
-    # side xor the parity of the full passes so far is k (k == start side at the end: a consistent path)
+    (each its run plus the exit move) and one last pass (:func:`_last_passes`), within the budget
+    less :func:`_unavoidable_moves` (compiled: :func:`~.band_bound_kernel.band_bounds`). The order
+    of the passes is dropped; with a recovery cell the sides are kept: the last pass enters from the
+    start side after an even number of full passes, from the other after an odd one."""
+    area, cap, n = lanes.area, lanes.max_visits, len(reach)
     inc = values - values[..., :1]  # [rows, cols, cap + 1], gain over the unmeasured cell
-    rows = []
-    for t in range(n):
-        r = first + t
-        run = inc[r, int(area.run_start[r]): int(area.run_end[r]) + 1]  # [L, cap + 1]
-        rows.append((run.sum(axis=0), run.shape[0] + 1, _terminal_options(lanes, run, r)))
+    runs = [inc[first + t, int(area.run_start[first + t]): int(area.run_end[first + t]) + 1] for t in range(n)]
+    last = [_last_passes(lanes, run, first + t) for t, run in enumerate(runs)]
+    options = max(len(moves) for moves, _, _ in last)
+    term_moves = np.full((n, options), lanes.budget + 1, dtype=np.int64)  # padding: beyond the budget
+    term_value = np.zeros((n, options, cap))
+    term_side = np.zeros((n, options), dtype=np.int64)
+    for t, (moves, value, side) in enumerate(last):
+        term_moves[t, : len(moves)], term_value[t, : len(moves)], term_side[t, : len(moves)] = moves, value, side
+    full_gain = np.array([run.sum(axis=0) for run in runs])
+    pass_cost = np.array([run.shape[0] + 1 for run in runs], dtype=np.int64)
     upper = np.full((n, n), -np.inf)
-    need = _unavoidable_moves(lanes, first, n)
-
-    def raise_by(target: np.ndarray, table: np.ndarray, by: int, add) -> None:
-        """``target[..., c] = max(target[..., c], table[..., c - by] + add)`` in place."""
-        if by <= budget:
-            np.maximum(target[..., by:], table[..., : budget + 1 - by] + add, out=target[..., by:])
-
-    # every band start s at once: whole[par, s] and ended[k, s] by moves, over the rows s .. e so far
-    whole = np.full((kinds, n, budget + 1), -np.inf)
-    whole[0, :, 0] = 0.0
-    ended = np.full((kinds, n, budget + 1), -np.inf)
-    band_starts = np.arange(n)
-    keep, swap = np.arange(kinds), np.arange(kinds)[::-1]
-    for e in range(n):
-        active = np.flatnonzero((band_starts <= e) & (reach >= e))
-        if active.size == 0:
-            continue
-        full_gain, cost, options = rows[e]
-        was, was_ended = whole[:, active], ended[:, active]
-        grown, grown_ended = was.copy(), was_ended.copy()
-        for visits in range(cap + 1):
-            by = visits * cost
-            if by > budget:
-                break
-            flip = swap if sided and visits % 2 else keep  # target index i from source flip[i]
-            if visits:
-                raise_by(grown, was[flip], by, full_gain[visits])
-                raise_by(grown_ended, was_ended[flip], by, full_gain[visits])
-            if visits < cap:  # the last pass after ``visits`` full ones on this row
-                for side, low, gain in options:
-                    source = was[flip ^ side] if sided else was  # ended[k] from whole[k ^ side] (flipped)
-                    for moves, value in zip(low, gain[:, visits], strict=True):
-                        raise_by(grown_ended, source, by + int(moves), full_gain[visits] + float(value))
-        whole[:, active], ended[:, active] = grown, grown_ended
-        final = ended[lanes.start_side if sided else 0, active]
-        left = budget - need[active, e]
-        best = np.maximum.accumulate(final, axis=1)[np.arange(active.size), np.clip(left, 0, budget)]
-        upper[active, e] = np.where(left >= 0, np.maximum(best, 0.0), 0.0)
+    band_bounds(full_gain, pass_cost, term_moves, term_value, term_side, np.asarray(reach, dtype=np.int64),
+                _unavoidable_moves(lanes, first, n).astype(np.int64), lanes.end is not None, int(lanes.start_side),
+                int(lanes.budget), upper)
     return upper
 
 

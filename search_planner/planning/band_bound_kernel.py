@@ -1,0 +1,90 @@
+"""The fleet split's upper bounds (docs/fleets.md "Bounds"), compiled with numba like the lane
+kernels (:mod:`.kernels`: small problems run interpreted).
+
+A knapsack over a band's rows, for every band start ``s`` at once while the band's last row ``e``
+grows: full passes (a row's run plus its exit move) and one last pass, by moves, kept as the exact
+moves used (on the rectangle only multiples of a full pass plus a last pass are reachable, so the
+loops skip almost every entry).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from search_planner.planning.kernels import njit
+
+
+@njit(cache=True, nogil=True)
+def band_bounds(full_gain: np.ndarray, pass_cost: np.ndarray, term_moves: np.ndarray, term_value: np.ndarray,
+                term_side: np.ndarray, reach: np.ndarray, need: np.ndarray, sided: bool, start_side: int,
+                budget: int, upper: np.ndarray) -> None:
+    """``upper[s, e]``: the best knapsack value within ``budget - need[s, e]`` moves over rows
+    ``s .. e`` (for ``e <= reach[s]``; ``-inf`` entries elsewhere are left alone), at least 0.
+
+    ``full_gain[t, n]``: row ``t``'s gain with ``n`` full passes, each ``pass_cost[t]`` moves;
+    option ``o`` of row ``t``'s last pass (after ``n`` full ones there) adds ``term_value[t, o, n]``
+    for ``term_moves[t, o]`` moves entering from ``term_side[t, o]``. With ``sided`` the state keeps
+    the parity of the full passes (whole) and the last pass's side xor that parity (ended), which
+    must end equal to ``start_side``: full passes alternate the side the next pass enters from."""
+    n, cap1 = full_gain.shape
+    cap = cap1 - 1
+    options = term_moves.shape[1]
+    kinds = 2 if sided else 1
+    neg = -np.inf
+    whole = np.full((kinds, n, budget + 1), neg)
+    whole[0, :, 0] = 0.0
+    ended = np.full((kinds, n, budget + 1), neg)
+    new_w = np.empty((kinds, budget + 1))
+    new_e = np.empty((kinds, budget + 1))
+    final = start_side if sided else 0
+    for e in range(n):
+        cost = pass_cost[e]
+        for s in range(e + 1):
+            if reach[s] < e:
+                continue
+            new_w[:] = whole[:, s]  # no full pass on row e
+            new_e[:] = ended[:, s]
+            for k in range(kinds):
+                for c in range(budget + 1):
+                    w = whole[k, s, c]
+                    if w > neg:
+                        for v in range(1, cap + 1):
+                            t = c + v * cost
+                            if t > budget:
+                                break
+                            kk = k ^ (v & 1) if sided else 0
+                            value = w + full_gain[e, v]
+                            if value > new_w[kk, t]:
+                                new_w[kk, t] = value
+                        for v in range(cap):  # the last pass on row e after v full ones there
+                            at = c + v * cost
+                            if at > budget:
+                                break
+                            par = k ^ (v & 1) if sided else 0
+                            here = w + full_gain[e, v]
+                            for o in range(options):
+                                t = at + term_moves[e, o]
+                                if t > budget:
+                                    continue
+                                kk = par ^ term_side[e, o] if sided else 0
+                                value = here + term_value[e, o, v]
+                                if value > new_e[kk, t]:
+                                    new_e[kk, t] = value
+                    x = ended[k, s, c]
+                    if x > neg:
+                        for v in range(1, cap + 1):
+                            t = c + v * cost
+                            if t > budget:
+                                break
+                            kk = k ^ (v & 1) if sided else 0
+                            value = x + full_gain[e, v]
+                            if value > new_e[kk, t]:
+                                new_e[kk, t] = value
+            whole[:, s] = new_w
+            ended[:, s] = new_e
+            left = budget - need[s, e]
+            best = 0.0
+            for c in range(left + 1):
+                if ended[final, s, c] > best:
+                    best = ended[final, s, c]
+            upper[s, e] = best
