@@ -7,8 +7,9 @@ import numpy as np
 import pytest
 
 from search_planner.model.lane_geometry import LaneGeometry
+from search_planner.planning import kernels
 from search_planner.planning.exhaustive import enumerate_plans
-from search_planner.planning.fleet import _BandGains, band_model, fleet_value, optimise_fleet
+from search_planner.planning.fleet import _BandGains, _unavoidable_moves, band_model, fleet_value, optimise_fleet
 from search_planner.planning.lanes import EAST, WEST, LanePlan, LanesModel, Pass
 from test.test_survey_lanes import area, random_area
 
@@ -166,10 +167,12 @@ def test_band_model_forbids_passes_outside_the_band():
         lanes.validate(LanePlan((Pass(0, 2),)))
 
 
-@pytest.mark.parametrize("seed", range(6))
-def test_reach_and_upper_bounds_hold_for_every_path(seed):
+@pytest.mark.parametrize("how", ["python", "compiled"])
+@pytest.mark.parametrize("seed", range(10))
+def test_reach_and_upper_bounds_hold_for_every_path(seed, how):
     # the branch and bound is exact only if every path whose passes span rows s..e (first to last)
-    # has s..e within the budget's reach and is worth at most upper[s, e]: check every path
+    # has s..e within the budget's reach and is worth at most upper[s, e]: check every path, with the
+    # bounds' kernel interpreted and compiled
     rng = np.random.default_rng(50 + seed)
     checked = 0
     while checked < 4:
@@ -179,7 +182,8 @@ def test_reach_and_upper_bounds_hold_for_every_path(seed):
         fleet, values = case
         first, last = fleet[0].area.run_rows
         for lanes in fleet:
-            gains = _BandGains(lanes, values, first, last)
+            with kernels.forced(how):
+                gains = _BandGains(lanes, values, first, last)
             for rows, gain in _plan_gains(lanes, values):
                 if rows is None:
                     continue
@@ -187,6 +191,49 @@ def test_reach_and_upper_bounds_hold_for_every_path(seed):
                 assert e <= gains.reach[s]
                 assert gain <= gains.upper[s, e] + 1e-9
         checked += 1
+
+
+def test_bounds_interpreted_and_compiled_are_identical():
+    rng = np.random.default_rng(11)
+    values = np.cumsum(rng.random((7, 5, 3)) - 0.3, axis=-1)
+    for end in (None, (2, 5), (6, -1)):
+        lanes = _vehicle(LaneGeometry.full(7, 5), 3, EAST, 21, 2, end)
+        with kernels.forced("python"):
+            interpreted = _BandGains(lanes, values, 0, 6).upper
+        with kernels.forced("compiled"):
+            compiled = _BandGains(lanes, values, 0, 6).upper
+        assert np.array_equal(interpreted, compiled)
+
+
+def test_the_bound_keeps_the_sides_and_the_recovery_route():
+    # a 2 x 3 rectangle, every cell worth 1 once; start (0, east), recovery cell (0, 3) (its east
+    # edge cell), budget 8. Band 0..1: 2 edge moves no path avoids (down to row 1 and back to row 0);
+    # of the 6 moves left, a full pass of row 0 from the east (3 moves, ending at column 0) and the
+    # recovery along the row (3 moves) fit: bound 3. Two passes never fit: the second enters from the
+    # west and its last cell is 4 - p columns from the recovery cell, 4 + 4 + 2 > 8. Dropping the
+    # sides and the recovery (the budget plus the last exit move, less 1 edge move: 8 moves) would
+    # allow a full pass and a second one of 3 cells: 6.
+    values = np.zeros((2, 3, 2))
+    values[..., 1] = 1.0
+    lanes = _vehicle(LaneGeometry.full(2, 3), 0, EAST, 8, 1, (0, 3))
+    gains = _BandGains(lanes, values, 0, 1)
+    assert gains.upper[0, 1] == 3.0
+    assert gains.upper[0, 0] == 3.0  # row 0 alone: the pass from the east and 3 moves back
+    paths = _plan_gains(lanes, values)
+    assert all(rows != (0, 1) for rows, _ in paths)  # indeed no path spans both rows (10 moves)
+    assert max(g for rows, g in paths if rows == (0, 0)) == 3.0  # and the bound of row 0 is reached
+
+
+def test_unavoidable_moves_by_hand():
+    full = LaneGeometry.full(5, 2)
+    # from row 2, band 0..4: up to 0 and down to 4 (or the other way): 2 + 4
+    assert _unavoidable_moves(_vehicle(full, 2, WEST, 20, 1), 0, 5)[0, 4] == 6
+    # with the recovery on row 4: up to 0, down to 4, recovered there: still 6 (down first: 10)
+    assert _unavoidable_moves(_vehicle(full, 2, WEST, 20, 1, (4, -1)), 0, 5)[0, 4] == 6
+    # band 3..4 from row 2, recovery on row 0: down to 4 and back up to 0
+    assert _unavoidable_moves(_vehicle(full, 2, WEST, 20, 1, (0, -1)), 0, 5)[3, 4] == 2 + 4
+    # band 1..1 from row 4 without recovery: 3 rows up
+    assert _unavoidable_moves(_vehicle(full, 4, WEST, 20, 1), 0, 5)[1, 1] == 3
 
 
 @pytest.mark.parametrize("end", [None, (5, -1), (1, 4), (6, 2)])
