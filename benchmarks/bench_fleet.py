@@ -7,7 +7,8 @@ the fleet's total budget, measured in the same run.
   one vehicle with 3200 moves from row 0: target <= 5 s for the fleet.
 
 Every case runs in a fresh subprocess of this tree after an untimed warm-up plan (the compiled
-kernels loaded); the timed snippet is one plan. ``python -m benchmarks fleet``.
+kernels loaded, the fleet bounds' kernel included); the timed snippet is one plan.
+``python -m benchmarks fleet``.
 """
 
 from __future__ import annotations
@@ -18,6 +19,7 @@ from .timing import table
 _SETUP = """
 import dataclasses
 from search_planner.model.scenario import Mission, load_scenario
+from search_planner.planning.fleet import load_fleet_kernels
 from search_planner.planning.fleet_planner import plan_fleet
 from search_planner.planning.planner import Planner, load_kernels
 scenario = load_scenario(NAME)
@@ -30,6 +32,7 @@ alone = dataclasses.replace(scenario, fleet=(), missions={**scenario.missions, "
 fleet, single = Planner(scenario), Planner(alone)
 Planner(load_scenario('paper')).plan('search')  # warm-up: the kernels loaded (those of areas and
 load_kernels(area=True)  # recovery cells too: a vehicle with a recovery cell takes the ladder DP)
+load_fleet_kernels()  # the split's bounds
 """
 
 _FOUR = [("a", 800, 0, "west"), ("b", 800, 33, "east"), ("c", 800, 66, "west"), ("d", 800, 99, "east")]

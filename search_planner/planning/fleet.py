@@ -33,9 +33,11 @@ import numpy as np
 
 from search_planner.planning.band_bound_kernel import band_bounds
 from search_planner.planning.base import LanePlan, Pass, PlanError
+from search_planner.planning.kernels import forced
 from search_planner.planning.lanes import EAST, WEST, LanesModel, LaneState
 
-__all__ = ["FleetPlan", "VehiclePlan", "band_model", "fleet_value", "optimise_fleet", "tight_band"]
+__all__ = ["FleetPlan", "VehiclePlan", "band_model", "fleet_value", "load_fleet_kernels", "optimise_fleet",
+           "tight_band"]
 
 Band = tuple[int, int]
 
@@ -235,6 +237,13 @@ def _upper_bounds(lanes: LanesModel, values: np.ndarray, first: int, reach: np.n
                 _unavoidable_moves(lanes, first, n).astype(np.int64), lanes.end is not None, int(lanes.start_side),
                 int(lanes.budget), upper)
     return upper
+
+
+def load_fleet_kernels() -> None:
+    """Run the bounds' compiled kernel once on a tiny problem, so that the first fleet plan does not
+    pay for loading it (as :func:`~.planner.load_kernels` does for the lane optimiser's)."""
+    with forced("compiled"):
+        _upper_bounds(LanesModel(2, 2, 0, WEST, 3, 1), np.zeros((2, 2, 2)), 0, np.array([1, 1]))
 
 
 def _longest_tight_band(lanes: LanesModel, first: int) -> int:
