@@ -15,6 +15,22 @@ from search_planner.planning.kernels import njit
 
 
 @njit(cache=True, nogil=True)
+def _add_full_passes(dst: np.ndarray, value: float, k: int, c: int, cost: int, full_gain: np.ndarray,
+                     sided: bool) -> None:
+    """From an entry of kind ``k`` worth ``value`` at ``c`` moves: ``v = 1 .. cap`` more full passes
+    of ``cost`` moves, worth ``full_gain[v]``, into ``dst[kind, moves]`` (the kind flips with an odd
+    ``v`` when ``sided``)."""
+    budget = dst.shape[1] - 1
+    for v in range(1, full_gain.shape[0]):
+        t = c + v * cost
+        if t > budget:
+            return
+        kk = k ^ (v & 1) if sided else 0
+        if value + full_gain[v] > dst[kk, t]:
+            dst[kk, t] = value + full_gain[v]
+
+
+@njit(cache=True, nogil=True)
 def band_bounds(full_gain: np.ndarray, pass_cost: np.ndarray, term_moves: np.ndarray, term_value: np.ndarray,
                 term_side: np.ndarray, reach: np.ndarray, need: np.ndarray, sided: bool, start_side: int,
                 budget: int, upper: np.ndarray) -> None:
@@ -48,14 +64,7 @@ def band_bounds(full_gain: np.ndarray, pass_cost: np.ndarray, term_moves: np.nda
                 for c in range(budget + 1):
                     w = whole[k, s, c]
                     if w > neg:
-                        for v in range(1, cap + 1):
-                            t = c + v * cost
-                            if t > budget:
-                                break
-                            kk = k ^ (v & 1) if sided else 0
-                            value = w + full_gain[e, v]
-                            if value > new_w[kk, t]:
-                                new_w[kk, t] = value
+                        _add_full_passes(new_w, w, k, c, cost, full_gain[e], sided)
                         for v in range(cap):  # the last pass on row e after v full ones there
                             at = c + v * cost
                             if at > budget:
@@ -72,14 +81,7 @@ def band_bounds(full_gain: np.ndarray, pass_cost: np.ndarray, term_moves: np.nda
                                     new_e[kk, t] = value
                     x = ended[k, s, c]
                     if x > neg:
-                        for v in range(1, cap + 1):
-                            t = c + v * cost
-                            if t > budget:
-                                break
-                            kk = k ^ (v & 1) if sided else 0
-                            value = x + full_gain[e, v]
-                            if value > new_e[kk, t]:
-                                new_e[kk, t] = value
+                        _add_full_passes(new_e, x, k, c, cost, full_gain[e], sided)
             whole[:, s] = new_w
             ended[:, s] = new_e
             left = budget - need[s, e]
