@@ -266,6 +266,8 @@ def optimise_fleet(names: Sequence[str], missions: Sequence[LanesModel], values:
     measures)."""
     if len(names) != len(missions) or not names:
         raise ValueError("a fleet needs one name per mission and at least one vehicle")
+    if any(lanes.state is not None for lanes in missions):
+        raise ValueError("a fleet is planned from its missions' starts (no continuation states)")
     values = np.asarray(values, dtype=float)
     if len(missions) == 1:
         lanes = missions[0]
