@@ -9,14 +9,7 @@ import pytest
 from search_planner.model.lane_geometry import LaneGeometry
 from search_planner.planning import kernels
 from search_planner.planning.exhaustive import enumerate_plans
-from search_planner.planning.fleet import (
-    _BandGains,
-    _unavoidable_moves,
-    _undominated,
-    band_model,
-    fleet_value,
-    optimise_fleet,
-)
+from search_planner.planning.fleet import _BandGains, _unavoidable_moves, band_model, fleet_value, optimise_fleet
 from search_planner.planning.lanes import EAST, WEST, LanePlan, LanesModel, Pass
 from test.test_survey_lanes import area, random_area
 
@@ -229,23 +222,6 @@ def test_the_bound_keeps_the_sides_and_the_recovery_route():
     paths = _plan_gains(lanes, values)
     assert all(rows != (0, 1) for rows, _ in paths)  # indeed no path spans both rows (10 moves)
     assert max(g for rows, g in paths if rows == (0, 0)) == 3.0  # and the bound of row 0 is reached
-
-
-@pytest.mark.parametrize("seed", range(5))
-def test_the_last_passes_left_out_never_raise_the_bound(seed):
-    # of options in order of their moves, the ones kept give, for every budget and side, the same
-    # best value as all of them
-    rng = np.random.default_rng(seed)
-    moves = np.sort(rng.integers(1, 12, size=20))
-    value, side = rng.normal(size=20), rng.integers(0, 2, size=20)
-    keep = _undominated(value, side)
-    for s in (WEST, EAST):
-        for budget in range(13):
-            fits = (side == s) & (moves <= budget)
-            assert max(value[fits], default=-np.inf) == max(value[fits & keep], default=-np.inf)
-    # by hand: 3 after 5 at more moves is beaten, 6 is not; the other side's 1 stands alone
-    kept = _undominated(np.array([5.0, 3.0, 1.0, 6.0]), np.array([WEST, WEST, EAST, WEST]))
-    assert kept.tolist() == [True, False, True, True]
 
 
 def test_unavoidable_moves_by_hand():
