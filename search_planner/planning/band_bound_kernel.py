@@ -38,14 +38,13 @@ def band_bounds(full_gain: np.ndarray, pass_cost: np.ndarray, term_moves: np.nda
     ``s .. e`` (for ``e <= reach[s]``; ``-inf`` entries elsewhere are left alone), at least 0.
 
     ``full_gain[t, n]``: row ``t``'s gain with ``n`` full passes, each ``pass_cost[t]`` moves;
-    option ``o`` of row ``t``'s last pass after ``n`` full ones there adds ``term_value[t, n, o]``
-    for ``term_moves[t, n, o]`` moves (ascending in ``o``) entering from ``term_side[t, n, o]``.
-    With ``sided`` the state keeps the parity of the full passes (whole) and the last pass's side
-    xor that parity (ended), which must end equal to ``start_side``: full passes alternate the side
-    the next pass enters from."""
+    option ``o`` of row ``t``'s last pass (after ``n`` full ones there) adds ``term_value[t, o, n]``
+    for ``term_moves[t, o]`` moves entering from ``term_side[t, o]``. With ``sided`` the state keeps
+    the parity of the full passes (whole) and the last pass's side xor that parity (ended), which
+    must end equal to ``start_side``: full passes alternate the side the next pass enters from."""
     n, cap1 = full_gain.shape
     cap = cap1 - 1
-    options = term_moves.shape[2]
+    options = term_moves.shape[1]
     kinds = 2 if sided else 1
     neg = -np.inf
     whole = np.full((kinds, n, budget + 1), neg)
@@ -72,12 +71,12 @@ def band_bounds(full_gain: np.ndarray, pass_cost: np.ndarray, term_moves: np.nda
                                 break
                             par = k ^ (v & 1) if sided else 0
                             here = w + full_gain[e, v]
-                            for o in range(options):  # by moves
-                                t = at + term_moves[e, v, o]
+                            for o in range(options):
+                                t = at + term_moves[e, o]
                                 if t > budget:
-                                    break
-                                kk = par ^ term_side[e, v, o] if sided else 0
-                                value = here + term_value[e, v, o]
+                                    continue
+                                kk = par ^ term_side[e, o] if sided else 0
+                                value = here + term_value[e, o, v]
                                 if value > new_e[kk, t]:
                                     new_e[kk, t] = value
                     x = ended[k, s, c]

@@ -196,17 +196,6 @@ def _last_passes(lanes: LanesModel, run: np.ndarray, row: int) -> tuple[np.ndarr
     return moves, np.concatenate([west, east]), np.repeat(np.array([WEST, EAST], dtype=np.int64), length)
 
 
-def _undominated(value: np.ndarray, side: np.ndarray) -> np.ndarray:
-    """Of last passes in order of their moves: those worth more than every earlier one from their
-    side (the others never raise the bound)."""
-    keep = np.zeros(len(value), bool)
-    for s in (WEST, EAST):
-        mine = side == s
-        ahead = np.concatenate([[-np.inf], np.maximum.accumulate(np.where(mine, value, -np.inf))[:-1]])
-        keep |= mine & (value > ahead)
-    return keep
-
-
 def _unavoidable_moves(lanes: LanesModel, first: int, n: int) -> np.ndarray:
     """``moves[s, e]``: the edge moves no path whose passes span rows ``s .. e`` avoids. From the
     start row ``a`` it reaches both ``s`` and ``e`` and ends its passes on a row ``x`` of the band
@@ -234,18 +223,13 @@ def _upper_bounds(lanes: LanesModel, values: np.ndarray, first: int, reach: np.n
     area, cap, n = lanes.area, lanes.max_visits, len(reach)
     inc = values - values[..., :1]  # [rows, cols, cap + 1], gain over the unmeasured cell
     runs = [inc[first + t, int(area.run_start[first + t]): int(area.run_end[first + t]) + 1] for t in range(n)]
-    shape = (n, cap, 2 * values.shape[1])  # per row and full passes before it: its last passes, by moves
-    term_moves = np.full(shape, lanes.budget + 1, dtype=np.int64)  # padded beyond the budget
-    term_value, term_side = np.zeros(shape), np.zeros(shape, dtype=np.int64)
-    for t, run in enumerate(runs):
-        moves, value, side = _last_passes(lanes, run, first + t)
-        order = np.argsort(moves, kind="stable")
-        moves, value, side = moves[order], value[order], side[order]
-        for n_full in range(cap):
-            keep = _undominated(value[:, n_full], side) if lanes.end is not None else slice(None)
-            k = len(moves[keep])
-            term_moves[t, n_full, :k], term_value[t, n_full, :k] = moves[keep], value[keep, n_full]
-            term_side[t, n_full, :k] = side[keep]
+    last = [_last_passes(lanes, run, first + t) for t, run in enumerate(runs)]
+    options = max(len(moves) for moves, _, _ in last)
+    term_moves = np.full((n, options), lanes.budget + 1, dtype=np.int64)  # padding: beyond the budget
+    term_value = np.zeros((n, options, cap))
+    term_side = np.zeros((n, options), dtype=np.int64)
+    for t, (moves, value, side) in enumerate(last):
+        term_moves[t, : len(moves)], term_value[t, : len(moves)], term_side[t, : len(moves)] = moves, value, side
     full_gain = np.array([run.sum(axis=0) for run in runs])
     pass_cost = np.array([run.shape[0] + 1 for run in runs], dtype=np.int64)
     upper = np.full((n, n), -np.inf)
