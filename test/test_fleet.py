@@ -9,7 +9,14 @@ import pytest
 from search_planner.model.lane_geometry import LaneGeometry
 from search_planner.planning import kernels
 from search_planner.planning.exhaustive import enumerate_plans
-from search_planner.planning.fleet import _BandGains, _unavoidable_moves, band_model, fleet_value, optimise_fleet
+from search_planner.planning.fleet import (
+    _BandGains,
+    _split,
+    _unavoidable_moves,
+    band_model,
+    fleet_value,
+    optimise_fleet,
+)
 from search_planner.planning.lanes import EAST, WEST, LanePlan, LanesModel, Pass
 from test.test_survey_lanes import area, random_area
 
@@ -222,6 +229,27 @@ def test_the_bound_keeps_the_sides_and_the_recovery_route():
     paths = _plan_gains(lanes, values)
     assert all(rows != (0, 1) for rows, _ in paths)  # indeed no path spans both rows (10 moves)
     assert max(g for rows, g in paths if rows == (0, 0)) == 3.0  # and the bound of row 0 is reached
+
+
+@pytest.mark.parametrize("how", ["python", "compiled"])
+def test_split_against_every_choice_of_bands(how):
+    # the split's programme against enumeration: every vehicle a band s..e (or none), bands disjoint
+    rng = np.random.default_rng(5)
+    for _ in range(20):
+        count, n = int(rng.integers(1, 4)), int(rng.integers(1, 6))
+        tables = [np.triu(rng.normal(size=(n, n))) for _ in range(count)]
+        for table in tables:
+            table[np.tril_indices(n, -1)] = -np.inf  # no band ends before it starts
+            table[rng.random((n, n)) < 0.2] = -np.inf  # beyond the budget's reach
+        with kernels.forced(how):
+            bands, total = _split(tables)
+        options = [None] + [(s, e) for s in range(n) for e in range(s, n)]
+        best = max(sum(tables[v][b] for v, b in enumerate(choice) if b is not None)
+                   for choice in itertools.product(options, repeat=count)
+                   if not any(a[1] >= b[0] and b[1] >= a[0]
+                              for a, b in itertools.combinations([b for b in choice if b is not None], 2)))
+        assert total == pytest.approx(best, abs=1e-12)
+        assert total == pytest.approx(sum(tables[v][b] for v, b in enumerate(bands) if b is not None), abs=1e-12)
 
 
 def test_unavoidable_moves_by_hand():

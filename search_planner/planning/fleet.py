@@ -31,8 +31,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from search_planner.planning.band_bound_kernel import band_bounds
 from search_planner.planning.base import LanePlan, Pass, PlanError
+from search_planner.planning.fleet_kernels import band_bounds, split_rows
 from search_planner.planning.kernels import forced
 from search_planner.planning.lanes import EAST, WEST, LanesModel, LaneState
 
@@ -217,7 +217,7 @@ def _upper_bounds(lanes: LanesModel, values: np.ndarray, first: int, reach: np.n
     """``upper[s, e]`` >= the value added by any path whose passes lie in rows ``s .. e`` and include
     both (a tight band; docs/fleets.md "Bounds"): a knapsack over the band's rows of full passes
     (each its run plus the exit move) and one last pass (:func:`_last_passes`), within the budget
-    less :func:`_unavoidable_moves` (compiled: :func:`~.band_bound_kernel.band_bounds`). The order
+    less :func:`_unavoidable_moves` (compiled: :func:`~.fleet_kernels.band_bounds`). The order
     of the passes is dropped; with a recovery cell the sides are kept: the last pass enters from the
     start side after an even number of full passes, from the other after an odd one."""
     area, cap, n = lanes.area, lanes.max_visits, len(reach)
@@ -240,10 +240,11 @@ def _upper_bounds(lanes: LanesModel, values: np.ndarray, first: int, reach: np.n
 
 
 def load_fleet_kernels() -> None:
-    """Run the bounds' compiled kernel once on a tiny problem, so that the first fleet plan does not
-    pay for loading it (as :func:`~.planner.load_kernels` does for the lane optimiser's)."""
+    """Run the split's compiled kernels once on a tiny problem, so that the first fleet plan does not
+    pay for loading them (as :func:`~.planner.load_kernels` does for the lane optimiser's)."""
     with forced("compiled"):
-        _upper_bounds(LanesModel(2, 2, 0, WEST, 3, 1), np.zeros((2, 2, 2)), 0, np.array([1, 1]))
+        upper = _upper_bounds(LanesModel(2, 2, 0, WEST, 3, 1), np.zeros((2, 2, 2)), 0, np.array([1, 1]))
+        _split([upper, upper])
 
 
 def _longest_tight_band(lanes: LanesModel, first: int) -> int:
@@ -297,33 +298,13 @@ def optimise_fleet(names: Sequence[str], missions: Sequence[LanesModel], values:
 
 
 def _split(tables: list[np.ndarray]) -> tuple[list[Band | None], float]:
-    """The best disjoint bands and their vehicles: ``best[t, S]`` = the largest total gain of bands
-    within the first ``t`` rows flown by exactly the vehicles in the set ``S`` (a bit mask)."""
+    """The best disjoint bands and their vehicles (compiled: :func:`~.fleet_kernels.split_rows`)."""
     count, n = len(tables), tables[0].shape[0]
     full = 1 << count
     best = np.full((n + 1, full), -np.inf)
     best[0, 0] = 0.0
-    back_t = np.full((n + 1, full), -1, dtype=np.int64)  # where each best comes from: the previous t,
-    back_v = np.full((n + 1, full), -1, dtype=np.int64)  # the vehicle of the band ending here (-1: none)
-    back_s = np.full((n + 1, full), -1, dtype=np.int64)  # and the previous set of vehicles
-    subsets = np.arange(full)
-    for t in range(n):
-        better = best[t] > best[t + 1]  # row t in no band
-        best[t + 1, better] = best[t, better]
-        back_t[t + 1, better], back_v[t + 1, better], back_s[t + 1, better] = t, -1, subsets[better]
-        for v in range(count):
-            without = subsets[(subsets >> v & 1) == 0]
-            without = without[best[t, without] > -np.inf]
-            if without.size == 0:
-                continue
-            targets = without | 1 << v
-            total = best[t, without][:, None] + tables[v][t, t:][None, :]  # band t..e ends before row e + 1
-            current = best[t + 1:, targets].T
-            improved = total > current
-            best[t + 1:, targets] = np.where(improved, total, current).T
-            k, e = np.nonzero(improved)
-            back_t[t + 1 + e, targets[k]], back_v[t + 1 + e, targets[k]] = t, v
-            back_s[t + 1 + e, targets[k]] = without[k]
+    back_t, back_v, back_s = (np.full((n + 1, full), -1, dtype=np.int64) for _ in range(3))
+    split_rows(np.stack(tables), best, back_t, back_v, back_s)
     subset = int(np.argmax(best[n]))
     total = float(best[n, subset])
     bands: list[Band | None] = [None] * count

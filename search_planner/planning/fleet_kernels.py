@@ -1,10 +1,11 @@
-"""The fleet split's upper bounds (docs/fleets.md "Bounds"), compiled with numba like the lane
+"""The fleet split's kernels (docs/fleets.md "The optimal split"), compiled with numba like the lane
 kernels (:mod:`.kernels`: small problems run interpreted).
 
-A knapsack over a band's rows, for every band start ``s`` at once while the band's last row ``e``
-grows: full passes (a row's run plus its exit move) and one last pass, by moves, kept as the exact
-moves used (on the rectangle only multiples of a full pass plus a last pass are reachable, so the
-loops skip almost every entry).
+- :func:`band_bounds`: the upper bounds (docs/fleets.md "Bounds"), a knapsack over a band's rows for
+  every band start ``s`` at once while the band's last row ``e`` grows: full passes (a row's run plus
+  its exit move) and one last pass, by the exact moves used (on the rectangle only multiples of a
+  full pass plus a last pass are reachable, so the loops skip almost every entry).
+- :func:`split_rows`: the split's dynamic programme over rows and sets of vehicles.
 """
 
 from __future__ import annotations
@@ -90,3 +91,30 @@ def band_bounds(full_gain: np.ndarray, pass_cost: np.ndarray, term_moves: np.nda
                 if ended[final, s, c] > best:
                     best = ended[final, s, c]
             upper[s, e] = best
+
+
+@njit(cache=True, nogil=True)
+def split_rows(tables: np.ndarray, best: np.ndarray, back_t: np.ndarray, back_v: np.ndarray,
+               back_s: np.ndarray) -> None:
+    """``best[t, S]``: the largest total gain of bands within the first ``t`` rows flown by exactly the
+    vehicles in the bit mask ``S``, with ``tables[v, s, e]`` vehicle ``v``'s gain (or bound) for band
+    ``s .. e`` (``best`` enters ``-inf`` but ``best[0, 0] = 0``). Each entry records where it comes
+    from: the previous ``t``, the vehicle of the band ending here (-1: none) and the previous set."""
+    count, n = tables.shape[0], tables.shape[1]
+    full = 1 << count
+    for t in range(n):
+        for subset in range(full):  # row t in no band
+            if best[t, subset] > best[t + 1, subset]:
+                best[t + 1, subset] = best[t, subset]
+                back_t[t + 1, subset], back_v[t + 1, subset], back_s[t + 1, subset] = t, -1, subset
+        for v in range(count):
+            for subset in range(full):
+                here = best[t, subset]
+                if (subset >> v) & 1 or here == -np.inf:
+                    continue
+                target = subset | (1 << v)
+                for e in range(t, n):  # band t .. e ends before row e + 1
+                    total = here + tables[v, t, e]
+                    if total > best[e + 1, target]:
+                        best[e + 1, target] = total
+                        back_t[e + 1, target], back_v[e + 1, target], back_s[e + 1, target] = t, v, subset
