@@ -120,7 +120,7 @@ class _BandGains:
         self.plan_of = np.full((n, n), -1, dtype=np.int64)
         self.plans: list[LanePlan] = [empty]
         self.optimisations = 0
-        self.reach = np.array([_longest_tight_band(lanes, first + t) - first for t in range(n)])
+        self.reach = _longest_tight_bands(lanes, first, n)
         self.base = float(self.values[..., 0].sum())
         self.upper = _upper_bounds(lanes, self.values, first, self.reach)
 
@@ -247,16 +247,16 @@ def load_fleet_kernels() -> None:
         _split([upper, upper])
 
 
-def _longest_tight_band(lanes: LanesModel, first: int) -> int:
-    """The last row a tight band starting at ``first`` can reach within the budget: a tight band
-    ``first .. e`` with ``e > first`` has passes over both rows, so at least ``e - first`` edge
-    moves, one full pass of one of them (its run plus the exit move) and one more cell."""
-    area = lanes.area
-    last = area.run_rows[1]
-    e = first
-    while e + 1 <= last and (e + 1 - first) + min(area.run_length(first), area.run_length(e + 1)) + 2 <= lanes.budget:
-        e += 1
-    return e
+def _longest_tight_bands(lanes: LanesModel, first: int, n: int) -> np.ndarray:
+    """``reach[t]``: the last row (counted from ``first``) a tight band starting at row ``first + t``
+    can reach within the budget: a tight band ``s .. e`` with ``e > s`` has passes over both rows,
+    so at least ``e - s`` edge moves, one full pass of one of them (its run plus the exit move) and
+    one more cell. The band grows while every longer one fits."""
+    rows = first + np.arange(n)
+    length = np.asarray(lanes.area.run_end)[rows] - np.asarray(lanes.area.run_start)[rows] + 1
+    t, e = np.arange(n)[:, None], np.arange(n)[None, :]
+    fails = (e > t) & ((e - t) + np.minimum(length[:, None], length[None, :]) + 2 > lanes.budget)
+    return np.where(fails.any(axis=1), fails.argmax(axis=1), n) - 1
 
 
 def optimise_fleet(names: Sequence[str], missions: Sequence[LanesModel], values: np.ndarray) -> FleetPlan:
