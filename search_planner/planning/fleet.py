@@ -32,9 +32,12 @@ from dataclasses import dataclass
 import numpy as np
 
 from search_planner.planning.base import LanePlan, Pass, PlanError
-from search_planner.planning.lanes import LanesModel, LaneState
+from search_planner.planning.fleet_kernels import band_bounds, split_rows
+from search_planner.planning.kernels import forced
+from search_planner.planning.lanes import EAST, WEST, LanesModel, LaneState
 
-__all__ = ["FleetPlan", "VehiclePlan", "band_model", "fleet_value", "optimise_fleet", "tight_band"]
+__all__ = ["FleetPlan", "VehiclePlan", "band_model", "fleet_value", "load_fleet_kernels", "optimise_fleet",
+           "tight_band"]
 
 Band = tuple[int, int]
 
@@ -117,7 +120,7 @@ class _BandGains:
         self.plan_of = np.full((n, n), -1, dtype=np.int64)
         self.plans: list[LanePlan] = [empty]
         self.optimisations = 0
-        self.reach = np.array([_longest_tight_band(lanes, first + t) - first for t in range(n)])
+        self.reach = _longest_tight_bands(lanes, first, n)
         self.base = float(self.values[..., 0].sum())
         self.upper = _upper_bounds(lanes, self.values, first, self.reach)
 
@@ -176,78 +179,84 @@ class _BandGains:
         return self.plans[int(self.plan_of[s, e])]
 
 
-PARTIAL_STEPS = 6  # the partial pass's length in the bound: rounded to this many steps per row
+def _last_passes(lanes: LanesModel, run: np.ndarray, row: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Row ``row``'s last passes in the bound, one per side and length ``p`` (docs/fleets.md
+    "Bounds"): ``(moves[o], value[o, n], side[o])``. After ``n`` full passes a last pass of ``p``
+    cells adds the first ``p`` cells' next visit, for its ``p`` moves plus the columns its last cell
+    lies from the recovery cell. Without a recovery cell the side changes no move and is dropped
+    (side 0, the better of the two directions)."""
+    area, length = lanes.area, run.shape[0]
+    step = run[:, 1:] - run[:, :-1]  # [L, cap]: one more visit after n
+    p = np.arange(1, length + 1)
+    west, east = np.cumsum(step, axis=0), np.cumsum(step[::-1], axis=0)
+    if lanes.end is None:
+        return p, np.maximum(west, east), np.zeros(length, dtype=np.int64)
+    last_west, last_east = int(area.run_start[row]) + p - 1, int(area.run_end[row]) - p + 1
+    moves = np.concatenate([p + np.abs(last_west - lanes.end[1]), p + np.abs(last_east - lanes.end[1])])
+    return moves, np.concatenate([west, east]), np.repeat(np.array([WEST, EAST], dtype=np.int64), length)
+
+
+def _unavoidable_moves(lanes: LanesModel, first: int, n: int) -> np.ndarray:
+    """``moves[s, e]``: the edge moves no path whose passes span rows ``s .. e`` avoids. From the
+    start row ``a`` it reaches both ``s`` and ``e`` and ends its passes on a row ``x`` of the band
+    (``e - s`` rows plus the way from ``a`` to the first end it reaches and from the other end back to
+    ``x``), then its recovery route goes at least ``|x - end row|`` rows; minimised over ``x``."""
+    a = lanes.start_row
+    s = first + np.arange(n)[:, None]
+    e = first + np.arange(n)[None, :]
+    if lanes.end is None:
+        return (e - s) + np.minimum(np.abs(a - s), np.abs(a - e))
+    best = np.full((n, n), np.iinfo(np.int64).max // 4)
+    for x in range(first, first + n):
+        moves = (e - s) + np.minimum(np.abs(a - s) + (e - x), np.abs(a - e) + (x - s)) + abs(x - lanes.end[0])
+        np.minimum(best, np.where((s <= x) & (x <= e), moves, best), out=best)
+    return best
 
 
 def _upper_bounds(lanes: LanesModel, values: np.ndarray, first: int, reach: np.ndarray) -> np.ndarray:
     """``upper[s, e]`` >= the value added by any path whose passes lie in rows ``s .. e`` and include
-    both (a tight band; docs/fleets.md "Bounds"): a knapsack over the band's rows that keeps only the
-    moves such a path cannot avoid (``e - s`` edge moves, one per row from the start row to the band,
-    each pass's own moves) and drops the order of the passes and the sides they enter from. Each
-    row takes ``n`` full passes up to the cap; one row may add the partial last pass, its length
-    rounded up to one of :data:`PARTIAL_STEPS` steps for its value and down for its moves."""
-    area, cap = lanes.area, lanes.max_visits
-    n, budget = len(reach), lanes.budget + 1  # + 1: the last pass needs no exit move
+    both (a tight band; docs/fleets.md "Bounds"): a knapsack over the band's rows of full passes
+    (each its run plus the exit move) and one last pass (:func:`_last_passes`), within the budget
+    less :func:`_unavoidable_moves` (compiled: :func:`~.fleet_kernels.band_bounds`). The order
+    of the passes is dropped; with a recovery cell the sides are kept: the last pass enters from the
+    start side after an even number of full passes, from the other after an odd one."""
+    area, cap, n = lanes.area, lanes.max_visits, len(reach)
     inc = values - values[..., :1]  # [rows, cols, cap + 1], gain over the unmeasured cell
-    rows = []
-    for t in range(n):
-        r = first + t
-        run = inc[r, int(area.run_start[r]): int(area.run_end[r]) + 1]  # [L, cap + 1]
-        length = run.shape[0]
-        step = run[:, 1:] - run[:, :-1]  # [L, cap]: one more visit after n
-        prefix = np.maximum.accumulate(np.maximum(np.cumsum(step, axis=0), np.cumsum(step[::-1], axis=0)), axis=0)
-        ends = np.unique(np.ceil(np.arange(1, PARTIAL_STEPS + 1) * length / PARTIAL_STEPS).astype(int))
-        starts = np.concatenate([[1], ends[:-1] + 1])  # a partial pass of starts[j] .. ends[j] cells
-        rows.append((run.sum(axis=0), length + 1, starts, prefix[ends - 1]))  # value by [j, n]
+    runs = [inc[first + t, int(area.run_start[first + t]): int(area.run_end[first + t]) + 1] for t in range(n)]
+    last = [_last_passes(lanes, run, first + t) for t, run in enumerate(runs)]
+    options = max(len(moves) for moves, _, _ in last)
+    term_moves = np.full((n, options), lanes.budget + 1, dtype=np.int64)  # padding: beyond the budget
+    term_value = np.zeros((n, options, cap))
+    term_side = np.zeros((n, options), dtype=np.int64)
+    for t, (moves, value, side) in enumerate(last):
+        term_moves[t, : len(moves)], term_value[t, : len(moves)], term_side[t, : len(moves)] = moves, value, side
+    full_gain = np.array([run.sum(axis=0) for run in runs])
+    pass_cost = np.array([run.shape[0] + 1 for run in runs], dtype=np.int64)
     upper = np.full((n, n), -np.inf)
-    start = lanes.start_row - first
-
-    def raise_by(target: np.ndarray, table: np.ndarray, by: int, add: float) -> None:
-        """``target[:, c] = max(target[:, c], table[:, c - by] + add)`` in place."""
-        if by <= budget:
-            np.maximum(target[:, by:], table[:, : budget + 1 - by] + add, out=target[:, by:])
-
-    # every band start s at once: whole[s] (full passes only) and ended[s] (the partial pass placed)
-    # by moves, over the rows s .. e so far
-    whole = np.full((n, budget + 1), -np.inf)
-    whole[:, 0] = 0.0
-    ended = np.full((n, budget + 1), -np.inf)
-    band_starts = np.arange(n)
-    for e in range(n):
-        active = np.flatnonzero((band_starts <= e) & (reach >= e))
-        if active.size == 0:
-            continue
-        full_gain, cost, starts, partial = rows[e]
-        was, was_ended = whole[active], ended[active]
-        grown, grown_ended = was.copy(), was_ended.copy()
-        for visits in range(cap + 1):
-            by = visits * cost
-            if by > budget:
-                break
-            if visits:
-                raise_by(grown, was, by, full_gain[visits])
-                raise_by(grown_ended, was_ended, by, full_gain[visits])
-            if visits < cap:  # the partial pass after ``visits`` full ones on this row
-                for low, gain in zip(starts, partial[:, visits], strict=True):
-                    raise_by(grown_ended, was, by + int(low), full_gain[visits] + float(gain))
-        whole[active], ended[active] = grown, grown_ended
-        left = budget - (e - active) - np.maximum(0, np.maximum(active - start, start - e))
-        best = np.maximum.accumulate(np.maximum(grown, grown_ended), axis=1)[np.arange(active.size),
-                                                                             np.clip(left, 0, budget)]
-        upper[active, e] = np.where(left >= 0, np.maximum(best, 0.0), 0.0)
+    band_bounds(full_gain, pass_cost, term_moves, term_value, term_side, np.asarray(reach, dtype=np.int64),
+                _unavoidable_moves(lanes, first, n).astype(np.int64), lanes.end is not None, int(lanes.start_side),
+                int(lanes.budget), upper)
     return upper
 
 
-def _longest_tight_band(lanes: LanesModel, first: int) -> int:
-    """The last row a tight band starting at ``first`` can reach within the budget: a tight band
-    ``first .. e`` with ``e > first`` has passes over both rows, so at least ``e - first`` edge
-    moves, one full pass of one of them (its run plus the exit move) and one more cell."""
-    area = lanes.area
-    last = area.run_rows[1]
-    e = first
-    while e + 1 <= last and (e + 1 - first) + min(area.run_length(first), area.run_length(e + 1)) + 2 <= lanes.budget:
-        e += 1
-    return e
+def load_fleet_kernels() -> None:
+    """Run the split's compiled kernels once on a tiny problem, so that the first fleet plan does not
+    pay for loading them (as :func:`~.planner.load_kernels` does for the lane optimiser's)."""
+    with forced("compiled"):
+        upper = _upper_bounds(LanesModel(2, 2, 0, WEST, 3, 1), np.zeros((2, 2, 2)), 0, np.array([1, 1]))
+        _split([upper, upper])
+
+
+def _longest_tight_bands(lanes: LanesModel, first: int, n: int) -> np.ndarray:
+    """``reach[t]``: the last row (counted from ``first``) a tight band starting at row ``first + t``
+    can reach within the budget: a tight band ``s .. e`` with ``e > s`` has passes over both rows,
+    so at least ``e - s`` edge moves, one full pass of one of them (its run plus the exit move) and
+    one more cell. The band grows while every longer one fits."""
+    rows = first + np.arange(n)
+    length = np.asarray(lanes.area.run_end)[rows] - np.asarray(lanes.area.run_start)[rows] + 1
+    t, e = np.arange(n)[:, None], np.arange(n)[None, :]
+    fails = (e > t) & ((e - t) + np.minimum(length[:, None], length[None, :]) + 2 > lanes.budget)
+    return np.where(fails.any(axis=1), fails.argmax(axis=1), n) - 1
 
 
 def optimise_fleet(names: Sequence[str], missions: Sequence[LanesModel], values: np.ndarray) -> FleetPlan:
@@ -258,6 +267,8 @@ def optimise_fleet(names: Sequence[str], missions: Sequence[LanesModel], values:
     measures)."""
     if len(names) != len(missions) or not names:
         raise ValueError("a fleet needs one name per mission and at least one vehicle")
+    if any(lanes.state is not None for lanes in missions):
+        raise ValueError("a fleet is planned from its missions' starts (no continuation states)")
     values = np.asarray(values, dtype=float)
     if len(missions) == 1:
         lanes = missions[0]
@@ -287,33 +298,13 @@ def optimise_fleet(names: Sequence[str], missions: Sequence[LanesModel], values:
 
 
 def _split(tables: list[np.ndarray]) -> tuple[list[Band | None], float]:
-    """The best disjoint bands and their vehicles: ``best[t, S]`` = the largest total gain of bands
-    within the first ``t`` rows flown by exactly the vehicles in the set ``S`` (a bit mask)."""
+    """The best disjoint bands and their vehicles (compiled: :func:`~.fleet_kernels.split_rows`)."""
     count, n = len(tables), tables[0].shape[0]
     full = 1 << count
     best = np.full((n + 1, full), -np.inf)
     best[0, 0] = 0.0
-    back_t = np.full((n + 1, full), -1, dtype=np.int64)  # where each best comes from: the previous t,
-    back_v = np.full((n + 1, full), -1, dtype=np.int64)  # the vehicle of the band ending here (-1: none)
-    back_s = np.full((n + 1, full), -1, dtype=np.int64)  # and the previous set of vehicles
-    subsets = np.arange(full)
-    for t in range(n):
-        better = best[t] > best[t + 1]  # row t in no band
-        best[t + 1, better] = best[t, better]
-        back_t[t + 1, better], back_v[t + 1, better], back_s[t + 1, better] = t, -1, subsets[better]
-        for v in range(count):
-            without = subsets[(subsets >> v & 1) == 0]
-            without = without[best[t, without] > -np.inf]
-            if without.size == 0:
-                continue
-            targets = without | 1 << v
-            total = best[t, without][:, None] + tables[v][t, t:][None, :]  # band t..e ends before row e + 1
-            current = best[t + 1:, targets].T
-            improved = total > current
-            best[t + 1:, targets] = np.where(improved, total, current).T
-            k, e = np.nonzero(improved)
-            back_t[t + 1 + e, targets[k]], back_v[t + 1 + e, targets[k]] = t, v
-            back_s[t + 1 + e, targets[k]] = without[k]
+    back_t, back_v, back_s = (np.full((n + 1, full), -1, dtype=np.int64) for _ in range(3))
+    split_rows(np.stack(tables), best, back_t, back_v, back_s)
     subset = int(np.argmax(best[n]))
     total = float(best[n, subset])
     bands: list[Band | None] = [None] * count
