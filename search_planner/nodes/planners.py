@@ -117,7 +117,8 @@ class PlannerNode(ManagedNode):
         self.scenario = self.declare_scenario()
         self.planner = Planner(self.scenario)
         # before any input arrives: the first plan answers as fast as the next ones
-        load_kernels(characterization=self.prefix == "characterization", area=not self.scenario.geometry.is_full)
+        load_kernels(characterization=self.prefix == "characterization", area=not self.scenario.geometry.is_full,
+                     fleet=self.prefix == "search" and bool(self.scenario.fleet))
         self._declare_own()
         self.declare("method", validator=self._check_method)
         self.declare("replan_on_update")

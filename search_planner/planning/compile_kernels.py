@@ -15,7 +15,7 @@ from search_planner.planning.planner import load_kernels
 def main() -> int:
     started = time.monotonic()
     for area in (False, True):
-        load_kernels(characterization=True, area=area)
+        load_kernels(characterization=True, area=area, fleet=area)
     print(f"compiled kernels cached in {time.monotonic() - started:.1f} s")
     return 0
 

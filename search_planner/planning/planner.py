@@ -185,11 +185,15 @@ class Planner:
                              None if evidence is None else past_visits(evidence, result.vehicle, result.lanes))
 
 
-def load_kernels(characterization: bool = False, area: bool = False) -> None:
+def load_kernels(characterization: bool = False, area: bool = False, fleet: bool = False) -> None:
     """Run the compiled kernels a planner uses once on a tiny problem, so that a node's first real
     plan does not pay for loading them from numba's cache (a few hundred ms in a fresh process),
     and every later plan runs compiled (kernels.py); ``characterization`` adds those of the
-    characterization gains, ``area`` the survey areas' ones."""
+    characterization gains, ``area`` the survey areas' ones, ``fleet`` the fleet split's."""
+    if fleet:
+        from search_planner.planning.fleet import load_fleet_kernels
+
+        load_fleet_kernels()
     model = LanesModel(2, 2, 0, 0, 3, 1)
     if area:  # runs 0..1 and 1..1: the ladder DP (docs/planning.md "Survey areas: the ladder DP")
         model = replace(model, geometry=LaneGeometry.from_masks(np.array([[True, True], [False, True]]),
