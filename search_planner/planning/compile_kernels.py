@@ -85,7 +85,7 @@ def main(argv: list[str] | None = None) -> int:
         started = time.monotonic()
         os.environ[aot_kernels.DISABLE] = "0"  # numba's JIT, even where a module is already built
         for area in (False, True):
-            load_kernels(characterization=True, area=area)
+            load_kernels(characterization=True, area=area, fleet=area)
         print(f"compiled kernels cached in {time.monotonic() - started:.1f} s")
     if not args.no_aot:
         started = time.monotonic()
