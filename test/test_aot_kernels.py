@@ -11,6 +11,7 @@ import pytest
 
 from search_planner.model.scenario import load_scenario
 from search_planner.planning import aot_kernels, kernels
+from search_planner.planning.fleet_planner import plan_fleet
 from search_planner.planning.maxplus import best_within, best_within_each, lane_step
 from search_planner.planning.measured_cells import choose_batch, pooled_counts
 from search_planner.planning.planner import Planner
@@ -100,6 +101,19 @@ def test_plans_are_identical_ahead_of_time_and_jit(name, vehicle):
     assert aot.plan == jit.plan and aot.objective == jit.objective and aot.cost == jit.cost
 
 
+@built
+def test_fleet_plans_are_identical_ahead_of_time_and_jit():
+    """The fleet split's kernels (fleet_kernels.py) on top of the lane optimiser's."""
+    scenario = load_scenario("fleet")
+    assert len(scenario.fleet) >= 2
+    with kernels.forced("jit"):
+        jit = plan_fleet(Planner(scenario)).fleet
+    with kernels.forced("compiled"):
+        aot = plan_fleet(Planner(scenario)).fleet
+    assert aot.value == jit.value and aot.optimal == jit.optimal
+    assert [(v.name, v.band, v.plan) for v in aot.vehicles] == [(v.name, v.band, v.plan) for v in jit.vehicles]
+
+
 def test_arguments_of_other_types_are_not_given_to_the_module():
     fits = aot_kernels.fits(aot_kernels.EXPORTS[("ladder_kernel", "ladder_step")][1])
     args = [np.zeros((1,) * 5), np.zeros((1,) * 5), np.zeros(1), np.zeros((1, 1, 1)), np.zeros((1, 1), np.int64),
@@ -123,12 +137,14 @@ def test_a_module_built_from_other_sources_is_not_used(tmp_path):
 
 
 @built
-def test_a_large_plan_runs_ahead_of_time_without_numba():
+def test_a_large_plan_and_a_fleet_plan_run_ahead_of_time_without_numba():
     code = ("import sys\nfrom search_planner.planning.planner import Planner\n"
             "from search_planner.planning import kernels\n"
             "from search_planner.model.scenario import load_scenario\n"
             "with kernels.forced('compiled'):\n"
             "    Planner(load_scenario('paper40')).plan('search', 'proposed')\n"
+            "    from search_planner.planning.fleet_planner import plan_fleet\n"
+            "    plan_fleet(Planner(load_scenario('fleet')))\n"
             "print('numba' in sys.modules, kernels.RUNTIME.aot is not None)\n")
     env = {k: v for k, v in os.environ.items() if k != aot_kernels.DISABLE}
     done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=600, env=env)

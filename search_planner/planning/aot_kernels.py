@@ -5,8 +5,8 @@ The module is built (``compile_kernels.build_aot``) with ``numba.pycc`` from the
 numba-compilable functions and options as the JIT kernels (kernels.py), one exported function per
 kernel called from Python, with fixed argument types (:data:`EXPORTS`). Its file name holds a
 digest of everything it was built from (the kernels' source files, this file, kernels.py,
-compile_kernels.py, numpy's version, the CPU it was built for), so a
-module left from other sources is never found: an edited kernel runs JIT-compiled (or interpreted)
+compile_kernels.py, numpy's version, the CPU it was built for), so a module left from other
+sources is never found: an edited kernel runs JIT-compiled (or interpreted)
 until the module is rebuilt. A call whose arguments do not have the exported types (an array's
 dtype, its number of dimensions, contiguity where required) is not given to the module, whose
 argument conversion does not check them; it takes the JIT path instead.
@@ -24,16 +24,18 @@ from typing import Any
 import numpy as np
 
 HERE = Path(__file__).resolve().parent
-KERNEL_MODULES = ("maxplus", "ladder_kernel", "measured_cells")
+KERNEL_MODULES = ("maxplus", "ladder_kernel", "measured_cells", "fleet_kernels")
 SOURCES = tuple(HERE / f"{name}.py" for name in (*KERNEL_MODULES, "kernels", "aot_kernels", "compile_kernels"))
 DISABLE = "SEARCH_PLANNER_AOT_KERNELS"  # "0": never use the module (benchmarks, the JIT path's tests)
 PREFIX = "_aot_kernels_"
 
 # An argument: a scalar type (numba's name) or an array (dtype, dimensions, whether C-contiguous).
 # The DP steps' arrays are C-contiguous: typed so, their inner loops vectorise as the JIT's do (typed
-# as any layout, the ladder step took 1.5x as long); the measured cells' kernels read single numbers.
+# as any layout, the ladder step took 1.5x as long); the measured cells' and the fleet split's
+# kernels, which mostly read single numbers, take any layout.
 Arg = str | tuple[str, int, bool]
 C5, C3, C1, A3, A1 = ("f8", 5, True), ("f8", 3, True), ("f8", 1, True), ("f8", 3, False), ("f8", 1, False)
+A2, I1, I2 = ("f8", 2, False), ("i8", 1, False), ("i8", 2, False)
 EXPORTS: dict[tuple[str, str], tuple[str, tuple[Arg, ...]]] = {
     ("maxplus", "lane_step"): ("void", (C5, C5, C1, A3, ("i8", 1, True), "i8", "b1", "b1", "b1", "b1", "f8", "b1",
                                         "b1", "i8")),
@@ -43,6 +45,8 @@ EXPORTS: dict[tuple[str, str], tuple[str, tuple[Arg, ...]]] = {
                                                 "b1", "b1", "i8", ("i1", 1, True), "i8", "i8", C1)),
     ("measured_cells", "choose_batch"): ("Tuple((f8[::1], b1[:, ::1]))", (A3, A1, A3)),
     ("measured_cells", "pooled_counts"): ("UniTuple(f8[:, ::1], 3)", (("i8", 4, False), A3, A1, A3)),
+    ("fleet_kernels", "band_bounds"): ("void", (A2, I1, I2, A3, I2, I1, I2, "b1", "i8", "i8", A2)),
+    ("fleet_kernels", "split_rows"): ("void", (A3, A2, I2, I2, I2)),
 }
 
 
