@@ -17,7 +17,16 @@ from search_planner.planning.measured_cells import choose_batch, pooled_counts
 from search_planner.planning.planner import Planner
 
 MODULE = aot_kernels.load()
-built = pytest.mark.skipif(MODULE is None, reason="the ahead-of-time kernels are not built (compile_kernels)")
+# ``make test`` (and so CI) builds the module at install and sets SEARCH_PLANNER_REQUIRE_ROS=1: there
+# a missing module fails (test_the_module_is_built_by_the_install), elsewhere these tests skip
+REQUIRED = os.environ.get("SEARCH_PLANNER_REQUIRE_ROS") == "1"
+built = pytest.mark.skipif(MODULE is None and not REQUIRED,
+                           reason="the ahead-of-time kernels are not built (compile_kernels)")
+
+
+@built
+def test_the_module_is_built_by_the_install():
+    assert MODULE is not None, "no ahead-of-time kernel module of these sources: did compile_kernels fail?"
 
 
 def _random_row(rng, size):
