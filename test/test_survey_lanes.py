@@ -325,3 +325,49 @@ def test_continuations_with_three_visits_match_enumeration():
         flying = lanes.continuation(state)
         assert optimise_lanes(flying, values).value == pytest.approx(best_plan(flying, values)[1], abs=1e-9)
         checked += 1
+
+
+def test_undominated_last_pass_lengths_by_hand():
+    from search_planner.planning.ladder_dp import _undominated
+
+    # one side, one n; lengths 1..4 cost 5, 5, 7, 6 and are worth 1, 2, 3, 1.5: length 1 loses to
+    # length 2 (same cost, worth less), length 4 to length 2 (dearer, worth less), 3 stays (worth most)
+    gain = np.array([[[0.0, 1.0, 2.0, 3.0, 1.5]], [[0.0, 1.0, 2.0, 3.0, 2.5]]])
+    cost = np.array([[0, 5, 5, 7, 6], [0, 5, 5, 7, 6]])
+    kept = _undominated(gain, cost)
+    assert np.isneginf(kept[0, 0, [0, 1, 4]]).all() and list(kept[0, 0, [2, 3]]) == [2.0, 3.0]
+    # on the other side length 4 (2.5 > 2 at cost 6 < 7) stays
+    assert np.isneginf(kept[1, 0, [0, 1]]).all() and list(kept[1, 0, 2:]) == [2.0, 3.0, 2.5]
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_dropping_dominated_last_pass_lengths_never_changes_the_optimum(seed, monkeypatch):
+    """Random small areas with recovery cells (where last passes of several lengths cost the same)
+    and values that may fall with more cells: the ladder DP with and without the dominated lengths
+    against enumeration of every plan."""
+    from search_planner.planning import ladder_dp
+
+    rng = np.random.default_rng(900 + seed)
+    checked = dropped = 0
+    while checked < 15:
+        case = _random_case(rng, 0.12, True)
+        if case is None:
+            continue
+        lanes, values = case
+        try:
+            _, best = best_plan(lanes, values)
+        except ValueError:  # the budget cannot reach the recovery cell: no plan
+            continue
+        pruned = optimise_lanes(lanes, values)
+        with monkeypatch.context() as patch:
+            patch.setattr(ladder_dp, "_undominated", lambda gain, cost: gain)
+            every_length = optimise_lanes(lanes, values)
+            raw = ladder_dp._tables(lanes, values)
+        assert pruned.value == pytest.approx(best, abs=1e-9)
+        assert every_length.value == pytest.approx(best, abs=1e-9)
+        lanes.validate(pruned.plan)
+        kept = ladder_dp._tables(lanes, values)
+        dropped += sum(int(np.isfinite(g).sum() - np.isfinite(k).sum())
+                       for g, k in zip(raw.gain, kept.gain, strict=True))
+        checked += 1
+    assert dropped > 0  # the cases exercise the pruning

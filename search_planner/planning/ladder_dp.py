@@ -84,7 +84,25 @@ def _tables(model: LanesModel, values: np.ndarray) -> _Rows:
     gain = [np.pad(g, ((0, 0), (0, 0), (0, widest - g.shape[2])), constant_values=NEG) for g in gain]
     term_cost = [np.pad(c, ((0, 0), (0, widest - c.shape[1])), constant_values=np.iinfo(np.int64).max // 4)
                  for c in term_cost]
+    gain = [_undominated(g, c) for g, c in zip(gain, term_cost, strict=True)]
     return _Rows(first, np.array(length), np.array(full), gain, term_cost, step.reshape(-1, 2), constant)
+
+
+def _undominated(gain: np.ndarray, cost: np.ndarray) -> np.ndarray:
+    """``gain[side, n, p]`` with ``-inf`` for each last-pass length ``p`` that another length of the
+    same side beats: no more costly and worth at least as much on top of the same ``n`` passes.
+
+    Exact: the last pass is a dangling edge, so changing its length changes only the plan's value and
+    cost, and every reader of the DP's state takes its best value within a cost (the final maximum
+    over costs, the row decomposition's meets), which the dominated lengths never improve."""
+    out = np.full_like(gain, NEG)
+    for side, n in itertools.product((WEST, EAST), range(gain.shape[1])):
+        order = np.lexsort((-gain[side, n, 1:], cost[side, 1:])) + 1  # by cost, then the most valuable first
+        ranked = gain[side, n, order]
+        before = np.concatenate([[NEG], np.maximum.accumulate(ranked)[:-1]])
+        keep = order[ranked > before]
+        out[side, n, keep] = gain[side, n, keep]
+    return out
 
 
 def _groups(links: list[tuple[str, str]], nodes: list[str]) -> dict[str, str]:
