@@ -35,20 +35,65 @@ _first_finite.python_version = _first_finite_numpy
 
 
 @njit(cache=True, nogil=True, fastmath=FAST)
+def _halve(row: np.ndarray, lo: int, half: np.ndarray) -> bool:
+    """``half[j] = row[lo + 2 j]``; whether ``row`` is ``-inf`` at every cost of the other parity (a
+    plan's cost has the parity of its moves on the grid, so a state's reachable costs have one)."""
+    n_c = row.shape[0]
+    for c in range(lo + 1, n_c, 2):
+        if row[c] != -np.inf:
+            return False
+    for j in range((n_c - lo + 1) // 2):
+        half[j] = row[lo + 2 * j]
+    return True
+
+
+def _halve_numpy(row: np.ndarray, lo: int, half: np.ndarray) -> bool:
+    """:func:`_halve` for the interpreted kernels (kernels.py), vectorised."""
+    if (row[lo + 1::2] != -np.inf).any():
+        return False
+    half[: (row.shape[0] - lo + 1) // 2] = row[lo::2]
+    return True
+
+
+_halve.python_version = _halve_numpy
+
+
+@njit(cache=True, nogil=True, fastmath=FAST)
 def terminal_convolve(row: np.ndarray, gains: np.ndarray, costs: np.ndarray, length: int, lo: int,
-                      out: np.ndarray) -> bool:
+                      half: np.ndarray, halved: bool, half_out: np.ndarray, out: np.ndarray) -> bool:
     """``out[c] = max_{p=1..length} row[c - costs[p]] + gains[p]`` (the last pass and the route home),
-    ``lo`` being ``row``'s first finite index; whether any ``out[c]`` is finite (``row[lo]`` is)."""
+    ``lo`` being ``row``'s first finite index; whether any ``out[c]`` is finite (``row[lo]`` is).
+
+    ``halved``: ``row`` is ``-inf`` off ``lo``'s parity and ``half`` holds it at that parity
+    (:func:`_halve`); if every length that fits costs the same parity, the sums are then taken over
+    those costs only (``half_out``: work space), the same floats at half the work."""
     n_c = row.shape[0]
     out[:] = -np.inf
-    alive = False
+    parity = -1
+    for p in range(1, length + 1):
+        if costs[p] + lo < n_c and gains[p] != -np.inf:
+            if parity < 0:
+                parity = costs[p] % 2
+            elif costs[p] % 2 != parity:
+                halved = False
+    if parity < 0:
+        return False
+    if not halved:
+        for p in range(1, length + 1):
+            cost = costs[p]
+            if cost + lo < n_c and gains[p] != -np.inf:
+                _add_max(out[cost + lo:], row[lo: n_c - cost], gains[p])
+        return True
+    base = lo + parity  # out is finite at base + 2 m only
+    n_out = (n_c - base + 1) // 2
+    half_out[:n_out] = -np.inf
     for p in range(1, length + 1):
         cost = costs[p]
-        if cost + lo >= n_c or gains[p] == -np.inf:
-            continue
-        _add_max(out[cost + lo:], row[lo: n_c - cost], gains[p])
-        alive = True
-    return alive
+        if cost + lo < n_c and gains[p] != -np.inf:
+            shift = (cost - parity) // 2
+            _add_max(half_out[shift: n_out], half[: n_out - shift], gains[p])  # n_out - shift <= n_src
+    out[base::2] = half_out[:n_out]
+    return True
 
 
 @njit(cache=True, nogil=True, fastmath=FAST)
@@ -112,7 +157,8 @@ def _span(src: np.ndarray, lo: int, hi: int, out: np.ndarray) -> None:
 
 def scratch_size(k1: int, n_c: int) -> int:
     """Floats of the work arrays :func:`ladder_step` needs for states ``[k1, k1, 2, 2, n_c]``."""
-    return ((k1 + 2) * k1 * 4 + (k1 + 2) * 4 + k1 * 4 + 4 + k1 * k1 * 2 + (k1 + 2) * (k1 + 2) * 4) * n_c
+    return ((k1 + 2) * k1 * 4 + (k1 + 2) * 4 + k1 * 4 + 4 + k1 * k1 * 2 + (k1 + 2) * (k1 + 2) * 4) * n_c \
+        + (k1 * k1 * 2 + 1) * (n_c // 2 + 1)
 
 
 
@@ -121,8 +167,9 @@ def scratch_size(k1: int, n_c: int) -> int:
 def _scratch(scratch: np.ndarray, k1: int, n_c: int):
     """The work arrays, views of one buffer allocated once per DP (fresh large arrays every row would
     cost their page faults each time)."""
+    n_h = n_c // 2 + 1
     sizes = ((k1 + 2) * k1 * 4 * n_c, (k1 + 2) * 4 * n_c, k1 * 4 * n_c, 4 * n_c, k1 * k1 * 2 * n_c,
-             (k1 + 2) * (k1 + 2) * 4 * n_c)
+             (k1 + 2) * (k1 + 2) * 4 * n_c, k1 * k1 * 2 * n_h, n_h)
     at = 0
     parts = []
     for size in sizes:
@@ -130,7 +177,7 @@ def _scratch(scratch: np.ndarray, k1: int, n_c: int):
         at += size
     return (parts[0].reshape((k1 + 2, k1, 2, 2, n_c)), parts[1].reshape((k1 + 2, 2, 2, n_c)),
             parts[2].reshape((k1, 2, 2, n_c)), parts[3].reshape((2, 2, n_c)), parts[4].reshape((k1, k1, 2, 1, n_c)),
-            parts[5].reshape((k1 + 2, k1 + 2, 2, 2, n_c)))
+            parts[5].reshape((k1 + 2, k1 + 2, 2, 2, n_c)), parts[6].reshape((k1, k1, 2, n_h)), parts[7])
 
 
 @njit(cache=True, nogil=True, fastmath=FAST)
@@ -153,7 +200,7 @@ def ladder_step(new: np.ndarray, state: np.ndarray, full_r: np.ndarray, gain_r: 
     n_c = state.shape[4]
     max_visits = full_r.shape[0] - 1
     outs = out_limit + 1
-    suf_a, suf_b, span_a, span_b, term_src, suf_by_key = _scratch(scratch, k1, n_c)
+    suf_a, suf_b, span_a, span_b, term_src, suf_by_key, halves, half_out = _scratch(scratch, k1, n_c)
     _suffix(state, suf_a)
     # the suffix over b of each distinct W-side aggregate (0: a = 0, u: a >= u), built once per
     # (variant, n), and the first reachable cost of each of its blocks (-1: not looked at yet)
@@ -161,11 +208,14 @@ def ladder_step(new: np.ndarray, state: np.ndarray, full_r: np.ndarray, gain_r: 
     have = np.zeros(k1 + 2, np.bool_)
     first = np.full((k1 + 2, k1 + 2, 2, 2), -1, np.int64)
     lo_unplaced = np.empty((k1, k1, 2), np.int64)  # the first reachable cost of each state not yet placed
+    halved = np.zeros((k1, k1, 2), np.bool_)  # whether it is in ``halves``, its costs of one parity
     if variants & 0b110:
         for a in range(k1):
             for b in range(k1):
                 for g in range(2):
                     lo_unplaced[a, b, g] = _first_finite(state[a, b, g, 0])
+                    if lo_unplaced[a, b, g] < n_c:
+                        halved[a, b, g] = _halve(state[a, b, g, 0], lo_unplaced[a, b, g], halves[a, b, g])
     for tv in range(3):
         if not (variants >> tv) & 1:
             continue
@@ -187,7 +237,8 @@ def ladder_step(new: np.ndarray, state: np.ndarray, full_r: np.ndarray, gain_r: 
                                 term_src[a, b, g, 0] = -np.inf
                                 continue
                             if terminal_convolve(state[a, b, g, 0], gain_r[side, n], cost_r[side], length,
-                                                 lo_unplaced[a, b, g], term_src[a, b, g, 0]):
+                                                 lo_unplaced[a, b, g], halves[a, b, g], halved[a, b, g], half_out,
+                                                 term_src[a, b, g, 0]):
                                 alive = True
                 if not alive:
                     continue
