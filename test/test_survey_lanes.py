@@ -129,9 +129,16 @@ def _random_case(rng: np.random.Generator, blocked_share: float, with_end: bool)
 @pytest.mark.parametrize("seed", range(6))
 @pytest.mark.parametrize("with_end", [False, True])
 def test_optimiser_matches_enumeration_on_random_areas(seed, with_end):
-    rng = np.random.default_rng(100 * seed + with_end)
+    for lanes, values, best in _enumerated_cases(np.random.default_rng(100 * seed + with_end), with_end, 12):
+        solution = optimise_lanes(lanes, values)
+        assert solution.value == pytest.approx(best, abs=1e-9)
+        lanes.validate(solution.plan)
+
+
+def _enumerated_cases(rng: np.random.Generator, with_end: bool, count: int):
+    """``count`` random cases that have a plan, with the best value found by enumeration."""
     checked = 0
-    while checked < 12:
+    while checked < count:
         case = _random_case(rng, 0.12, with_end)
         if case is None:
             continue
@@ -140,9 +147,7 @@ def test_optimiser_matches_enumeration_on_random_areas(seed, with_end):
             _, best = best_plan(lanes, values)
         except ValueError:  # the budget cannot reach the recovery cell: no plan
             continue
-        solution = optimise_lanes(lanes, values)
-        assert solution.value == pytest.approx(best, abs=1e-9)
-        lanes.validate(solution.plan)
+        yield lanes, values, best
         checked += 1
 
 
@@ -347,17 +352,8 @@ def test_dropping_dominated_last_pass_lengths_never_changes_the_optimum(seed, mo
     against enumeration of every plan."""
     from search_planner.planning import ladder_dp
 
-    rng = np.random.default_rng(900 + seed)
-    checked = dropped = 0
-    while checked < 15:
-        case = _random_case(rng, 0.12, True)
-        if case is None:
-            continue
-        lanes, values = case
-        try:
-            _, best = best_plan(lanes, values)
-        except ValueError:  # the budget cannot reach the recovery cell: no plan
-            continue
+    dropped = 0
+    for lanes, values, best in _enumerated_cases(np.random.default_rng(900 + seed), True, 15):
         pruned = optimise_lanes(lanes, values)
         with monkeypatch.context() as patch:
             patch.setattr(ladder_dp, "_undominated", lambda gain, cost: gain)
@@ -369,5 +365,4 @@ def test_dropping_dominated_last_pass_lengths_never_changes_the_optimum(seed, mo
         kept = ladder_dp._tables(lanes, values)
         dropped += sum(int(np.isfinite(g).sum() - np.isfinite(k).sum())
                        for g, k in zip(raw.gain, kept.gain, strict=True))
-        checked += 1
     assert dropped > 0  # the cases exercise the pruning

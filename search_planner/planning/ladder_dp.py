@@ -171,11 +171,13 @@ class _Reachable:
 
     def __init__(self, state: np.ndarray) -> None:
         live = state.max(axis=-1) > NEG
-        self.blocks = {tuple(int(x) for x in key): state[tuple(key)].copy() for key in np.argwhere(live)}
+        self.at = np.full(live.shape, -1)  # each block's row in ``blocks`` (-1: none reachable)
+        self.at[live] = np.arange(int(live.sum()))
+        self.blocks = state[live]  # one copy of them all (a copy per block took longer than a DP row)
 
     def __getitem__(self, index: tuple[int, int, int, int, int]) -> float:
-        block = self.blocks.get(index[:4])
-        return NEG if block is None else block[index[4]]
+        at = self.at[index[:4]]
+        return NEG if at < 0 else self.blocks[at, index[4]]
 
 
 class LadderDP:
