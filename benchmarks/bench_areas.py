@@ -5,10 +5,13 @@ edge and recovery cells (budget 2000, max_visits 3 for search and combined); ``p
 full 100 x 100 rectangle with the same budget and visit cap. The area's runs differ from row to row
 and it has recovery cells, so its plans take the ladder DP, the rectangle's the row walk. Every
 case runs in a fresh subprocess of this tree (benchmarks/baseline.py) after an untimed warm-up plan
-on both scenarios; the timed snippet is one plan. ``python -m benchmarks areas``.
+on both scenarios; the timed snippet is one plan, run ``REPEATS`` times, the best wall and CPU
+times reported. ``python -m benchmarks areas``.
 """
 
 from __future__ import annotations
+
+import textwrap
 
 from .baseline import run_python
 from .timing import table
@@ -35,8 +38,15 @@ flying = lanes.continuation(state)
 """
 
 
+REPEATS = 3  # the timed snippet runs this often; the best wall and CPU times count (the machine is shared)
+
+
 def _timed(code: str) -> str:
-    return f"import time as _t\n_cpu = _t.process_time()\n{code}result['cpu'] = _t.process_time() - _cpu\n"
+    body = textwrap.indent(code, "    ")
+    return ("import time as _t\nresult['cpu'] = result['wall'] = float('inf')\n"
+            f"for _ in range({REPEATS}):\n    _cpu, _wall = _t.process_time(), _t.perf_counter()\n{body}"
+            "    result['cpu'] = min(result['cpu'], _t.process_time() - _cpu)\n"
+            "    result['wall'] = min(result['wall'], _t.perf_counter() - _wall)\n")
 
 
 def _plan(which: str, vehicle: str) -> dict:
@@ -52,9 +62,9 @@ def _replan(vehicle: str) -> dict:
 
 
 def _row(label: str, ours: dict, against: dict, target: float) -> list[str]:
-    ratio = ours["seconds"] / against["seconds"]
+    ratio = ours["wall"] / against["wall"]
     cpu_ratio = ours["cpu"] / against["cpu"]
-    return [label, f"{ours['seconds']:.3f} s ({ours['cpu']:.3f})", f"{against['seconds']:.3f} s ({against['cpu']:.3f})",
+    return [label, f"{ours['wall']:.3f} s ({ours['cpu']:.3f})", f"{against['wall']:.3f} s ({against['cpu']:.3f})",
             f"{ratio:.2f}x ({cpu_ratio:.2f}x)", f"<= {target:g}x", f"{ours['peak_rss_mib']:.0f} MiB",
             f"{against['peak_rss_mib']:.0f} MiB", "yes" if ratio <= target else "NO"]
 
