@@ -74,9 +74,10 @@ def _tables(model: LanesModel, values: np.ndarray) -> _Rows:
         gain.append(np.stack([west.T, east.T]))  # [2, M, L+1]
         cost = np.zeros((2, cells.shape[0] + 1), dtype=np.int64)
         moves = np.arange(1, cells.shape[0] + 1)
-        for side in (WEST, EAST):
-            on = np.array(area.pass_cells(r, side)).reshape(-1, 2)
-            back = np.zeros(on.shape[0], dtype=np.int64) if home is None else home[on[:, 0], on[:, 1] + 1]
+        # the route home from each cell of the run (home's columns count from -1), in the order passed
+        run = slice(area.run_start[r] + 1, area.run_end[r] + 2)
+        back_w = np.zeros(cells.shape[0], dtype=np.int64) if home is None else home[r, run]
+        for side, back in ((WEST, back_w), (EAST, back_w[::-1])):
             cost[side, 1:] = np.where(back >= 0, moves + back, np.iinfo(np.int64).max // 4)
         term_cost.append(cost)
     step = np.array([[area.step_cost(r, r + 1, s) for s in (WEST, EAST)] for r in rows[:-1]], dtype=np.int64)
