@@ -129,9 +129,16 @@ def _random_case(rng: np.random.Generator, blocked_share: float, with_end: bool)
 @pytest.mark.parametrize("seed", range(6))
 @pytest.mark.parametrize("with_end", [False, True])
 def test_optimiser_matches_enumeration_on_random_areas(seed, with_end):
-    rng = np.random.default_rng(100 * seed + with_end)
+    for lanes, values, best in _enumerated_cases(np.random.default_rng(100 * seed + with_end), with_end, 12):
+        solution = optimise_lanes(lanes, values)
+        assert solution.value == pytest.approx(best, abs=1e-9)
+        lanes.validate(solution.plan)
+
+
+def _enumerated_cases(rng: np.random.Generator, with_end: bool, count: int):
+    """``count`` random cases that have a plan, with the best value found by enumeration."""
     checked = 0
-    while checked < 12:
+    while checked < count:
         case = _random_case(rng, 0.12, with_end)
         if case is None:
             continue
@@ -140,9 +147,7 @@ def test_optimiser_matches_enumeration_on_random_areas(seed, with_end):
             _, best = best_plan(lanes, values)
         except ValueError:  # the budget cannot reach the recovery cell: no plan
             continue
-        solution = optimise_lanes(lanes, values)
-        assert solution.value == pytest.approx(best, abs=1e-9)
-        lanes.validate(solution.plan)
+        yield lanes, values, best
         checked += 1
 
 
@@ -325,3 +330,39 @@ def test_continuations_with_three_visits_match_enumeration():
         flying = lanes.continuation(state)
         assert optimise_lanes(flying, values).value == pytest.approx(best_plan(flying, values)[1], abs=1e-9)
         checked += 1
+
+
+def test_undominated_last_pass_lengths_by_hand():
+    from search_planner.planning.ladder_dp import _undominated
+
+    # one side, one n; lengths 1..4 cost 5, 5, 7, 6 and are worth 1, 2, 3, 1.5: length 1 loses to
+    # length 2 (same cost, worth less), length 4 to length 2 (dearer, worth less), 3 stays (worth most)
+    gain = np.array([[[0.0, 1.0, 2.0, 3.0, 1.5]], [[0.0, 1.0, 2.0, 3.0, 2.5]]])
+    cost = np.array([[0, 5, 5, 7, 6], [0, 5, 5, 7, 6]])
+    kept = _undominated(gain, cost)
+    assert np.isneginf(kept[0, 0, [0, 1, 4]]).all() and list(kept[0, 0, [2, 3]]) == [2.0, 3.0]
+    # on the other side length 4 (2.5 > 2 at cost 6 < 7) stays
+    assert np.isneginf(kept[1, 0, [0, 1]]).all() and list(kept[1, 0, 2:]) == [2.0, 3.0, 2.5]
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_dropping_dominated_last_pass_lengths_never_changes_the_optimum(seed, monkeypatch):
+    """Random small areas with recovery cells (where last passes of several lengths cost the same)
+    and values that may fall with more cells: the ladder DP with and without the dominated lengths
+    against enumeration of every plan."""
+    from search_planner.planning import ladder_dp
+
+    dropped = 0
+    for lanes, values, best in _enumerated_cases(np.random.default_rng(900 + seed), True, 15):
+        pruned = optimise_lanes(lanes, values)
+        with monkeypatch.context() as patch:
+            patch.setattr(ladder_dp, "_undominated", lambda gain, cost: gain)
+            every_length = optimise_lanes(lanes, values)
+            raw = ladder_dp._tables(lanes, values)
+        assert pruned.value == pytest.approx(best, abs=1e-9)
+        assert every_length.value == pytest.approx(best, abs=1e-9)
+        lanes.validate(pruned.plan)
+        kept = ladder_dp._tables(lanes, values)
+        dropped += sum(int(np.isfinite(g).sum() - np.isfinite(k).sum())
+                       for g, k in zip(raw.gain, kept.gain, strict=True))
+    assert dropped > 0  # the cases exercise the pruning

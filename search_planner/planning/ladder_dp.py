@@ -74,9 +74,10 @@ def _tables(model: LanesModel, values: np.ndarray) -> _Rows:
         gain.append(np.stack([west.T, east.T]))  # [2, M, L+1]
         cost = np.zeros((2, cells.shape[0] + 1), dtype=np.int64)
         moves = np.arange(1, cells.shape[0] + 1)
-        for side in (WEST, EAST):
-            on = np.array(area.pass_cells(r, side)).reshape(-1, 2)
-            back = np.zeros(on.shape[0], dtype=np.int64) if home is None else home[on[:, 0], on[:, 1] + 1]
+        # the route home from each cell of the run (home's columns count from -1), in the order passed
+        run = slice(area.run_start[r] + 1, area.run_end[r] + 2)
+        back_w = np.zeros(cells.shape[0], dtype=np.int64) if home is None else home[r, run]
+        for side, back in ((WEST, back_w), (EAST, back_w[::-1])):
             cost[side, 1:] = np.where(back >= 0, moves + back, np.iinfo(np.int64).max // 4)
         term_cost.append(cost)
     step = np.array([[area.step_cost(r, r + 1, s) for s in (WEST, EAST)] for r in rows[:-1]], dtype=np.int64)
@@ -84,7 +85,25 @@ def _tables(model: LanesModel, values: np.ndarray) -> _Rows:
     gain = [np.pad(g, ((0, 0), (0, 0), (0, widest - g.shape[2])), constant_values=NEG) for g in gain]
     term_cost = [np.pad(c, ((0, 0), (0, widest - c.shape[1])), constant_values=np.iinfo(np.int64).max // 4)
                  for c in term_cost]
+    gain = [_undominated(g, c) for g, c in zip(gain, term_cost, strict=True)]
     return _Rows(first, np.array(length), np.array(full), gain, term_cost, step.reshape(-1, 2), constant)
+
+
+def _undominated(gain: np.ndarray, cost: np.ndarray) -> np.ndarray:
+    """``gain[side, n, p]`` with ``-inf`` for each last-pass length ``p`` that another length of the
+    same side beats: no more costly and worth at least as much on top of the same ``n`` passes.
+
+    Exact: the last pass is a dangling edge, so changing its length changes only the plan's value and
+    cost, and every reader of the DP's state takes its best value within a cost (the final maximum
+    over costs, the row decomposition's meets), which the dominated lengths never improve."""
+    out = np.full_like(gain, NEG)
+    for side, n in itertools.product((WEST, EAST), range(gain.shape[1])):
+        order = np.lexsort((-gain[side, n, 1:], cost[side, 1:])) + 1  # by cost, then the most valuable first
+        ranked = gain[side, n, order]
+        before = np.concatenate([[NEG], np.maximum.accumulate(ranked)[:-1]])
+        keep = order[ranked > before]
+        out[side, n, keep] = gain[side, n, keep]
+    return out
 
 
 def _groups(links: list[tuple[str, str]], nodes: list[str]) -> dict[str, str]:
@@ -153,11 +172,13 @@ class _Reachable:
 
     def __init__(self, state: np.ndarray) -> None:
         live = state.max(axis=-1) > NEG
-        self.blocks = {tuple(int(x) for x in key): state[tuple(key)].copy() for key in np.argwhere(live)}
+        self.at = np.full(live.shape, -1)  # each block's row in ``blocks`` (-1: none reachable)
+        self.at[live] = np.arange(int(live.sum()))
+        self.blocks = state[live]  # one copy of them all (a copy per block took longer than a DP row)
 
     def __getitem__(self, index: tuple[int, int, int, int, int]) -> float:
-        block = self.blocks.get(index[:4])
-        return NEG if block is None else block[index[4]]
+        at = self.at[index[:4]]
+        return NEG if at < 0 else self.blocks[at, index[4]]
 
 
 class LadderDP:
