@@ -61,7 +61,9 @@ def test_bringup_flies_a_fleet(tmp_path):
     path.write_text(yaml.safe_dump(DOC))
     figure = tmp_path / "mission.png"
     bag = tmp_path / "bag"
-    run = subprocess.run([str(BIN / "bringup"), "--ros-args", "-p", f"scenario:={path}", "-p", "speed:=50.0",
+    # 4 moves a second: north has 3 moves left after its first pass, so its re-plan has 0.75 s to come
+    # (at 50 a second, 60 ms: under load the vehicle finished first and no re-plan was due; one CI run)
+    run = subprocess.run([str(BIN / "bringup"), "--ros-args", "-p", f"scenario:={path}", "-p", "speed:=4.0",
                           "-p", f"figure:={figure}", "-p", f"record:={bag}"], capture_output=True, text=True,
                          timeout=300)
     log = run.stdout + run.stderr
