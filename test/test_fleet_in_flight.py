@@ -25,6 +25,7 @@ from msg_adapters.paths import measured_cells, pose_cell, pose_msg  # noqa: E402
 from search_planner.model.belief import BeliefState  # noqa: E402
 from search_planner.model.scenario import load_scenario  # noqa: E402
 from search_planner.nodes.planners import SearchPlanner  # noqa: E402
+from search_planner.planning.fleet_planner import plan_fleet  # noqa: E402
 from search_planner.planning.lanes import EAST, LaneState  # noqa: E402
 from search_planner.planning.path_tracking import resume_index  # noqa: E402
 from search_planner.planning.planner import Planner  # noqa: E402
@@ -142,10 +143,18 @@ def test_fleet_replanned_in_flight_by_separate_processes(ros, tmp_path):
         wait_for(lambda: evidence and all(timeline.count_publishers(f"{k}/pose") for k in kinds)
                  and timeline.count_subscribers("detections/search") > 1, timeout=30, what="server and sensor")
         time.sleep(1.0)  # the sensor matches the timeline's subscriptions too
+        # planned on request once the timeline hears the planner's paths: a plan at start could be
+        # published before they match and then be replaced by a re-plan (paths are latched, depth 1)
         processes.append(start(BIN / "search_planner", f"scenario:={path}", "replan_on_update:=true",
-                               "plan_on_start:=true", namespace=ns))
+                               namespace=ns))
+        wait_for(lambda: all(timeline.count_publishers(f"{k}/path") for k in kinds), timeout=30,
+                 what="the planner's paths")
+        time.sleep(1.0)  # and the sensor's subscriptions match the planner too
+        assert timeline.call(Trigger, "search/plan", timeout=30).success
         wait_for(lambda: timeline.last_pose and time.monotonic() - timeline.last_pose > 1.5, timeout=60,
                  what="the end of the fleet's mission (no move for 1.5 s)")
+        # the bands: the fleet plan on the prior (nothing was measured before it), planned here
+        expected = {v.name: v.band for v in plan_fleet(Planner(scenario), "proposed").fleet.vehicles}
         bands, flown_cells = {}, []
         for name, kind in zip(BUDGETS, kinds, strict=True):
             poses = [pose_cell(m, scenario) for m in timeline.of(f"{kind}/pose")]
@@ -158,13 +167,16 @@ def test_fleet_replanned_in_flight_by_separate_processes(ros, tmp_path):
             # its band: the rows its first path measures; everything it measured lies in it
             first = rows_of([pose_cell(p, scenario) for p in paths[0].poses], scenario)
             bands[name] = (min(first), max(first))
+            assert bands[name] == expected[name], (name, bands[name], expected[name])
             assert rows_of(poses, scenario) <= set(range(bands[name][0], bands[name][1] + 1)), name
             flown_cells += [p for p in poses if scenario.contains(*p)]
             # each re-published path starts at a cell the vehicle had reached when it was published, agrees
             # with its moves since and fits the budget left there
             for index, msg in enumerate(paths[1:], start=1):
                 cells = [pose_cell(p, scenario) for p in msg.poses]
-                flown = poses[: bisect.bisect_left(stamps, stamp_ns(msg))]
+                # before its first pose the vehicle is at its start (a re-plan on the belief can come
+                # before it moves: one more path from the start)
+                flown = poses[: bisect.bisect_left(stamps, stamp_ns(msg))] or [STARTS[name]]
                 at = resume_index(flown, cells)
                 assert at is not None, f"{kind} path {index} (from {cells[0]}) is not the way the vehicle flew"
                 begin = len(flown) - 1 - at

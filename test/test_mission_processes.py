@@ -21,6 +21,7 @@ need("rclpy")
 from diagnostic_msgs.msg import DiagnosticArray  # noqa: E402
 from geometry_msgs.msg import PointStamped, PoseStamped  # noqa: E402
 from nav_msgs.msg import Path as PathMsg  # noqa: E402
+from rclpy.qos import QoSProfile  # noqa: E402
 from std_msgs.msg import Float64MultiArray  # noqa: E402
 from std_srvs.srv import Trigger  # noqa: E402
 
@@ -110,8 +111,12 @@ class Timeline(Probe):
         self.events: list[tuple[str, object]] = []
         self.last_pose = 0.0  # time.monotonic() of the latest pose
         self._lock = threading.Lock()
+        # every path kept: a latched subscription of depth 1 keeps only the newest of those that queue
+        # while this process stalls (the re-plan after a pass replaced the first plan in one CI run)
+        path_qos = QoSProfile(depth=100, history=LATCHED_QOS.history, reliability=LATCHED_QOS.reliability,
+                              durability=LATCHED_QOS.durability)
         topics = [(f"{v}/{what}", msg_type, qos) for v in vehicles
-                  for what, msg_type, qos in (("pose", PoseStamped, POSE_QOS), ("path", PathMsg, LATCHED_QOS))]
+                  for what, msg_type, qos in (("pose", PoseStamped, POSE_QOS), ("path", PathMsg, path_qos))]
         for topic, msg_type, qos in [*topics, ("detections/search", PointStamped, DETECTION_QOS)]:
             self.create_subscription(msg_type, topic, lambda m, t=topic: self._record(t, m), qos)
 
