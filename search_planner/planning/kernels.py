@@ -103,8 +103,9 @@ class Kernel:
         return self._aot
 
     def __call__(self, *args: Any) -> Any:
-        if RUNTIME.forced not in ("python", "jit") and self.aot is not None and self.aot[1](args):
-            return self.aot[0](*args)
+        aot = None if RUNTIME.forced in ("python", "jit") else self.aot
+        if aot is not None and aot[1](args):
+            return aot[0](*args)
         if self._use_compiled(args):
             RUNTIME.compiled = True
             return self.compiled(*args)
