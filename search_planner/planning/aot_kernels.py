@@ -35,14 +35,14 @@ PREFIX = "_aot_kernels_"
 # kernels, which mostly read single numbers, take any layout.
 Arg = str | tuple[str, int, bool]
 C5, C3, C1, A3, A1 = ("f8", 5, True), ("f8", 3, True), ("f8", 1, True), ("f8", 3, False), ("f8", 1, False)
-A2, I1, I2 = ("f8", 2, False), ("i8", 1, False), ("i8", 2, False)
+C6, A2, I1, I2 = ("f8", 6, True), ("f8", 2, False), ("i8", 1, False), ("i8", 2, False)
 EXPORTS: dict[tuple[str, str], tuple[str, tuple[Arg, ...]]] = {
     ("maxplus", "lane_step"): ("void", (C5, C5, C1, A3, ("i8", 1, True), "i8", "b1", "b1", "b1", "b1", "f8", "b1",
                                         "b1", "i8")),
     ("maxplus", "best_within"): ("f8", (C1, C1, "i8")),
     ("maxplus", "best_within_each"): ("void", (C1, C1, "i8", C1)),
-    ("ladder_kernel", "ladder_step"): ("void", (C5, C5, C1, C3, ("i8", 2, True), "i8", "i8", "i8", "i8", "i8", "b1",
-                                                "b1", "b1", "i8", ("i1", 1, True), "i8", "i8", C1)),
+    ("ladder_kernel", "ladder_step"): ("void", (C6, C6, C1, C3, ("i8", 2, True), "i8", "i8", "i8", "i8", "i8", "i8",
+                                                "b1", "b1", "b1", "i8", ("i1", 1, True), "i8", "i8", C1)),
     ("measured_cells", "choose_batch"): ("Tuple((f8[::1], b1[:, ::1]))", (A3, A1, A3)),
     ("measured_cells", "pooled_counts"): ("UniTuple(f8[:, ::1], 3)", (("i8", 4, False), A3, A1, A3)),
     ("fleet_kernels", "band_bounds"): ("void", (A2, I1, I2, A3, I2, I1, I2, "b1", "i8", "i8", A2)),

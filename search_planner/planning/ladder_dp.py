@@ -166,19 +166,35 @@ for _key, _flag in JOIN.items():
 HISTORY_LIMIT_BYTES = 192 * 2**20  # states kept for back-tracking; beyond, every K-th and recomputed
 
 
+def full_axis(halves: np.ndarray, n_c: int) -> np.ndarray:
+    """A state stored by parity (``[..., q, j]``: cost ``2 j + q``) on the plain cost axis ``[..., c]``."""
+    out = np.empty(halves.shape[:-2] + (n_c,))
+    out[..., 0::2] = halves[..., 0, : (n_c + 1) // 2]
+    out[..., 1::2] = halves[..., 1, : n_c // 2]
+    return out
+
+
+def value_at(state, a: int, b: int, flag: int, placed: int, c: int) -> float:
+    """``state``'s value at cost ``c`` (a state stored by parity, or its :class:`_Reachable` part)."""
+    if isinstance(state, _Reachable):
+        return state[a, b, flag, placed, c]
+    return state[a, b, flag, placed, c % 2, c // 2]
+
+
 class _Reachable:
-    """A DP state's blocks ``[a, b, flag, placed]`` with a reachable cost (the others all ``-inf``),
-    read ``kept[a, b, flag, placed, c]`` like the state: about a third of its memory."""
+    """A DP state's halves ``[a, b, flag, placed, parity]`` with a reachable cost (the others all
+    ``-inf``), read ``kept[a, b, flag, placed, c]``: about a sixth of its memory."""
 
     def __init__(self, state: np.ndarray) -> None:
         live = state.max(axis=-1) > NEG
-        self.at = np.full(live.shape, -1)  # each block's row in ``blocks`` (-1: none reachable)
+        self.at = np.full(live.shape, -1)  # each half's row in ``blocks`` (-1: none reachable)
         self.at[live] = np.arange(int(live.sum()))
         self.blocks = state[live]  # one copy of them all (a copy per block took longer than a DP row)
 
     def __getitem__(self, index: tuple[int, int, int, int, int]) -> float:
-        at = self.at[index[:4]]
-        return NEG if at < 0 else self.blocks[at, index[4]]
+        c = index[4]
+        at = self.at[index[:4] + (c % 2,)]
+        return NEG if at < 0 else self.blocks[at, c // 2]
 
 
 class LadderDP:
@@ -238,7 +254,7 @@ class LadderDP:
 
     def step(self, i: int, state: np.ndarray, full: np.ndarray | None = None, gain: np.ndarray | None = None,
              cost: np.ndarray | None = None, variants: int = 0b111, out: np.ndarray | None = None) -> np.ndarray:
-        """The state ``[a, b, flag, placed, cost]`` after row ``i`` from the one before it (compiled:
+        """The state ``[a, b, flag, placed, parity, cost // 2]`` after row ``i`` from the one before it (compiled:
         :func:`~.ladder_kernel.ladder_step`), in ``out`` if given; ``full``/``gain``/``cost`` replace
         the row's tables, and only the ``variants`` (bit 0: no last pass here, bits 1, 2: the last
         pass from west / east)."""
@@ -252,7 +268,8 @@ class LadderDP:
         # the last row's U-turn via the row before it: two edges up meet there (in-edges when reversed)
         out_ok, in_ok = (True, i == 1) if self.reverse else (i + 1 == self.n_rows - 1, True)
         args = (state, self.t.full[i] if full is None else full, self.t.gain[i] if gain is None else gain,
-                self.t.term_cost[i] if cost is None else cost, int(self.t.length[i]), int(step[0]), int(step[1]),
+                self.t.term_cost[i] if cost is None else cost, int(self.t.length[i]), self.budget + 1,
+                int(step[0]), int(step[1]),
                 int(self.start == (i, WEST)), int(self.start == (i, EAST)), self.no_start_pass, out_ok, in_ok,
                 0 if last else self._out_limit(i), JOIN_ARRAY)
         mine, helper, other = self._buffers(state.shape)
@@ -289,8 +306,8 @@ class LadderDP:
         return 1 if self.n_rows * state_bytes <= HISTORY_LIMIT_BYTES else int(np.sqrt(self.n_rows - 1)) + 1
 
     def run(self) -> np.ndarray:
-        state = np.full((self.k + 1, self.k + 1, 2, 2, self.budget + 1), NEG)
-        state[0, 0, BEFORE, 0, 0] = 0.0
+        state = np.full((self.k + 1, self.k + 1, 2, 2, 2, (self.budget + 2) // 2), NEG)  # by parity
+        state[0, 0, BEFORE, 0, 0, 0] = 0.0
         self.history = {}
         every = self.every()
         # every row's state kept for back-tracking only: its reachable blocks, the DP in two buffers
@@ -318,7 +335,7 @@ class LadderDP:
 
     def solve(self) -> tuple[LanePlan | None, float, int]:
         """The best non-empty plan, its value and the DP's cost of it (None, -inf, 0 if none)."""
-        final = self.run()[0, 0, DONE, 1]
+        final = full_axis(self.run()[0, 0, DONE, 1], self.budget + 1)
         c = int(np.argmax(final))
         value = float(final[c])
         if not np.isfinite(value):
@@ -365,15 +382,15 @@ class LadderDP:
                         continue
                     if term is None:
                         prev = c - move
-                        if prev >= 0 and state[a, b, flag, placed2, prev] + row_value == value:
-                            return n, None, 0, a, b, flag, placed2, prev, state[a, b, flag, placed2, prev]
+                        if prev >= 0 and value_at(state, a, b, flag, placed2, prev) + row_value == value:
+                            return n, None, 0, a, b, flag, placed2, prev, value_at(state, a, b, flag, placed2, prev)
                         continue
                     gains, costs = self.t.gain[i][term, n], self.t.term_cost[i][term]
                     for p in range(1, length + 1):
                         prev = c - move - int(costs[p])
                         if prev < 0 or not np.isfinite(gains[p]):
                             continue
-                        source = state[a, b, flag, 0, prev]
+                        source = value_at(state, a, b, flag, 0, prev)
                         if (source + gains[p]) + row_value == value:
                             return n, term, p, a, b, flag, 0, prev, source
         return None
@@ -513,7 +530,7 @@ def decompose_area(model: LanesModel, values: np.ndarray) -> list[tuple[int, np.
     for i in range(n_rows):
         r = t.first + i
         above, below = down.history[i], up.history[n_rows - 1 - i]
-        below_best = np.maximum.accumulate(below, axis=-1)
+        below_best = np.maximum.accumulate(full_axis(below, budget + 1), axis=-1)
         extra = (0, 0) if i == n_rows - 1 else (int(t.step[i, 0]), int(t.step[i, 1]))
         length = int(t.length[i])
         own = float(np.where(survey[r], 0.0, values[r, :, 0]).sum())
@@ -539,8 +556,9 @@ def decompose_area(model: LanesModel, values: np.ndarray) -> list[tuple[int, np.
     return out
 
 
-def _pairs(top: np.ndarray, placed_top: int | None):
-    """``(a, b, flag top, placed top, flag below, placed below)`` that join into one walk with one last pass."""
+def _pairs(top: np.ndarray, placed_top: int | None, n_c: int):
+    """``(a, b, flag below, placed below, top's block on the plain cost axis)`` that join into one walk
+    with one last pass, where the block above has a reachable cost."""
     k1 = top.shape[0]
     for a, b in itertools.product(range(k1), range(k1)):
         for g_top, g_below in itertools.product((0, 1), (0, 1)):
@@ -553,16 +571,17 @@ def _pairs(top: np.ndarray, placed_top: int | None):
             elif g_top or g_below:
                 continue
             for e_top in (0, 1) if placed_top is None else (placed_top,):
-                yield a, b, g_top, e_top, g_below, 1 - e_top
+                if top[a, b, g_top, e_top].max() > NEG:
+                    yield a, b, g_below, 1 - e_top, full_axis(top[a, b, g_top, e_top], n_c)
 
 
 def _meet(top: np.ndarray, below_best: np.ndarray, budget: int, extra: tuple[int, int],
           placed_top: int | None) -> float:
-    """The best walk of a part above (``top``, the boundary's edges charged) and one below."""
+    """The best walk of a part above (``top``, by parity, the boundary's edges charged) and one below."""
     best = NEG
-    for a, b, g_top, e_top, g_below, e_below in _pairs(top, placed_top):
+    for a, b, g_below, e_below, above in _pairs(top, placed_top, below_best.shape[-1]):
         limit = budget + a * extra[0] + b * extra[1]
-        best = max(best, best_within(top[a, b, g_top, e_top], below_best[a, b, g_below, e_below], limit))
+        best = max(best, best_within(above, below_best[a, b, g_below, e_below], limit))
     return best
 
 
@@ -570,12 +589,12 @@ def _meet_each(top: np.ndarray, below_best: np.ndarray, budget: int, extra: tupl
                costs: np.ndarray) -> np.ndarray:
     """:func:`_meet` with the last pass in ``top``, once per length ``p`` of it costing ``costs[p - 1]``."""
     out = np.full(costs.shape[0], NEG)
-    for a, b, g_top, e_top, g_below, e_below in _pairs(top, 1):
+    for a, b, g_below, e_below, above in _pairs(top, 1, below_best.shape[-1]):
         base = budget + a * extra[0] + b * extra[1]
         limits = base - costs
         low = int(max(limits.min(), 0))
         by_limit = np.full(int(max(limits.max(), 0)) - low + 1, NEG)
-        best_within_each(top[a, b, g_top, e_top], below_best[a, b, g_below, e_below], low, by_limit)
+        best_within_each(above, below_best[a, b, g_below, e_below], low, by_limit)
         ok = limits >= 0
         out[ok] = np.maximum(out[ok], by_limit[limits[ok] - low])
     return out

@@ -1,11 +1,14 @@
 """The ladder DP's row step (:mod:`.ladder_dp`), compiled with numba like :mod:`.maxplus` (or run by
 the interpreter for small problems, kernels.py).
 
-``state[a, b, flag, placed, c]``: ``a``/``b`` vertical edges to the next row on the west/east side,
-``flag`` whether the two sides' parts are joined (``BEFORE``/``DONE`` when no edge crosses),
-``placed`` whether the last pass is placed, ``c`` the cost. A node's rule (an even degree, a pairing
-without two passes or, except for the last row's U-turn, two down-edges meeting) is ``a >= lo`` of
-one parity for each ``a2``, so the maxima over ``a`` and ``b`` are suffix maxima by parity.
+``state[a, b, flag, placed, q, j]``: ``a``/``b`` vertical edges to the next row on the west/east
+side, ``flag`` whether the two sides' parts are joined (``BEFORE``/``DONE`` when no edge crosses),
+``placed`` whether the last pass is placed, and the cost ``c = 2 j + q`` stored by parity: every
+move is one grid step, so a state's reachable costs have one parity and the loops skip the other
+half, which is ``-inf`` (a half holding a cost is never skipped, so this never relies on it). A
+node's rule (an even degree, a pairing without two passes or, except for the last row's U-turn, two
+down-edges meeting) is ``a >= lo`` of one parity for each ``a2``, so the maxima over ``a`` and
+``b`` are suffix maxima by parity.
 """
 
 from __future__ import annotations
@@ -35,65 +38,28 @@ _first_finite.python_version = _first_finite_numpy
 
 
 @njit(cache=True, nogil=True, fastmath=FAST)
-def _halve(row: np.ndarray, lo: int, half: np.ndarray) -> bool:
-    """``half[j] = row[lo + 2 j]``; whether ``row`` is ``-inf`` at every cost of the other parity (a
-    plan's cost has the parity of its moves on the grid, so a state's reachable costs have one)."""
-    n_c = row.shape[0]
-    for c in range(lo + 1, n_c, 2):
-        if row[c] != -np.inf:
-            return False
-    for j in range((n_c - lo + 1) // 2):
-        half[j] = row[lo + 2 * j]
-    return True
-
-
-def _halve_numpy(row: np.ndarray, lo: int, half: np.ndarray) -> bool:
-    """:func:`_halve` for the interpreted kernels (kernels.py), vectorised."""
-    if (row[lo + 1::2] != -np.inf).any():
-        return False
-    half[: (row.shape[0] - lo + 1) // 2] = row[lo::2]
-    return True
-
-
-_halve.python_version = _halve_numpy
-
-
-@njit(cache=True, nogil=True, fastmath=FAST)
-def terminal_convolve(row: np.ndarray, gains: np.ndarray, costs: np.ndarray, length: int, lo: int,
-                      half: np.ndarray, halved: bool, half_out: np.ndarray, out: np.ndarray) -> bool:
-    """``out[c] = max_{p=1..length} row[c - costs[p]] + gains[p]`` (the last pass and the route home),
-    ``lo`` being ``row``'s first finite index; whether any ``out[c]`` is finite (``row[lo]`` is).
-
-    ``halved``: ``row`` is ``-inf`` off ``lo``'s parity and ``half`` holds it at that parity
-    (:func:`_halve`); if every length that fits costs the same parity, the sums are then taken over
-    those costs only (``half_out``: work space), the same floats at half the work."""
-    n_c = row.shape[0]
+def terminal_convolve(row: np.ndarray, gains: np.ndarray, costs: np.ndarray, length: int, lo: np.ndarray, n_c: int,
+                      out: np.ndarray) -> bool:
+    """``out[c] = max_{p=1..length} row[c - costs[p]] + gains[p]`` (the last pass and the route home)
+    on the cost axis stored by parity (``row[q, j]``: cost ``2 j + q < n_c``), ``lo[q]`` being the
+    first finite index of ``row[q]`` (a half of ``-inf`` is skipped: a state's reachable costs have
+    one parity); whether any ``out[c]`` is finite (``row`` is at ``lo``)."""
     out[:] = -np.inf
-    parity = -1
-    for p in range(1, length + 1):
-        if costs[p] + lo < n_c and gains[p] != -np.inf:
-            if parity < 0:
-                parity = costs[p] % 2
-            elif costs[p] % 2 != parity:
-                halved = False
-    if parity < 0:
-        return False
-    if not halved:
+    alive = False
+    for q in range(2):
+        start = lo[q]
+        if start >= (n_c - q + 1) // 2:
+            continue
         for p in range(1, length + 1):
-            cost = costs[p]
-            if cost + lo < n_c and gains[p] != -np.inf:
-                _add_max(out[cost + lo:], row[lo: n_c - cost], gains[p])
-        return True
-    base = lo + parity  # out is finite at base + 2 m only
-    n_out = (n_c - base + 1) // 2
-    half_out[:n_out] = -np.inf
-    for p in range(1, length + 1):
-        cost = costs[p]
-        if cost + lo < n_c and gains[p] != -np.inf:
-            shift = (cost - parity) // 2
-            _add_max(half_out[shift: n_out], half[: n_out - shift], gains[p])  # n_out - shift <= n_src
-    out[base::2] = half_out[:n_out]
-    return True
+            if gains[p] == -np.inf:
+                continue
+            moved = costs[p] + q  # the cost of row[q, 0] after the pass: out[moved % 2, moved // 2 + j]
+            q2, shift = moved % 2, moved // 2
+            stop = (n_c - q2 + 1) // 2 - shift  # row[q, j] fits for j < stop
+            if start < stop:
+                _add_max(out[q2, shift + start: shift + stop], row[q, start: stop], gains[p])
+                alive = True
+    return alive
 
 
 @njit(cache=True, nogil=True, fastmath=FAST)
@@ -155,40 +121,39 @@ def _span(src: np.ndarray, lo: int, hi: int, out: np.ndarray) -> None:
         _max_into(out, src[x])
 
 
-def scratch_size(k1: int, n_c: int) -> int:
-    """Floats of the work arrays :func:`ladder_step` needs for states ``[k1, k1, 2, 2, n_c]``."""
-    return ((k1 + 2) * k1 * 4 + (k1 + 2) * 4 + k1 * 4 + 4 + k1 * k1 * 2 + (k1 + 2) * (k1 + 2) * 4) * n_c \
-        + (k1 * k1 * 2 + 1) * (n_c // 2 + 1)
-
-
+def scratch_size(k1: int, n_h: int) -> int:
+    """Floats of the work arrays :func:`ladder_step` needs for states ``[k1, k1, 2, 2, 2, n_h]``."""
+    return ((k1 + 2) * k1 * 4 + (k1 + 2) * 4 + k1 * 4 + 4 + k1 * k1 * 2 + (k1 + 2) * (k1 + 2) * 4) * 2 * n_h
 
 
 @njit(cache=True, nogil=True, fastmath=FAST)
-def _scratch(scratch: np.ndarray, k1: int, n_c: int):
+def _scratch(scratch: np.ndarray, k1: int, n_h: int):
     """The work arrays, views of one buffer allocated once per DP (fresh large arrays every row would
     cost their page faults each time)."""
-    n_h = n_c // 2 + 1
+    n_c = 2 * n_h
     sizes = ((k1 + 2) * k1 * 4 * n_c, (k1 + 2) * 4 * n_c, k1 * 4 * n_c, 4 * n_c, k1 * k1 * 2 * n_c,
-             (k1 + 2) * (k1 + 2) * 4 * n_c, k1 * k1 * 2 * n_h, n_h)
+             (k1 + 2) * (k1 + 2) * 4 * n_c)
     at = 0
     parts = []
     for size in sizes:
         parts.append(scratch[at: at + size])
         at += size
-    return (parts[0].reshape((k1 + 2, k1, 2, 2, n_c)), parts[1].reshape((k1 + 2, 2, 2, n_c)),
-            parts[2].reshape((k1, 2, 2, n_c)), parts[3].reshape((2, 2, n_c)), parts[4].reshape((k1, k1, 2, 1, n_c)),
-            parts[5].reshape((k1 + 2, k1 + 2, 2, 2, n_c)), parts[6].reshape((k1, k1, 2, n_h)), parts[7])
+    return (parts[0].reshape((k1 + 2, k1, 2, 2, 2, n_h)), parts[1].reshape((k1 + 2, 2, 2, 2, n_h)),
+            parts[2].reshape((k1, 2, 2, 2, n_h)), parts[3].reshape((2, 2, 2, n_h)),
+            parts[4].reshape((k1, k1, 2, 1, 2, n_h)), parts[5].reshape((k1 + 2, k1 + 2, 2, 2, 2, n_h)))
 
 
 @njit(cache=True, nogil=True, fastmath=FAST)
 def ladder_step(new: np.ndarray, state: np.ndarray, full_r: np.ndarray, gain_r: np.ndarray, cost_r: np.ndarray,
-                length: int, step_w: int, step_e: int, start_w: int, start_e: int, nsp: bool, bounce_out_ok: bool,
-                bounce_in_ok: bool, out_limit: int, join: np.ndarray, variants: int, plain_ns: int,
-                scratch: np.ndarray) -> None:
+                length: int, n_c: int, step_w: int, step_e: int, start_w: int, start_e: int, nsp: bool,
+                bounce_out_ok: bool, bounce_in_ok: bool, out_limit: int, join: np.ndarray, variants: int,
+                plain_ns: int, scratch: np.ndarray) -> None:
     """One row of the ladder DP: ``state`` before the row -> ``new`` (``-inf`` on entry), for the
     variants in the bit mask ``variants`` (bit 0: no last pass on this row; bits 1, 2: the last
     pass entering from the west / east) and, for the variant without it, the pass counts ``n`` in
-    the bit mask ``plain_ns``, so that two threads can share a row.
+    the bit mask ``plain_ns``, so that two threads can share a row. The cost axis is stored by
+    parity: ``state[..., q, j]`` is cost ``2 j + q`` (``< n_c``), and a half that is ``-inf``
+    throughout (a state's reachable costs have one parity) is skipped.
 
     ``full_r[n]``: the run's value with ``n`` passes; ``gain_r[side, n, p]``/``cost_r[side, p]``:
     what a last pass of ``p`` cells from ``side`` adds and costs (with the route home); ``join``:
@@ -197,25 +162,24 @@ def ladder_step(new: np.ndarray, state: np.ndarray, full_r: np.ndarray, gain_r: 
     in-degree then has an upper bound too, and the maxima over it are taken over its range."""
     k1 = state.shape[0]
     k = k1 - 1
-    n_c = state.shape[4]
+    n_h = state.shape[5]
     max_visits = full_r.shape[0] - 1
     outs = out_limit + 1
-    suf_a, suf_b, span_a, span_b, term_src, suf_by_key, halves, half_out = _scratch(scratch, k1, n_c)
-    _suffix(state, suf_a)
+    suf_a, suf_b, span_a, span_b, term_src, suf_by_key = _scratch(scratch, k1, n_h)
+    if variants & 1:
+        _suffix(state, suf_a)
     # the suffix over b of each distinct W-side aggregate (0: a = 0, u: a >= u), built once per
-    # (variant, n), and the first reachable cost of each of its blocks (-1: not looked at yet)
+    # (variant, n), and the first reachable cost of each half of its blocks (-1: not looked at yet)
     # (the W-side aggregates of the state itself serve every n of the variant without the last pass)
     have = np.zeros(k1 + 2, np.bool_)
-    first = np.full((k1 + 2, k1 + 2, 2, 2), -1, np.int64)
-    lo_unplaced = np.empty((k1, k1, 2), np.int64)  # the first reachable cost of each state not yet placed
-    halved = np.zeros((k1, k1, 2), np.bool_)  # whether it is in ``halves``, its costs of one parity
+    first = np.full((k1 + 2, k1 + 2, 2, 2, 2), -1, np.int64)
+    lo_unplaced = np.empty((k1, k1, 2, 2), np.int64)  # the first reachable cost of each half not yet placed
     if variants & 0b110:
         for a in range(k1):
             for b in range(k1):
                 for g in range(2):
-                    lo_unplaced[a, b, g] = _first_finite(state[a, b, g, 0])
-                    if lo_unplaced[a, b, g] < n_c:
-                        halved[a, b, g] = _halve(state[a, b, g, 0], lo_unplaced[a, b, g], halves[a, b, g])
+                    for q in range(2):
+                        lo_unplaced[a, b, g, q] = _first_finite(state[a, b, g, 0, q])
     for tv in range(3):
         if not (variants >> tv) & 1:
             continue
@@ -233,12 +197,8 @@ def ladder_step(new: np.ndarray, state: np.ndarray, full_r: np.ndarray, gain_r: 
                 for a in range(k1):
                     for b in range(k1):
                         for g in range(2):
-                            if lo_unplaced[a, b, g] >= n_c:  # nothing reaches it
-                                term_src[a, b, g, 0] = -np.inf
-                                continue
                             if terminal_convolve(state[a, b, g, 0], gain_r[side, n], cost_r[side], length,
-                                                 lo_unplaced[a, b, g], halves[a, b, g], halved[a, b, g], half_out,
-                                                 term_src[a, b, g, 0]):
+                                                 lo_unplaced[a, b, g], n_c, term_src[a, b, g, 0]):
                                 alive = True
                 if not alive:
                     continue
@@ -295,10 +255,16 @@ def ladder_step(new: np.ndarray, state: np.ndarray, full_r: np.ndarray, gain_r: 
                                     continue
                                 for e in range(n_e):
                                     e2 = 1 if tv else e
-                                    if agg >= 0 and slot >= 0:
-                                        if first[agg, slot, g, e] < 0:
-                                            first[agg, slot, g, e] = _first_finite(block[g, e])
-                                        lo = min(first[agg, slot, g, e], n_c - move)
-                                    else:
-                                        lo = _first_finite(block[g, e, : n_c - move])
-                                    _add_max(new[a2, b2, g2, e2, move + lo:], block[g, e, lo: n_c - move], w)
+                                    for q in range(2):
+                                        moved = move + q  # block[g, e, q, j] -> new[.., moved % 2, moved // 2 + j]
+                                        q2, shift = moved % 2, moved // 2
+                                        stop = (n_c - q2 + 1) // 2 - shift
+                                        if agg >= 0 and slot >= 0:
+                                            if first[agg, slot, g, e, q] < 0:
+                                                first[agg, slot, g, e, q] = _first_finite(block[g, e, q])
+                                            lo = first[agg, slot, g, e, q]
+                                        else:
+                                            lo = _first_finite(block[g, e, q, :max(stop, 0)])
+                                        if lo < stop:
+                                            _add_max(new[a2, b2, g2, e2, q2, shift + lo: shift + stop],
+                                                     block[g, e, q, lo: stop], w)
