@@ -64,11 +64,18 @@ def test_last_pass_convolution_by_parity(seed, lengths_parity):
         costs[1:] = rng.integers(1, 12, size=length)
     halves = by_parity(row)
     lo = np.array([_first_finite(halves[q]) for q in (0, 1)])
-    out = np.full_like(halves, 7.0)  # overwritten throughout
-    alive = terminal_convolve(halves, gains, costs, length, lo, n_c, out)
+    out, first = np.full_like(halves, 7.0), np.full(2, -1)  # out is written from first[q] on only
+    alive = terminal_convolve(halves, gains, costs, length, lo, n_c, out, first)
     expected = convolved_by_hand(row, gains, costs)
-    np.testing.assert_array_equal(full_axis(out, n_c), expected)
-    assert np.isneginf(out[1, n_c // 2:]).all()  # the odd half's slot past the axis stays unreached
+    limits = [(n_c + 1) // 2, n_c // 2]
+    read = np.full_like(halves, NEG)
+    for q in (0, 1):
+        read[q, first[q]: limits[q]] = out[q, first[q]: limits[q]]
+        assert (out[q, : first[q]] == 7.0).all()  # never written
+        finite = np.flatnonzero(np.isfinite(expected[q::2]))
+        assert first[q] == (finite[0] if finite.size else limits[q])  # exactly the first finite cost
+    np.testing.assert_array_equal(full_axis(read, n_c), expected)
+    assert (out[1, n_c // 2:] == 7.0).all()  # the odd half's slot past the axis is never written
     assert alive == np.isfinite(expected).any()
 
 

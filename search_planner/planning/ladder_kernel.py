@@ -38,14 +38,28 @@ _first_finite.python_version = _first_finite_numpy
 
 
 @njit(cache=True, nogil=True, fastmath=FAST)
+def _add_copy(dst: np.ndarray, src: np.ndarray, value: float) -> None:
+    """``dst = src + value`` elementwise (equal lengths): :func:`.maxplus._add_max` where ``dst`` is ``-inf``."""
+    for c in range(dst.shape[0]):
+        dst[c] = src[c] + value
+
+
+def _add_copy_numpy(dst: np.ndarray, src: np.ndarray, value: float) -> None:
+    np.add(src, value, out=dst)
+
+
+_add_copy.python_version = _add_copy_numpy
+
+
+@njit(cache=True, nogil=True, fastmath=FAST)
 def terminal_convolve(row: np.ndarray, gains: np.ndarray, costs: np.ndarray, length: int, lo: np.ndarray, n_c: int,
-                      out: np.ndarray) -> bool:
+                      out: np.ndarray, first: np.ndarray) -> bool:
     """``out[c] = max_{p=1..length} row[c - costs[p]] + gains[p]`` (the last pass and the route home)
     on the cost axis stored by parity (``row[q, j]``: cost ``2 j + q < n_c``), ``lo[q]`` being the
     first finite index of ``row[q]`` (a half of ``-inf`` is skipped: a state's reachable costs have
-    one parity); whether any ``out[c]`` is finite (``row`` is at ``lo``)."""
-    out[:] = -np.inf
-    alive = False
+    one parity); ``first[q]``: where ``out[q]`` becomes finite (``out[q]`` is written from there
+    only, ``(n_c - q + 1) // 2`` if nowhere). Whether any ``out[c]`` is finite."""
+    first[0], first[1] = (n_c + 1) // 2, n_c // 2
     for q in range(2):
         start = lo[q]
         if start >= (n_c - q + 1) // 2:
@@ -55,11 +69,49 @@ def terminal_convolve(row: np.ndarray, gains: np.ndarray, costs: np.ndarray, len
                 continue
             moved = costs[p] + q  # the cost of row[q, 0] after the pass: out[moved % 2, moved // 2 + j]
             q2, shift = moved % 2, moved // 2
-            stop = (n_c - q2 + 1) // 2 - shift  # row[q, j] fits for j < stop
-            if start < stop:
+            stop = (n_c - q2 + 1) // 2 - shift  # row[q, j] fits for j < stop (out[q2] ends at shift + stop)
+            if start >= stop:
+                continue
+            f = first[q2]  # out[q2] is -inf below f, so the part below it is a copy
+            if shift + start < f:
+                _add_copy(out[q2, shift + start: f], row[q, start: f - shift], gains[p])
+                first[q2] = shift + start
+                if f < shift + stop:
+                    _add_max(out[q2, f: shift + stop], row[q, f - shift: stop], gains[p])
+            else:
                 _add_max(out[q2, shift + start: shift + stop], row[q, start: stop], gains[p])
-                alive = True
-    return alive
+    return first[0] < (n_c + 1) // 2 or first[1] < n_c // 2
+
+
+@njit(cache=True, nogil=True, fastmath=FAST)
+def _max_into(dst: np.ndarray, src: np.ndarray) -> None:
+    """``dst = max(dst, src)`` elementwise."""
+    np.maximum(dst, src, dst)
+
+
+def _max_into_numpy(dst: np.ndarray, src: np.ndarray) -> None:
+    np.maximum(dst, src, out=dst)
+
+
+_max_into.python_version = _max_into_numpy
+
+
+@njit(cache=True, nogil=True, fastmath=FAST)
+def _max_rows(dst: np.ndarray, i: int, src: np.ndarray, j: int, firsts: np.ndarray, fi: int, fj: int, lim: int) -> None:
+    """``dst[i] = max(dst[i], src[j])`` on ``[.., lim)``, each ``-inf`` below its first finite index
+    (``firsts[fi]``; ``fj``; ``lim`` or more: none) and read only from there: the part below the
+    other's is a copy; ``firsts[fi]`` updated."""
+    fd = firsts[fi]
+    if fj >= lim:
+        return
+    if fd >= lim:
+        dst[i, fj: lim] = src[j, fj: lim]
+    elif fj < fd:
+        dst[i, fj: fd] = src[j, fj: fd]
+        _max_into(dst[i, fd: lim], src[j, fd: lim])
+    else:
+        _max_into(dst[i, fj: lim], src[j, fj: lim])
+    firsts[fi] = min(fd, fj)
 
 
 @njit(cache=True, nogil=True, fastmath=FAST)
@@ -88,59 +140,50 @@ def _bounds(out: int, n: int, term: int, here: int, nsp: bool, bounce_out_ok: bo
 
 
 @njit(cache=True, nogil=True, fastmath=FAST)
-def _max_into(dst: np.ndarray, src: np.ndarray) -> None:
-    """``dst = max(dst, src)`` elementwise."""
-    np.maximum(dst, src, dst)
-
-
-def _max_into_numpy(dst: np.ndarray, src: np.ndarray) -> None:
-    np.maximum(dst, src, out=dst)
-
-
-_max_into.python_version = _max_into_numpy
-
-
-@njit(cache=True, nogil=True, fastmath=FAST)
-def _suffix(src: np.ndarray, out: np.ndarray) -> None:
-    """``out[u] = max_{x >= u, x = u mod 2, x >= 1} src[x]`` along the first axis (``out`` -inf past it)."""
-    k = src.shape[0] - 1
-    out[:] = -np.inf
-    for u in range(k, 0, -1):
-        out[u] = src[u]
-        if u + 2 <= k:
-            _max_into(out[u], out[u + 2])
-
-
+def _suffix(src: np.ndarray, f_src: np.ndarray, levels: int, per: int, out: np.ndarray, f_out: np.ndarray,
+            n_c: int) -> None:
+    """``out[u] = max_{x >= u, x = u mod 2, x >= 1} src[x]`` over ``levels`` levels of ``per`` rows
+    each (row ``x * per + r``; ``r``'s parity is its cost parity), ``f_*``: each row's first finite
+    index; ``out`` is written only from there (``f_out`` past the axis: nowhere; levels ``0``,
+    ``levels``, ``levels + 1`` are nowhere)."""
+    for r in range((levels + 2) * per):
+        f_out[r] = n_c
+    for u in range(levels - 1, 0, -1):
+        for r in range(per):
+            lim = (n_c - r % 2 + 1) // 2
+            i = u * per + r
+            _max_rows(out, i, src, i, f_out, i, f_src[i], lim)
+            if u + 2 < levels:
+                _max_rows(out, i, out, i + 2 * per, f_out, i, f_out[i + 2 * per], lim)
 
 
 @njit(cache=True, nogil=True, fastmath=FAST)
-def _span(src: np.ndarray, lo: int, hi: int, out: np.ndarray) -> None:
-    """``out = max_{x = lo, lo + 2, .., hi} src[x]`` along the first axis."""
-    out[:] = -np.inf
-    for x in range(lo, hi + 1, 2):
-        _max_into(out, src[x])
+def _span(src: np.ndarray, f_src: np.ndarray, per: int, lo: int, hi: int, out: np.ndarray, f_out: np.ndarray,
+          n_c: int) -> None:
+    """``out[r] = max_{x = lo, lo + 2, .., hi} src[x * per + r]``, first finite indices as :func:`_suffix`."""
+    for r in range(per):
+        f_out[r] = n_c
+        lim = (n_c - r % 2 + 1) // 2
+        for x in range(lo, hi + 1, 2):
+            _max_rows(out, r, src, x * per + r, f_out, r, f_src[x * per + r], lim)
 
 
 def scratch_size(k1: int, n_h: int) -> int:
     """Floats of the work arrays :func:`ladder_step` needs for states ``[k1, k1, 2, 2, 2, n_h]``."""
-    return ((k1 + 2) * k1 * 4 + (k1 + 2) * 4 + k1 * 4 + 4 + k1 * k1 * 2 + (k1 + 2) * (k1 + 2) * 4) * 2 * n_h
+    return ((k1 + 2) * k1 + (k1 + 2) + k1 + 1 + k1 * k1 + (k1 + 2) * (k1 + 2)) * 8 * n_h
 
 
 @njit(cache=True, nogil=True, fastmath=FAST)
 def _scratch(scratch: np.ndarray, k1: int, n_h: int):
-    """The work arrays, views of one buffer allocated once per DP (fresh large arrays every row would
-    cost their page faults each time)."""
-    n_c = 2 * n_h
-    sizes = ((k1 + 2) * k1 * 4 * n_c, (k1 + 2) * 4 * n_c, k1 * 4 * n_c, 4 * n_c, k1 * k1 * 2 * n_c,
-             (k1 + 2) * (k1 + 2) * 4 * n_c)
+    """The work arrays (rows of ``n_h`` costs), views of one buffer allocated once per DP (fresh large
+    arrays every row would cost their page faults each time)."""
+    counts = ((k1 + 2) * k1 * 8, (k1 + 2) * 8, k1 * 8, 8, k1 * k1 * 4, (k1 + 2) * (k1 + 2) * 8)
     at = 0
     parts = []
-    for size in sizes:
-        parts.append(scratch[at: at + size])
-        at += size
-    return (parts[0].reshape((k1 + 2, k1, 2, 2, 2, n_h)), parts[1].reshape((k1 + 2, 2, 2, 2, n_h)),
-            parts[2].reshape((k1, 2, 2, 2, n_h)), parts[3].reshape((2, 2, 2, n_h)),
-            parts[4].reshape((k1, k1, 2, 1, 2, n_h)), parts[5].reshape((k1 + 2, k1 + 2, 2, 2, 2, n_h)))
+    for count in counts:
+        parts.append(scratch[at: at + count * n_h].reshape((count, n_h)))
+        at += count * n_h
+    return parts[0], parts[1], parts[2], parts[3], parts[4], parts[5]
 
 
 @njit(cache=True, nogil=True, fastmath=FAST)
@@ -152,8 +195,10 @@ def ladder_step(new: np.ndarray, state: np.ndarray, full_r: np.ndarray, gain_r: 
     variants in the bit mask ``variants`` (bit 0: no last pass on this row; bits 1, 2: the last
     pass entering from the west / east) and, for the variant without it, the pass counts ``n`` in
     the bit mask ``plain_ns``, so that two threads can share a row. The cost axis is stored by
-    parity: ``state[..., q, j]`` is cost ``2 j + q`` (``< n_c``), and a half that is ``-inf``
-    throughout (a state's reachable costs have one parity) is skipped.
+    parity: ``state[..., q, j]`` is cost ``2 j + q`` (``< n_c``). Every array is handled as rows of
+    costs (``[a, b, flag, placed, q]`` flattened) with each row's first finite index, from which
+    alone it is read and written: a half of ``-inf`` (a state's reachable costs have one parity)
+    and the unreachable low costs cost nothing.
 
     ``full_r[n]``: the run's value with ``n`` passes; ``gain_r[side, n, p]``/``cost_r[side, p]``:
     what a last pass of ``p`` cells from ``side`` adds and costs (with the route home); ``join``:
@@ -165,21 +210,24 @@ def ladder_step(new: np.ndarray, state: np.ndarray, full_r: np.ndarray, gain_r: 
     n_h = state.shape[5]
     max_visits = full_r.shape[0] - 1
     outs = out_limit + 1
+    rows = state.reshape((k1 * k1 * 8, n_h))  # row ((a k1 + b) 2 + flag) 4 + placed 2 + q
+    out = new.reshape((k1 * k1 * 8, n_h))
     suf_a, suf_b, span_a, span_b, term_src, suf_by_key = _scratch(scratch, k1, n_h)
+    f_state = np.empty(k1 * k1 * 8, np.int64)
+    for r in range(k1 * k1 * 8):
+        f_state[r] = _first_finite(rows[r, : (n_c - r % 2 + 1) // 2])
+    f_suf_a = np.empty((k1 + 2) * k1 * 8, np.int64)
+    f_suf_b = np.empty((k1 + 2) * 8, np.int64)
+    f_span_a = np.empty(k1 * 8, np.int64)
+    f_span_b = np.empty(8, np.int64)
+    f_term = np.empty(k1 * k1 * 4, np.int64)
+    f_key = np.empty((k1 + 2) * (k1 + 2) * 8, np.int64)
     if variants & 1:
-        _suffix(state, suf_a)
+        _suffix(rows, f_state, k1, k1 * 8, suf_a, f_suf_a, n_c)
     # the suffix over b of each distinct W-side aggregate (0: a = 0, u: a >= u), built once per
-    # (variant, n), and the first reachable cost of each half of its blocks (-1: not looked at yet)
-    # (the W-side aggregates of the state itself serve every n of the variant without the last pass)
+    # (variant, n) (the W-side aggregates of the state itself serve every n of the variant without
+    # the last pass)
     have = np.zeros(k1 + 2, np.bool_)
-    first = np.full((k1 + 2, k1 + 2, 2, 2, 2), -1, np.int64)
-    lo_unplaced = np.empty((k1, k1, 2, 2), np.int64)  # the first reachable cost of each half not yet placed
-    if variants & 0b110:
-        for a in range(k1):
-            for b in range(k1):
-                for g in range(2):
-                    for q in range(2):
-                        lo_unplaced[a, b, g, q] = _first_finite(state[a, b, g, 0, q])
     for tv in range(3):
         if not (variants >> tv) & 1:
             continue
@@ -190,24 +238,23 @@ def ladder_step(new: np.ndarray, state: np.ndarray, full_r: np.ndarray, gain_r: 
             t_w = 1 if tv == 1 else 0
             t_e = 1 if tv == 2 else 0
             if tv == 0:
-                src = state
+                src, f_src, n_e = rows, f_state, 2
             else:
                 side = tv - 1
                 alive = False
-                for a in range(k1):
-                    for b in range(k1):
-                        for g in range(2):
-                            if terminal_convolve(state[a, b, g, 0], gain_r[side, n], cost_r[side], length,
-                                                 lo_unplaced[a, b, g], n_c, term_src[a, b, g, 0]):
-                                alive = True
+                for ab in range(k1 * k1 * 2):  # (a k1 + b) 2 + flag, not placed
+                    if terminal_convolve(rows[4 * ab: 4 * ab + 2], gain_r[side, n], cost_r[side], length,
+                                         f_state[4 * ab: 4 * ab + 2], n_c, term_src[2 * ab: 2 * ab + 2],
+                                         f_term[2 * ab: 2 * ab + 2]):
+                        alive = True
                 if not alive:
                     continue
-                src = term_src
-                _suffix(src, suf_a[:, :, :, :1])  # (the terminal variants come after every tv = 0 one)
-            n_e = src.shape[3]
+                src, f_src, n_e = term_src, f_term, 1
+                _suffix(src, f_src, k1, k1 * 4, suf_a, f_suf_a, n_c)  # (after every tv = 0 one)
+            per_b = 2 * n_e * 2  # rows per b: (flag, placed, q)
+            per_a = k1 * per_b
             if tv or not have.any():  # a new source: its aggregates are built afresh
                 have[:] = False
-                first[:] = -1
             for a2 in range(outs):
                 u_a, hi_a, zero_a, act0_w = _bounds(a2, n, t_w, start_w, nsp, bounce_out_ok, bounce_in_ok)
                 for za in range(2):
@@ -215,20 +262,21 @@ def ladder_step(new: np.ndarray, state: np.ndarray, full_r: np.ndarray, gain_r: 
                         continue
                     agg = 0 if za == 0 else (u_a if hi_a >= k else -1)  # which W-side aggregate
                     if za == 0:
-                        upper = src[0, :, :, :n_e]
+                        upper, f_upper = src[:per_a], f_src[:per_a]
                     elif hi_a >= k:
-                        upper = suf_a[u_a, :, :, :n_e]
+                        upper, f_upper = suf_a[u_a * per_a: (u_a + 1) * per_a], f_suf_a[u_a * per_a: (u_a + 1) * per_a]
                     else:
-                        upper = span_a[:, :, :n_e]
-                        _span(src, u_a, hi_a, upper)
+                        _span(src, f_src, per_a, u_a, hi_a, span_a, f_span_a, n_c)
+                        upper, f_upper = span_a, f_span_a
                     act_w = 1 if (za == 1 or act0_w) else 0
                     if agg < 0:
-                        below = suf_b[:, :, :n_e]
-                        _suffix(upper, below)
+                        below, f_below = suf_b, f_suf_b
+                        _suffix(upper, f_upper, k1, per_b, below, f_below, n_c)
                     else:
-                        below = suf_by_key[agg, :, :, :n_e]
+                        at = agg * (k1 + 2) * per_b
+                        below, f_below = suf_by_key[at:], f_key[at:]
                         if not have[agg]:
-                            _suffix(upper, below)
+                            _suffix(upper, f_upper, k1, per_b, below, f_below, n_c)
                             have[agg] = True
                     for b2 in range(outs):
                         move = n * (length + 1) + a2 * step_w + b2 * step_e
@@ -238,14 +286,13 @@ def ladder_step(new: np.ndarray, state: np.ndarray, full_r: np.ndarray, gain_r: 
                         for zb in range(2):
                             if zb == 0 and not zero_b or zb == 1 and u_b > min(k, hi_b):
                                 continue
-                            slot = 0 if zb == 0 else (u_b if hi_b >= k else -1)  # 0: b = 0, else b >= u_b
-                            if zb == 0:
-                                block = upper[0]
-                            elif hi_b >= k:
-                                block = below[u_b]
+                            if zb == 0:  # b = 0
+                                block, f_block = upper, f_upper
+                            elif hi_b >= k:  # b >= u_b
+                                block, f_block = below[u_b * per_b:], f_below[u_b * per_b:]
                             else:
-                                block = span_b[:, :n_e]
-                                _span(upper, u_b, hi_b, block)
+                                _span(upper, f_upper, per_b, u_b, hi_b, span_b, f_span_b, n_c)
+                                block, f_block = span_b, f_span_b
                             act_e = 1 if (zb == 1 or act0_e) else 0
                             for g in range(2):
                                 key = (za << 7 | zb << 6 | g << 5 | (1 if a2 > 0 else 0) << 4
@@ -256,15 +303,11 @@ def ladder_step(new: np.ndarray, state: np.ndarray, full_r: np.ndarray, gain_r: 
                                 for e in range(n_e):
                                     e2 = 1 if tv else e
                                     for q in range(2):
-                                        moved = move + q  # block[g, e, q, j] -> new[.., moved % 2, moved // 2 + j]
+                                        r = (g * n_e + e) * 2 + q
+                                        lo = f_block[r]
+                                        moved = move + q  # block[r, j] -> new[.., moved % 2, moved // 2 + j]
                                         q2, shift = moved % 2, moved // 2
                                         stop = (n_c - q2 + 1) // 2 - shift
-                                        if agg >= 0 and slot >= 0:
-                                            if first[agg, slot, g, e, q] < 0:
-                                                first[agg, slot, g, e, q] = _first_finite(block[g, e, q])
-                                            lo = first[agg, slot, g, e, q]
-                                        else:
-                                            lo = _first_finite(block[g, e, q, :max(stop, 0)])
                                         if lo < stop:
-                                            _add_max(new[a2, b2, g2, e2, q2, shift + lo: shift + stop],
-                                                     block[g, e, q, lo: stop], w)
+                                            o = (((a2 * k1 + b2) * 2 + g2) * 2 + e2) * 2 + q2
+                                            _add_max(out[o, shift + lo: shift + stop], block[r, lo: stop], w)
