@@ -42,7 +42,7 @@ EXPORTS: dict[tuple[str, str], tuple[str, tuple[Arg, ...]]] = {
     ("maxplus", "best_within"): ("f8", (C1, C1, "i8")),
     ("maxplus", "best_within_each"): ("void", (C1, C1, "i8", C1)),
     ("ladder_kernel", "ladder_step"): ("void", (C6, C6, C1, C3, ("i8", 2, True), "i8", "i8", "i8", "i8", "i8", "i8",
-                                                "b1", "b1", "b1", "i8", ("i1", 1, True), "i8", "i8", C1)),
+                                                "b1", "b1", "b1", "i8", ("i1", 1, True), ("b1", 2, True), C1)),
     ("measured_cells", "choose_batch"): ("Tuple((f8[::1], b1[:, ::1]))", (A3, A1, A3)),
     ("measured_cells", "pooled_counts"): ("UniTuple(f8[:, ::1], 3)", (("i8", 4, False), A3, A1, A3)),
     ("fleet_kernels", "band_bounds"): ("void", (A2, I1, I2, A3, I2, I1, I2, "b1", "i8", "i8", A2)),

@@ -163,6 +163,9 @@ JOIN = _join_table()
 JOIN_ARRAY = np.full(256, -1, dtype=np.int8)
 for _key, _flag in JOIN.items():
     JOIN_ARRAY[int("".join(map(str, _key)), 2)] = _flag
+# the two threads' split of a row (LadderDP._helper_jobs), in units of one last-pass length's
+# convolution: a job's aggregation and the maximum of the two outputs (measured on survey_box)
+JOB_LENGTHS, MERGE_LENGTHS = 40, 80
 HISTORY_LIMIT_BYTES = 192 * 2**20  # states kept for back-tracking; beyond, every K-th and recomputed
 
 
@@ -273,24 +276,44 @@ class LadderDP:
                 int(self.start == (i, WEST)), int(self.start == (i, EAST)), self.no_start_pass, out_ok, in_ok,
                 0 if last else self._out_limit(i), JOIN_ARRAY)
         mine, helper, other = self._buffers(state.shape)
-        every_n = (1 << (self.max_visits + 1)) - 1
+        jobs = np.zeros((3, self.max_visits + 1), dtype=np.bool_)  # (variant, n)
+        for variant in range(3):
+            jobs[variant] = (variants >> variant) & 1
         if not self.threaded or variants != 0b111:
-            ladder_step(new, *args, variants, every_n, mine)
+            ladder_step(new, *args, jobs, mine)
             return new
-        other.fill(NEG)
-        # about half the work each: the last pass from the west and the rows without it with the most
-        # passes there; the last pass from the east and the rows without it with the fewest passes here
-        half = every_n >> ((self.max_visits + 1) // 2) << ((self.max_visits + 1) // 2)
-        job = helper_thread().submit(ladder_step, other, *args, 0b011, half, helper)
-        ladder_step(new, *args, 0b101, every_n ^ half, mine)
+        theirs = self._helper_jobs(i)  # last passes only: ``other``'s states not placed stay -inf
+        other[:, :, :, 1].fill(NEG)
+        job = helper_thread().submit(ladder_step, other, *args, theirs, helper)
+        ladder_step(new, *args, jobs & ~theirs, mine)
         job.result()
-        return np.maximum(new, other, out=new)
+        return np.maximum(new, other, out=new)  # (contiguous: faster than over the placed half alone)
+
+    def _helper_jobs(self, i: int) -> np.ndarray:
+        """The helper thread's share of row ``i``: last-pass jobs ``(side, n)`` given, largest first,
+        to the thread with less work so far, a job's work being about ``JOB_LENGTHS`` plus its
+        undominated lengths (the main thread starts with the jobs without a last pass and the
+        maximum of the two outputs, ``MERGE_LENGTHS``)."""
+        live = np.isfinite(self.t.full[i])
+        mine = MERGE_LENGTHS + JOB_LENGTHS * int(live.sum())
+        theirs = 0
+        share = np.zeros((3, self.max_visits + 1), dtype=np.bool_)
+        kept = np.isfinite(self.t.gain[i][:, :, 1:]).sum(axis=-1)  # [side, n]
+        work = sorted(((JOB_LENGTHS + int(kept[side, n]), side, n) for side in (WEST, EAST)
+                       for n in range(self.max_visits) if live[n]), reverse=True)
+        for size, side, n in work:
+            if theirs <= mine:
+                share[1 + side, n] = True
+                theirs += size
+            else:
+                mine += size
+        return share
 
     def _buffers(self, shape: tuple) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """The kernel's work buffers (one per thread) and the helper thread's output, made once."""
         if self._work is None or self._work[2].shape != shape:
             size = scratch_size(shape[0], shape[-1])
-            self._work = (np.empty(size), np.empty(size), np.empty(shape))
+            self._work = (np.empty(size), np.empty(size), np.full(shape, NEG))
         return self._work
 
     def _out_limit(self, i: int) -> int:

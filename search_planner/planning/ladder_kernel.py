@@ -189,12 +189,12 @@ def _scratch(scratch: np.ndarray, k1: int, n_h: int):
 @njit(cache=True, nogil=True, fastmath=FAST)
 def ladder_step(new: np.ndarray, state: np.ndarray, full_r: np.ndarray, gain_r: np.ndarray, cost_r: np.ndarray,
                 length: int, n_c: int, step_w: int, step_e: int, start_w: int, start_e: int, nsp: bool,
-                bounce_out_ok: bool, bounce_in_ok: bool, out_limit: int, join: np.ndarray, variants: int,
-                plain_ns: int, scratch: np.ndarray) -> None:
+                bounce_out_ok: bool, bounce_in_ok: bool, out_limit: int, join: np.ndarray, jobs: np.ndarray,
+                scratch: np.ndarray) -> None:
     """One row of the ladder DP: ``state`` before the row -> ``new`` (``-inf`` on entry), for the
-    variants in the bit mask ``variants`` (bit 0: no last pass on this row; bits 1, 2: the last
-    pass entering from the west / east) and, for the variant without it, the pass counts ``n`` in
-    the bit mask ``plain_ns``, so that two threads can share a row. The cost axis is stored by
+    jobs ``(variant, n)`` marked in ``jobs`` (variant 0: no last pass on this row; 1, 2: the last
+    pass entering from the west / east; ``n`` passes), so that two threads can share a row (only
+    variant 0 writes the states with the last pass not placed). The cost axis is stored by
     parity: ``state[..., q, j]`` is cost ``2 j + q`` (``< n_c``). Every array is handled as rows of
     costs (``[a, b, flag, placed, q]`` flattened) with each row's first finite index, from which
     alone it is read and written: a half of ``-inf`` (a state's reachable costs have one parity)
@@ -222,18 +222,16 @@ def ladder_step(new: np.ndarray, state: np.ndarray, full_r: np.ndarray, gain_r: 
     f_span_b = np.empty(8, np.int64)
     f_term = np.empty(k1 * k1 * 4, np.int64)
     f_key = np.empty((k1 + 2) * (k1 + 2) * 8, np.int64)
-    if variants & 1:
+    if jobs[0].any():
         _suffix(rows, f_state, k1, k1 * 8, suf_a, f_suf_a, n_c)
     # the suffix over b of each distinct W-side aggregate (0: a = 0, u: a >= u), built once per
     # (variant, n) (the W-side aggregates of the state itself serve every n of the variant without
     # the last pass)
     have = np.zeros(k1 + 2, np.bool_)
     for tv in range(3):
-        if not (variants >> tv) & 1:
-            continue
         for n in range(max_visits + 1 - (1 if tv else 0)):
             w = full_r[n]
-            if w == -np.inf or tv == 0 and not (plain_ns >> n) & 1:
+            if w == -np.inf or not jobs[tv, n]:
                 continue
             t_w = 1 if tv == 1 else 0
             t_e = 1 if tv == 2 else 0
