@@ -135,3 +135,5 @@ def test_a_row_step_by_parity_against_the_sums_written_out(how, end, budget):
                 stepped = dp.step(i, by_parity(state))
             np.testing.assert_array_equal(full_axis(stepped, budget + 1), row_by_hand(dp, i, state))
             assert np.isneginf(stepped[..., 1, (budget + 1) // 2:]).all()
+        share = dp._helper_jobs(i)  # the helper's output is met over the whole state: last passes only
+        assert share.any() and not share[0].any()

@@ -170,7 +170,7 @@ def _span(src: np.ndarray, f_src: np.ndarray, per: int, lo: int, hi: int, out: n
 
 def scratch_size(k1: int, n_h: int) -> int:
     """Floats of the work arrays :func:`ladder_step` needs for states ``[k1, k1, 2, 2, 2, n_h]``."""
-    return ((k1 + 2) * k1 + (k1 + 2) + k1 + 1 + k1 * k1 + (k1 + 2) * (k1 + 2)) * 8 * n_h
+    return (((k1 + 2) * k1 + (k1 + 2) + k1 + 1 + (k1 + 2) * (k1 + 2)) * 8 + k1 * k1 * 4) * n_h  # as _scratch
 
 
 @njit(cache=True, nogil=True, fastmath=FAST)
