@@ -126,13 +126,14 @@ def test_fleet_plans_are_identical_ahead_of_time_and_jit():
 def test_arguments_of_other_types_are_not_given_to_the_module():
     fits = aot_kernels.fits(aot_kernels.EXPORTS[("ladder_kernel", "ladder_step")][1])
     args = [np.zeros((1,) * 6), np.zeros((1,) * 6), np.zeros(1), np.zeros((1, 1, 1)), np.zeros((1, 1), np.int64),
-            1, 1, 1, 1, 1, 1, True, True, True, 1, np.zeros(1, np.int8), np.zeros((3, 1), bool), np.zeros(4)]
+            1, 1, 1, 1, 1, 1, True, True, True, 1, np.zeros(1, np.int8), np.zeros((3, 1), bool), np.zeros(4),
+            np.zeros(8, np.int64)]
     assert fits(tuple(args))
     for i, wrong in [(0, np.zeros((1,) * 5)), (4, np.zeros((1, 1), np.int32)), (2, np.zeros(1, np.float32)),
-                     (17, np.zeros(8)[::2]), (15, [0]), (16, np.zeros((3, 1), np.int8))]:
+                     (17, np.zeros(8)[::2]), (15, [0]), (16, np.zeros((3, 1), np.int8)), (18, np.zeros(8, np.int32))]:
         assert not fits(tuple(args[:i] + [wrong] + args[i + 1:])), i
     assert not fits(tuple(args[:-1]))
-    assert fits(tuple(args[:17] + [np.zeros(8)[2:6]]))  # contiguous, though a view
+    assert fits(tuple(args[:17] + [np.zeros(8)[2:6]] + args[18:]))  # contiguous, though a view
 
 
 def test_a_module_built_from_other_sources_is_not_used(tmp_path):

@@ -133,7 +133,11 @@ def test_a_row_step_by_parity_against_the_sums_written_out(how, end, budget):
             dp.threaded = threaded
             with kernels.forced(how):
                 stepped = dp.step(i, by_parity(state))
-            np.testing.assert_array_equal(full_axis(stepped, budget + 1), row_by_hand(dp, i, state))
+            expected = row_by_hand(dp, i, state)
+            np.testing.assert_array_equal(full_axis(stepped, budget + 1), expected)
             assert np.isneginf(stepped[..., 1, (budget + 1) // 2:]).all()
+            finite = [np.flatnonzero(np.isfinite(row)) for row in by_parity(expected).reshape(-1, stepped.shape[-1])]
+            first = [f[0] if f.size else budget + 1 for f in finite]  # each cost row's first reachable cost
+            assert dp._work[3].tolist() == first
         share = dp._helper_jobs(i)  # the helper's output is met over the whole state: last passes only
         assert share.any() and not share[0].any()

@@ -82,11 +82,17 @@ def _tables(model: LanesModel, values: np.ndarray) -> _Rows:
         term_cost.append(cost)
     step = np.array([[area.step_cost(r, r + 1, s) for s in (WEST, EAST)] for r in rows[:-1]], dtype=np.int64)
     widest = max(length) + 1
-    gain = [np.pad(g, ((0, 0), (0, 0), (0, widest - g.shape[2])), constant_values=NEG) for g in gain]
-    term_cost = [np.pad(c, ((0, 0), (0, widest - c.shape[1])), constant_values=np.iinfo(np.int64).max // 4)
-                 for c in term_cost]
+    gain = [_padded(g, widest, NEG) for g in gain]
+    term_cost = [_padded(c, widest, np.iinfo(np.int64).max // 4) for c in term_cost]
     gain = [_undominated(g, c) for g, c in zip(gain, term_cost, strict=True)]
     return _Rows(first, np.array(length), np.array(full), gain, term_cost, step.reshape(-1, 2), constant)
+
+
+def _padded(table: np.ndarray, width: int, fill) -> np.ndarray:
+    """``table`` with its last axis filled up to ``width`` with ``fill`` (np.pad took half the tables' time)."""
+    out = np.full(table.shape[:-1] + (width,), fill, dtype=table.dtype)
+    out[..., : table.shape[-1]] = table
+    return out
 
 
 def _undominated(gain: np.ndarray, cost: np.ndarray) -> np.ndarray:
@@ -186,10 +192,14 @@ def value_at(state, a: int, b: int, flag: int, placed: int, c: int) -> float:
 
 class _Reachable:
     """A DP state's halves ``[a, b, flag, placed, parity]`` with a reachable cost (the others all
-    ``-inf``), read ``kept[a, b, flag, placed, c]``: about a sixth of its memory."""
+    ``-inf``), read ``kept[a, b, flag, placed, c]``: about a sixth of its memory. ``first``: each
+    half's first finite index as the kernel found it (``n_c``: none), else the state is read."""
 
-    def __init__(self, state: np.ndarray) -> None:
-        live = state.max(axis=-1) > NEG
+    def __init__(self, state: np.ndarray, first: np.ndarray | None = None, n_c: int = 0) -> None:
+        if first is None:
+            live = state.max(axis=-1) > NEG
+        else:
+            live = first.reshape(state.shape[:-1]) < n_c
         self.at = np.full(live.shape, -1)  # each half's row in ``blocks`` (-1: none reachable)
         self.at[live] = np.arange(int(live.sum()))
         self.blocks = state[live]  # one copy of them all (a copy per block took longer than a DP row)
@@ -226,7 +236,7 @@ class LadderDP:
             self.k = max(self.k, _further_visits(model.area, values, row) + 2)
         self.history: dict[int, np.ndarray] = {}
         self.keep_all = False
-        self._work: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
+        self._work: tuple[np.ndarray, ...] | None = None
         self.threaded = int(self.t.length.max()) * (budget + 1) >= THREADED_ROW_WORK and cpus() >= 2
 
     # ------------------------------------------------------------------ node rules
@@ -275,18 +285,19 @@ class LadderDP:
                 int(step[0]), int(step[1]),
                 int(self.start == (i, WEST)), int(self.start == (i, EAST)), self.no_start_pass, out_ok, in_ok,
                 0 if last else self._out_limit(i), JOIN_ARRAY)
-        mine, helper, other = self._buffers(state.shape)
+        mine, helper, other, first, first_other = self._buffers(state.shape)
         jobs = np.zeros((3, self.max_visits + 1), dtype=np.bool_)  # (variant, n)
         for variant in range(3):
             jobs[variant] = (variants >> variant) & 1
         if not self.threaded or variants != 0b111:
-            ladder_step(new, *args, jobs, mine)
+            ladder_step(new, *args, jobs, mine, first)
             return new
         theirs = self._helper_jobs(i)  # last passes only: ``other``'s states not placed stay -inf
         other[:, :, :, 1].fill(NEG)
-        job = helper_thread().submit(ladder_step, other, *args, theirs, helper)
-        ladder_step(new, *args, jobs & ~theirs, mine)
+        job = helper_thread().submit(ladder_step, other, *args, theirs, helper, first_other)
+        ladder_step(new, *args, jobs & ~theirs, mine, first)
         job.result()
+        np.minimum(first, first_other, out=first)
         return np.maximum(new, other, out=new)  # (contiguous: faster than over the placed half alone)
 
     def _helper_jobs(self, i: int) -> np.ndarray:
@@ -309,11 +320,13 @@ class LadderDP:
                 mine += size
         return share
 
-    def _buffers(self, shape: tuple) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """The kernel's work buffers (one per thread) and the helper thread's output, made once."""
+    def _buffers(self, shape: tuple) -> tuple[np.ndarray, ...]:
+        """The kernel's work buffers (one per thread), the helper thread's output and the first finite
+        index of each cost row of the last step's output (``first``) and of the helper's, made once."""
         if self._work is None or self._work[2].shape != shape:
-            size = scratch_size(shape[0], shape[-1])
-            self._work = (np.empty(size), np.empty(size), np.full(shape, NEG))
+            size, rows = scratch_size(shape[0], shape[-1]), int(np.prod(shape[:-1]))
+            self._work = (np.empty(size), np.empty(size), np.full(shape, NEG), np.empty(rows, np.int64),
+                          np.empty(rows, np.int64))
         return self._work
 
     def _out_limit(self, i: int) -> int:
@@ -336,10 +349,12 @@ class LadderDP:
         # every row's state kept for back-tracking only: its reachable blocks, the DP in two buffers
         kept = every == 1 and not self.keep_all
         spare = np.empty_like(state) if kept else None
+        first = None  # the first finite index of each of the state's cost rows (the last step's)
         for i in range(self.n_rows):
             if i % every == 0:
-                self.history[i] = _Reachable(state) if kept else state
+                self.history[i] = _Reachable(state, first, self.budget + 1) if kept else state
             new = self.step(i, state, out=spare)
+            first = self._work[3]
             if kept:
                 spare = state
             state = new

@@ -190,7 +190,7 @@ def _scratch(scratch: np.ndarray, k1: int, n_h: int):
 def ladder_step(new: np.ndarray, state: np.ndarray, full_r: np.ndarray, gain_r: np.ndarray, cost_r: np.ndarray,
                 length: int, n_c: int, step_w: int, step_e: int, start_w: int, start_e: int, nsp: bool,
                 bounce_out_ok: bool, bounce_in_ok: bool, out_limit: int, join: np.ndarray, jobs: np.ndarray,
-                scratch: np.ndarray) -> None:
+                scratch: np.ndarray, f_new: np.ndarray) -> None:
     """One row of the ladder DP: ``state`` before the row -> ``new`` (``-inf`` on entry), for the
     jobs ``(variant, n)`` marked in ``jobs`` (variant 0: no last pass on this row; 1, 2: the last
     pass entering from the west / east; ``n`` passes), so that two threads can share a row (only
@@ -198,7 +198,8 @@ def ladder_step(new: np.ndarray, state: np.ndarray, full_r: np.ndarray, gain_r: 
     parity: ``state[..., q, j]`` is cost ``2 j + q`` (``< n_c``). Every array is handled as rows of
     costs (``[a, b, flag, placed, q]`` flattened) with each row's first finite index, from which
     alone it is read and written: a half of ``-inf`` (a state's reachable costs have one parity)
-    and the unreachable low costs cost nothing.
+    and the unreachable low costs cost nothing. ``f_new``: the first finite index of each of
+    ``new``'s rows (``n_c``: none), its reachable part without reading it.
 
     ``full_r[n]``: the run's value with ``n`` passes; ``gain_r[side, n, p]``/``cost_r[side, p]``:
     what a last pass of ``p`` cells from ``side`` adds and costs (with the route home); ``join``:
@@ -212,6 +213,7 @@ def ladder_step(new: np.ndarray, state: np.ndarray, full_r: np.ndarray, gain_r: 
     outs = out_limit + 1
     rows = state.reshape((k1 * k1 * 8, n_h))  # row ((a k1 + b) 2 + flag) 4 + placed 2 + q
     out = new.reshape((k1 * k1 * 8, n_h))
+    f_new[:] = n_c
     suf_a, suf_b, span_a, span_b, term_src, suf_by_key = _scratch(scratch, k1, n_h)
     f_state = np.empty(k1 * k1 * 8, np.int64)
     for r in range(k1 * k1 * 8):
@@ -309,3 +311,4 @@ def ladder_step(new: np.ndarray, state: np.ndarray, full_r: np.ndarray, gain_r: 
                                         if lo < stop:
                                             o = (((a2 * k1 + b2) * 2 + g2) * 2 + e2) * 2 + q2
                                             _add_max(out[o, shift + lo: shift + stop], block[r, lo: stop], w)
+                                            f_new[o] = min(f_new[o], shift + lo)
