@@ -17,6 +17,10 @@ from .paths import measured_cells, path_cells, yaw_quaternion
 PATH, PASSES, CELLS = 0, 1, 2  # marker ids in each namespace: every re-plan replaces all three
 COLOURS = {"search": ColorRGBA(r=0.95, g=0.45, b=0.1, a=1.0),
            "characterization": ColorRGBA(r=0.1, g=0.6, b=0.95, a=1.0)}
+# a fleet's vehicles, in the scenario's order (docs/ros.md "Markers")
+FLEET_COLOURS = (ColorRGBA(r=0.95, g=0.45, b=0.1, a=1.0), ColorRGBA(r=0.2, g=0.75, b=0.3, a=1.0),
+                 ColorRGBA(r=0.75, g=0.3, b=0.85, a=1.0), ColorRGBA(r=0.95, g=0.8, b=0.1, a=1.0),
+                 ColorRGBA(r=0.9, g=0.25, b=0.45, a=1.0), ColorRGBA(r=0.35, g=0.85, b=0.85, a=1.0))
 
 
 def pass_segments(cells: list[tuple[int, int]]) -> list[tuple[int, int]]:
@@ -40,13 +44,14 @@ def _marker(path: Path, ns: str, marker_id: int, kind: int, width: float, colour
                   pose=Pose(orientation=Quaternion(w=1.0)), scale=Vector3(x=width, y=width, z=width), color=colour)
 
 
-def path_markers(path: Path, scenario: Scenario, ns: str) -> MarkerArray:
+def path_markers(path: Path, scenario: Scenario, ns: str, colour: ColorRGBA | None = None) -> MarkerArray:
     """Three markers in namespace ``ns``, frame and stamp of ``path``: ``PATH``, a LINE_STRIP through
     the path's poses (its points are the poses' positions); ``PASSES``, a LINE_LIST with one segment
     per pass (``pass_segments``); ``CELLS``, a CUBE_LIST of the distinct grid cells the path
     measures, one cell wide, rotated with the grid. A path in another frame or off the lanes raises
-    ``ValueError`` (``path_cells``)."""
-    colour = COLOURS.get(ns, ColorRGBA(r=0.9, g=0.9, b=0.9, a=1.0))
+    ``ValueError`` (``path_cells``). ``colour``: the path's (by default ``ns``'s in ``COLOURS``)."""
+    if colour is None:
+        colour = COLOURS.get(ns, ColorRGBA(r=0.9, g=0.9, b=0.9, a=1.0))
     res = scenario.resolution
     line = _marker(path, ns, PATH, Marker.LINE_STRIP, 0.15 * res, colour)
     line.points = [Point(x=p.pose.position.x, y=p.pose.position.y, z=p.pose.position.z) for p in path.poses]

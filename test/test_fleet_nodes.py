@@ -16,7 +16,9 @@ from geometry_msgs.msg import PointStamped  # noqa: E402
 from nav_msgs.msg import Path  # noqa: E402
 from rclpy.parameter import Parameter  # noqa: E402
 from std_srvs.srv import Trigger  # noqa: E402
+from visualization_msgs.msg import MarkerArray  # noqa: E402
 
+from msg_adapters.markers import PATH  # noqa: E402
 from msg_adapters.paths import measured_cells  # noqa: E402
 from search_planner.io.bags import replay_bag  # noqa: E402
 from search_planner.model.scenario import load_scenario  # noqa: E402
@@ -39,6 +41,7 @@ def test_fleet_paths_published_and_flown(ros, tmp_path):
     names = [name for name, _ in scenario.fleet]
     for name in names:
         probe.listen(Path, f"search/{name}/path")
+        probe.listen(MarkerArray, f"search/{name}/markers")
     detections = probe.listen(PointStamped, "detections/search", latched=False)
     answer = probe.call(Trigger, "search/plan")
     assert answer.success, answer.message
@@ -50,6 +53,15 @@ def test_fleet_paths_published_and_flown(ros, tmp_path):
         assert len(msg.poses) == 1 + v.lanes.cost(v.plan) and msg.header.frame_id == "map"
         assert measured_cells(msg, scenario, end=v.lanes.end) == v.lanes.measured(v.plan)
         measured += v.lanes.measured(v.plan)
+        # its markers (docs/ros.md "Markers"): the strip through the path's poses, in its namespace
+        wait_for(lambda v=v: probe.received[f"search/{v.name}/markers"], what=f"{v.name}'s markers")
+        line = probe.received[f"search/{v.name}/markers"][-1].markers[PATH]
+        assert line.ns == f"search/{v.name}" and line.header.frame_id == msg.header.frame_id
+        assert [(p.x, p.y, p.z) for p in line.points] == [
+            (p.pose.position.x, p.pose.position.y, p.pose.position.z) for p in msg.poses]
+    strips = [probe.received[f"search/{n}/markers"][-1].markers[PATH] for n in names]
+    colours = {(s.color.r, s.color.g, s.color.b) for s in strips}
+    assert len(colours) == len(names)  # one colour per vehicle
     assert any(v.band is not None for v in fleet.vehicles[1:])  # more than the first vehicle flies
     wait_for(lambda: len(detections) == len(measured), what=f"{len(measured)} search detections")
     assert Counter(scenario.cell_of(m.point.x, m.point.y) for m in detections) == Counter(measured)

@@ -34,7 +34,7 @@ from visualization_msgs.msg import MarkerArray
 from msg_adapters.beliefs import environment_belief_from_multiarray
 from msg_adapters.diagnostics import counters_status
 from msg_adapters.evidence import evidence_from_multiarray
-from msg_adapters.markers import path_markers
+from msg_adapters.markers import FLEET_COLOURS, path_markers
 from msg_adapters.paths import pose_cell, waypoints_to_path
 from search_planner.io.belief_file import StateFileError
 from search_planner.model.cell_evidence import CellEvidence
@@ -467,6 +467,8 @@ class SearchPlanner(PlannerNode):
         # a fleet (docs/fleets.md "Interfaces"): one path per vehicle
         self.pub_fleet = {name: self.create_publisher(Path, f"search/{name}/path", LATCHED_QOS)
                           for name, _ in self.scenario.fleet}
+        self.pub_fleet_markers = {name: self.create_publisher(MarkerArray, f"search/{name}/markers", LATCHED_QOS)
+                                  for name in self.pub_fleet}
         self.fleet_vehicles: dict[str, FleetVehicle] = {}  # from the first fleet plan on
         self._due: set[str] = set()  # fleet vehicles a re-plan is due for
         for name in self.pub_fleet:  # each vehicle's pose, taken in with the beliefs
@@ -511,8 +513,8 @@ class SearchPlanner(PlannerNode):
         self.planned_on = (belief, evidence)
         stamp = self.get_clock().now().to_msg()
         for v in result.fleet.vehicles:
-            path = waypoints_to_path(v.lanes.waypoints(v.plan, self.scenario), self.scenario.frame_id, stamp)
-            self.pub_fleet[v.name].publish(path)
+            self._publish_fleet_path(v.name, waypoints_to_path(v.lanes.waypoints(v.plan, self.scenario),
+                                                               self.scenario.frame_id, stamp))
             band = "no band" if v.band is None else f"band rows {v.band[0]}..{v.band[1]}"
             self.get_logger().info(f"search/{v.name}/path: {band}, {v.lanes.cost(v.plan)} moves")
         self._publish_extra(result)
@@ -530,10 +532,17 @@ class SearchPlanner(PlannerNode):
             if vehicle.name not in due or vehicle.band is None or vehicle.complete():
                 continue
             _, path, record = self._plan_flight(vehicle, partial(self._plan_in_band, vehicle.band))
-            self.pub_fleet[vehicle.name].publish(path)
+            self._publish_fleet_path(vehicle.name, path)
             lines.append(record.line(vehicle.prefix))
             self.get_logger().info(lines[-1])
         return lines
+
+    def _publish_fleet_path(self, name: str, path: Path) -> None:
+        """Publish fleet vehicle ``name``'s path and its markers (namespace ``search/<name>``,
+        docs/ros.md "Markers")."""
+        self.pub_fleet[name].publish(path)
+        colour = FLEET_COLOURS[list(self.pub_fleet).index(name) % len(FLEET_COLOURS)]
+        self.pub_fleet_markers[name].publish(path_markers(path, self.scenario, f"search/{name}", colour))
 
     def replan_vehicles(self, names: Sequence[str]) -> list[str]:
         """Re-plan the fleet vehicles ``names`` now, after the first fleet plan (bringup's ``replan:
