@@ -51,6 +51,24 @@ def test_kernels_against_brute_force(how):
                              for j in range(4)]
 
 
+@pytest.mark.parametrize("how", ["python", "compiled"])
+def test_the_convolution_of_one_parity_rows_against_brute_force(how):
+    """A state's costs have one parity and start at its first reachable cost: the convolution then
+    sums over those costs only, and must give every maximum a direct loop over all lengths gives."""
+    rng = np.random.default_rng(11)
+    for size, p_max, first, parity in ((21, 6, 0, 0), (21, 6, 3, 1), (20, 25, 5, 1), (9, 8, 8, 0), (30, 7, 30, 0)):
+        row = rng.normal(size=size)
+        row[:first] = -np.inf
+        row[first + 1 - parity::2] = -np.inf  # only costs first, first + 2, ... (first + 1, ... when parity 1)
+        gain = np.concatenate([[0.0], rng.normal(size=p_max)])
+        out = np.empty(size)
+        with kernels.forced(how):
+            _convolve(row, gain, p_max, out)
+        expected = [max((row[c - p] + gain[p] for p in range(1, p_max + 1) if p <= c), default=-np.inf)
+                    for c in range(size)]
+        assert out.tolist() == expected
+
+
 def test_a_small_plan_runs_without_numba_and_a_large_call_compiles():
     code = ("import sys\nfrom search_planner.planning.planner import Planner\n"
             "from search_planner.planning import kernels\n"

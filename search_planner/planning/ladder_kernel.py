@@ -13,49 +13,7 @@ from __future__ import annotations
 import numpy as np
 
 from search_planner.planning.kernels import njit
-from search_planner.planning.maxplus import FAST, _add_max
-
-
-@njit(cache=True, nogil=True, fastmath=FAST)
-def _first_finite(row: np.ndarray) -> int:
-    """Index of ``row``'s first entry above ``-inf`` (its length if none): no cost below it is reached."""
-    lo = 0
-    while lo < row.shape[0] and row[lo] == -np.inf:
-        lo += 1
-    return lo
-
-
-def _first_finite_numpy(row: np.ndarray) -> int:
-    """:func:`_first_finite` for the interpreted kernels (kernels.py): the same index, vectorised."""
-    finite = row > -np.inf
-    return int(np.argmax(finite)) if finite.any() else row.shape[0]
-
-
-_first_finite.python_version = _first_finite_numpy
-
-
-@njit(cache=True, nogil=True, fastmath=FAST)
-def _halve(row: np.ndarray, lo: int, half: np.ndarray) -> bool:
-    """``half[j] = row[lo + 2 j]``; whether ``row`` is ``-inf`` at every cost of the other parity (a
-    plan's cost has the parity of its moves on the grid, so a state's reachable costs have one)."""
-    n_c = row.shape[0]
-    for c in range(lo + 1, n_c, 2):
-        if row[c] != -np.inf:
-            return False
-    for j in range((n_c - lo + 1) // 2):
-        half[j] = row[lo + 2 * j]
-    return True
-
-
-def _halve_numpy(row: np.ndarray, lo: int, half: np.ndarray) -> bool:
-    """:func:`_halve` for the interpreted kernels (kernels.py), vectorised."""
-    if (row[lo + 1::2] != -np.inf).any():
-        return False
-    half[: (row.shape[0] - lo + 1) // 2] = row[lo::2]
-    return True
-
-
-_halve.python_version = _halve_numpy
+from search_planner.planning.maxplus import FAST, _add_max, _first_finite, _halve
 
 
 @njit(cache=True, nogil=True, fastmath=FAST)

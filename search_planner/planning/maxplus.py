@@ -33,12 +33,76 @@ _add_max.python_version = _add_max_numpy
 
 
 @njit(cache=True, nogil=True, fastmath=FAST)
+def _first_finite(row: np.ndarray) -> int:
+    """Index of ``row``'s first entry above ``-inf`` (its length if none): no cost below it is reached."""
+    lo = 0
+    while lo < row.shape[0] and row[lo] == -np.inf:
+        lo += 1
+    return lo
+
+
+def _first_finite_numpy(row: np.ndarray) -> int:
+    """:func:`_first_finite` for the interpreted kernels (kernels.py): the same index, vectorised."""
+    finite = row > -np.inf
+    return int(np.argmax(finite)) if finite.any() else row.shape[0]
+
+
+_first_finite.python_version = _first_finite_numpy
+
+
+@njit(cache=True, nogil=True, fastmath=FAST)
+def _halve(row: np.ndarray, lo: int, half: np.ndarray) -> bool:
+    """``half[j] = row[lo + 2 j]``; whether ``row`` is ``-inf`` at every cost of the other parity (a
+    plan's cost has the parity of its moves on the grid, so a state's reachable costs have one)."""
+    n_c = row.shape[0]
+    for c in range(lo + 1, n_c, 2):
+        if row[c] != -np.inf:
+            return False
+    for j in range((n_c - lo + 1) // 2):
+        half[j] = row[lo + 2 * j]
+    return True
+
+
+def _halve_numpy(row: np.ndarray, lo: int, half: np.ndarray) -> bool:
+    """:func:`_halve` for the interpreted kernels (kernels.py), vectorised."""
+    if (row[lo + 1::2] != -np.inf).any():
+        return False
+    half[: (row.shape[0] - lo + 1) // 2] = row[lo::2]
+    return True
+
+
+_halve.python_version = _halve_numpy
+
+
+@njit(cache=True, nogil=True, fastmath=FAST)
 def _convolve(row: np.ndarray, gain: np.ndarray, p_max: int, out: np.ndarray) -> None:
-    """``out[c] = max_{p=1..p_max} row[c - p] + gain[p]`` (``-inf`` where no ``p`` fits)."""
+    """``out[c] = max_{p=1..p_max} row[c - p] + gain[p]`` (``-inf`` where no ``p`` fits).
+
+    Only the sums with a finite ``row[c - p]`` are taken (the others are ``-inf`` and never the
+    maximum): from ``row``'s first finite cost ``lo`` on, and when ``row`` is ``-inf`` at every cost
+    of the other parity (a state's reachable costs have one parity, :func:`_halve`), over the costs
+    of ``lo``'s parity only, the lengths ``p`` of each parity landing on one parity of ``c``: the
+    same floats at half the work (an empty row: none)."""
     n_c = row.shape[0]
     out[:] = -np.inf
-    for p in range(1, min(p_max, n_c - 1) + 1):
-        _add_max(out[p:], row[: n_c - p], gain[p])
+    lo = _first_finite(row)
+    p_top = min(p_max, n_c - 1 - lo)  # lo + p < n_c
+    if p_top < 1:
+        return
+    half = np.empty((n_c - lo + 1) // 2)
+    if not _halve(row, lo, half):
+        for p in range(1, p_top + 1):
+            _add_max(out[lo + p:], row[lo: n_c - p], gain[p])
+        return
+    half_out = np.empty(half.shape[0])
+    for parity in range(2):  # p = parity + 2 s lands on c = lo + parity + 2 (j + s), half[j] = row[lo + 2 j]
+        base = lo + parity
+        n_out = (n_c - base + 1) // 2  # <= half's length
+        half_out[:n_out] = -np.inf
+        for p in range(2 - parity, p_top + 1, 2):
+            shift = (p - parity) // 2
+            _add_max(half_out[shift: n_out], half[: n_out - shift], gain[p])
+        out[base::2] = half_out[:n_out]
 
 
 @njit(cache=True, nogil=True, fastmath=FAST)
