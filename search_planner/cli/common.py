@@ -42,8 +42,7 @@ def check_study_counts(args: argparse.Namespace) -> None:
 def emit(args: argparse.Namespace, payload: dict[str, Any], text: Callable[[], str]) -> None:
     """Exactly one JSON object on stdout with ``--json``, else the readable text."""
     if args.json:
-        json.dump(payload, sys.stdout, allow_nan=False)
-        sys.stdout.write("\n")
+        sys.stdout.write(json.dumps(payload, allow_nan=False) + "\n")  # dumps: C encoder (dump's is Python)
     else:
         print(text())
 

@@ -65,7 +65,8 @@ def _arrays(value: Any) -> Iterator[np.ndarray]:
             yield from _arrays(getattr(value, f.name))
     elif isinstance(value, (list, tuple)):
         for item in value:
-            yield from _arrays(item)
+            if not isinstance(item, (str, int, float)):  # (a grid's region names: one per cell)
+                yield from _arrays(item)
     elif isinstance(value, dict):
         for item in value.values():
             yield from _arrays(item)
