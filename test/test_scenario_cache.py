@@ -25,6 +25,7 @@ SCENARIOS = Path(scenario_module.__file__).resolve().parents[1] / "scenarios"
 def cache(tmp_path, monkeypatch) -> Path:
     monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "xdg"))
     monkeypatch.delenv(scenario_cache.SWITCH, raising=False)
+    monkeypatch.setenv(scenario_cache.PACKAGED_SWITCH, "0")  # every file validated once (test_packaged_scenarios.py)
     return tmp_path / "xdg" / "search_planner" / "scenarios"
 
 

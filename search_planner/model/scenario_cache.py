@@ -11,6 +11,14 @@ scenario, and a refused file is never stored, so its refusal message is the same
 Entries are written atomically (a temporary file renamed into place, mode 0600); an entry that is
 unreadable, not ours or not a scenario is ignored; a cache that cannot be written is skipped.
 ``SEARCH_PLANNER_SCENARIO_CACHE=0`` turns the cache off.
+
+The packaged scenarios that refer to no other file are also validated at install time
+(:func:`build_packaged`, run by ``compile_kernels``) into entries of the same names inside the
+package (``scenarios/_validated``), so that their first read validates nothing either; a load
+looks there after the user's cache, cache on or off. They are never stale for the same reason as
+the user's entries (an edited file, or a package edited since, has another name), and are read
+only when owned by the user or by the package's owner. ``SEARCH_PLANNER_PACKAGED_SCENARIOS=0``
+turns them off.
 """
 
 from __future__ import annotations
@@ -30,7 +38,9 @@ import numpy as np
 from search_planner import __version__
 
 SWITCH = "SEARCH_PLANNER_SCENARIO_CACHE"
+PACKAGED_SWITCH = "SEARCH_PLANNER_PACKAGED_SCENARIOS"
 _MODEL_DIR = Path(__file__).resolve().parent
+PACKAGED = _MODEL_DIR.parent / "scenarios" / "_validated"  # the packaged scenarios' entries (build_packaged)
 
 
 def cache_dir() -> Path | None:
@@ -49,11 +59,15 @@ def _code_stamp() -> str:
     return ";".join(stamps)
 
 
-def _entry(folder: Path, text: str, default_name: str) -> Path:
+def _entry_name(text: str, default_name: str) -> str:
     digest = hashlib.sha256()
     for part in (__version__, sys.version, np.__version__, _code_stamp(), default_name, text):
         digest.update(part.encode("utf-8", "surrogatepass") + b"\0")
-    return folder / f"{digest.hexdigest()}.pickle"
+    return f"{digest.hexdigest()}.pickle"
+
+
+def _entry(folder: Path, text: str, default_name: str) -> Path:
+    return folder / _entry_name(text, default_name)
 
 
 def _arrays(value: Any) -> Iterator[np.ndarray]:
@@ -81,15 +95,33 @@ def self_contained(data: Any) -> bool:
     return not any(isinstance(p, dict) and "geojson" in p for p in polygons)
 
 
+def _folders() -> list[tuple[Path, set[int]]]:
+    """The folders of entries to read, first to last, each with the owners its entries may have."""
+    user = cache_dir()
+    folders = [] if user is None else [(user, {os.getuid()})]
+    if os.environ.get(PACKAGED_SWITCH) != "0" and PACKAGED.is_dir():
+        folders.append((PACKAGED, {os.getuid(), _MODEL_DIR.stat().st_uid}))
+    return folders
+
+
 def cached_scenario(text: str, default_name: str, kind: type) -> Any | None:
     """The scenario (an instance of ``kind``, the ``Scenario`` class) stored for this text and
-    default name, None when there is no usable entry."""
-    folder = cache_dir()
-    if folder is None:
-        return None
+    default name, in the user's cache or among the packaged entries; None when there is no usable
+    entry."""
+    folders = _folders()
+    name = _entry_name(text, default_name) if folders else ""
+    for folder, owners in folders:
+        scenario = _read(folder / name, kind, owners)
+        if scenario is not None:
+            return scenario
+    return None
+
+
+def _read(entry: Path, kind: type, owners: set[int]) -> Any | None:
+    """The scenario in one entry, None when it is missing, not a scenario or owned by someone else."""
     try:
-        with open(_entry(folder, text, default_name), "rb") as file:
-            if os.fstat(file.fileno()).st_uid != os.getuid():
+        with open(entry, "rb") as file:
+            if os.fstat(file.fileno()).st_uid not in owners:
                 return None
             scenario, writeable = pickle.load(file)
     except Exception:  # noqa: BLE001 - no entry, or an unreadable one: validate the file instead
@@ -110,15 +142,41 @@ def store_scenario(text: str, default_name: str, scenario: Any) -> None:
         return
     try:
         folder.mkdir(parents=True, exist_ok=True, mode=0o700)
-        target = _entry(folder, text, default_name)
-        handle, temporary = tempfile.mkstemp(dir=folder, suffix=".tmp")
-        try:
-            with os.fdopen(handle, "wb") as file:
-                pickle.dump((scenario, [a.flags.writeable for a in _arrays(scenario)]), file,
-                            protocol=pickle.HIGHEST_PROTOCOL)
-            os.replace(temporary, target)
-        except BaseException:
-            os.unlink(temporary)
-            raise
+        _write(_entry(folder, text, default_name), scenario)
     except (OSError, pickle.PicklingError):
         return
+
+
+def _write(target: Path, scenario: Any, mode: int = 0o600) -> None:
+    """Pickle ``scenario`` (with its arrays' read-only flags) to ``target`` atomically."""
+    handle, temporary = tempfile.mkstemp(dir=target.parent, suffix=".tmp")
+    try:
+        with os.fdopen(handle, "wb") as file:
+            pickle.dump((scenario, [a.flags.writeable for a in _arrays(scenario)]), file,
+                        protocol=pickle.HIGHEST_PROTOCOL)
+        os.chmod(temporary, mode)
+        os.replace(temporary, target)
+    except BaseException:
+        os.unlink(temporary)
+        raise
+
+
+def build_packaged(folder: Path = PACKAGED) -> list[str]:
+    """Validate every packaged scenario that refers to no other file into ``folder`` (entries named
+    as in the user's cache, readable by everyone; entries of other names removed); their names."""
+    from search_planner.model.scenario import packaged_scenarios, parse_scenario, scenario_document, scenario_text
+
+    folder.mkdir(parents=True, exist_ok=True)
+    built, kept = [], set()
+    for name in packaged_scenarios():
+        data, default_name, base_dir = scenario_document(name)
+        if not self_contained(data):
+            continue
+        target = _entry(folder, scenario_text(name), default_name)
+        _write(target, parse_scenario(data, default_name, base_dir), mode=0o644)
+        built.append(name)
+        kept.add(target.name)
+    for old in folder.glob("*.pickle"):
+        if old.name not in kept:
+            old.unlink()
+    return built

@@ -3,9 +3,11 @@ a planner node loads into numba's on-disk cache, ahead of the first run (``make`
 installing; docs/scaling.md "Start-up"). With the module, a process plans without importing numba;
 without it (no C compiler, or kernel sources edited since) the kernels run JIT-compiled, and without
 the cache the first node to start compiles them while it configures, which takes a minute or two
-on this machine's two cores.
+on this machine's two cores. It also validates the packaged scenarios into the package
+(:func:`~search_planner.model.scenario_cache.build_packaged`), so that their first read does not
+import yaml and pydantic.
 
-``python -m search_planner.planning.compile_kernels [--no-aot] [--no-jit-cache]``
+``python -m search_planner.planning.compile_kernels [--no-aot] [--no-jit-cache] [--no-scenarios]``
 """
 
 from __future__ import annotations
@@ -80,7 +82,15 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--no-aot", action="store_true", help="do not build the ahead-of-time module")
     parser.add_argument("--no-jit-cache", action="store_true", help="do not fill numba's cache")
+    parser.add_argument("--no-scenarios", action="store_true", help="do not validate the packaged scenarios")
     args = parser.parse_args(argv)
+    if not args.no_scenarios:
+        from search_planner.model.scenario_cache import PACKAGED, build_packaged
+
+        started = time.monotonic()
+        built = build_packaged()
+        print(f"{len(built)} packaged scenarios validated in {time.monotonic() - started:.1f} s into {PACKAGED}: "
+              f"{', '.join(built)}")
     if not args.no_jit_cache:
         started = time.monotonic()
         os.environ[aot_kernels.DISABLE] = "0"  # numba's JIT, even where a module is already built
