@@ -9,7 +9,9 @@ the two trees alternating so both see the same load): ``plan paper`` and ``inspe
 first plan after start (trigger to path) at most 0.3 s on ``paper``. The current tree's runs share
 one fresh cache of validated scenarios (``model/scenario_cache.py``; the warm-up run fills it, as
 any earlier run of the same file would); the small commands are also timed with the cache off
-(a file's first run). The large plans are also run with the kernels compiled ahead of time turned off
+(a file's first run: a packaged file's entry built at install time is still used) and with the
+cache off on a copy of ``paper.yaml`` under another name (a user's own file's first run, which
+validates it). The large plans are also run with the kernels compiled ahead of time turned off
 (``SEARCH_PLANNER_AOT_KERNELS=0``: numba's JIT loaded from its cache, as before them).
 ``python -m benchmarks startup``.
 """
@@ -32,6 +34,7 @@ from .timing import table
 RUNS = 7
 SCENARIOS = ROOT / "search_planner" / "scenarios"
 CACHE = tempfile.mkdtemp(prefix="bench-startup-cache-")  # this run's cache of validated scenarios
+OWN_FILE = Path(CACHE) / "my_survey.yaml"  # a copy of paper.yaml: no packaged entry has its name
 
 
 def _measured(argv: list[str], baseline: bool, cache: bool = True, one_cpu: bool = False, aot: bool = True) -> dict:
@@ -128,8 +131,12 @@ def main() -> None:
     rows = []
     small = [(["plan", "paper", "--vehicle", "search", "--method", "proposed", "--json"], "plan paper (search)", 1.5),
              (["inspect", "paper", "--json"], "inspect paper", 1.5)]
-    for (argv, name, limit), cache in [(case, cache) for cache in (True, False) for case in small]:
-        name = name if cache else f"{name}, scenario cache off"
+    OWN_FILE.write_text((SCENARIOS / "paper.yaml").read_text())
+    own = [([argv[0], str(OWN_FILE), *argv[2:]], f"{name.replace('paper', 'own copy of paper')}, first read "
+            "(validated)", limit) for argv, name, limit in small]
+    cases = [(case, True) for case in small] + [(case, False) for case in small + own]
+    for (argv, name, limit), cache in cases:
+        name = name if cache or "first read" in name else f"{name}, scenario cache off"
         old, new = side_by_side(argv, cache=cache)
         ratio = median(new, "wall") / median(old, "wall")
         cpu = median(new, "cpu") / median(old, "cpu")
