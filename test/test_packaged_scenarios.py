@@ -1,4 +1,4 @@
-"""The packaged scenarios validated at install time (scenario_cache.build_packaged, run by
+"""The packaged scenarios validated at install time (model/packaged_cache.py, run by
 ``compile_kernels``): read back equal to a validated scenario field by field, used for the packaged
 files only (an edited file, a file of another name or an edited package is validated), and a first
 ``plan paper`` with the user's cache off then imports neither yaml nor pydantic."""
@@ -15,6 +15,7 @@ import pytest
 
 from search_planner.model import scenario as scenario_module
 from search_planner.model import scenario_cache
+from search_planner.model.packaged_cache import build_packaged
 from search_planner.model.scenario import load_scenario, packaged_scenarios, scenario_document
 from test.test_scenario_cache import SCENARIOS, _same, _validated
 
@@ -26,7 +27,7 @@ def packaged(tmp_path, monkeypatch) -> Path:
     monkeypatch.setattr(scenario_cache, "PACKAGED", folder)
     monkeypatch.setenv(scenario_cache.SWITCH, "0")
     monkeypatch.delenv(scenario_cache.PACKAGED_SWITCH, raising=False)
-    scenario_cache.build_packaged(folder)
+    build_packaged(folder)
     return folder
 
 
@@ -51,7 +52,7 @@ def _refers_to_a_file(name: str) -> bool:
 
 
 def test_every_self_contained_packaged_scenario_is_built_and_read_back_as_validated(packaged, validations):
-    built = scenario_cache.build_packaged(packaged)
+    built = build_packaged(packaged)
     assert built == [name for name in packaged_scenarios() if not _refers_to_a_file(name)]
     assert "paper" in built and "survey_box" not in built  # survey_box's prior is a GeoTIFF
     assert len(list(packaged.glob("*.pickle"))) == len(built)
@@ -90,7 +91,7 @@ def test_entries_of_an_edited_package_are_not_used(packaged, validations, monkey
 def test_unusable_entries_are_ignored_stale_ones_removed_and_the_switch_turns_them_off(packaged, validations,
                                                                                       monkeypatch):
     (packaged / "0123.pickle").write_bytes(b"an entry of an older package")
-    scenario_cache.build_packaged(packaged)
+    build_packaged(packaged)
     assert not (packaged / "0123.pickle").exists()
     validations.clear()
     entry = packaged / scenario_cache._entry_name((SCENARIOS / "small.yaml").read_text(), "small")

@@ -13,7 +13,7 @@ unreadable, not ours or not a scenario is ignored; a cache that cannot be writte
 ``SEARCH_PLANNER_SCENARIO_CACHE=0`` turns the cache off.
 
 The packaged scenarios that refer to no other file are also validated at install time
-(:func:`build_packaged`, run by ``compile_kernels``) into entries of the same names inside the
+(:mod:`.packaged_cache`, run by ``compile_kernels``) into entries of the same names inside the
 package (``scenarios/_validated``), so that their first read validates nothing either; a load
 looks there after the user's cache, cache on or off. They are never stale for the same reason as
 the user's entries (an edited file, or a package edited since, has another name), and are read
@@ -40,7 +40,7 @@ from search_planner import __version__
 SWITCH = "SEARCH_PLANNER_SCENARIO_CACHE"
 PACKAGED_SWITCH = "SEARCH_PLANNER_PACKAGED_SCENARIOS"
 _MODEL_DIR = Path(__file__).resolve().parent
-PACKAGED = _MODEL_DIR.parent / "scenarios" / "_validated"  # the packaged scenarios' entries (build_packaged)
+PACKAGED = _MODEL_DIR.parent / "scenarios" / "_validated"  # the packaged scenarios' entries (packaged_cache.py)
 
 
 def cache_dir() -> Path | None:
@@ -142,14 +142,15 @@ def store_scenario(text: str, default_name: str, scenario: Any) -> None:
         return
     try:
         folder.mkdir(parents=True, exist_ok=True, mode=0o700)
-        _write(_entry(folder, text, default_name), scenario)
+        write_entry(folder, text, default_name, scenario)
     except (OSError, pickle.PicklingError):
         return
 
 
-def _write(target: Path, scenario: Any, mode: int = 0o600) -> None:
-    """Pickle ``scenario`` (with its arrays' read-only flags) to ``target`` atomically."""
-    handle, temporary = tempfile.mkstemp(dir=target.parent, suffix=".tmp")
+def write_entry(folder: Path, text: str, default_name: str, scenario: Any, mode: int = 0o600) -> Path:
+    """Pickle ``scenario`` (with its arrays' read-only flags) atomically into its entry in ``folder``."""
+    target = _entry(folder, text, default_name)
+    handle, temporary = tempfile.mkstemp(dir=folder, suffix=".tmp")
     try:
         with os.fdopen(handle, "wb") as file:
             pickle.dump((scenario, [a.flags.writeable for a in _arrays(scenario)]), file,
@@ -159,24 +160,4 @@ def _write(target: Path, scenario: Any, mode: int = 0o600) -> None:
     except BaseException:
         os.unlink(temporary)
         raise
-
-
-def build_packaged(folder: Path = PACKAGED) -> list[str]:
-    """Validate every packaged scenario that refers to no other file into ``folder`` (entries named
-    as in the user's cache, readable by everyone; entries of other names removed); their names."""
-    from search_planner.model.scenario import packaged_scenarios, parse_scenario, scenario_document, scenario_text
-
-    folder.mkdir(parents=True, exist_ok=True)
-    built, kept = [], set()
-    for name in packaged_scenarios():
-        data, default_name, base_dir = scenario_document(name)
-        if not self_contained(data):
-            continue
-        target = _entry(folder, scenario_text(name), default_name)
-        _write(target, parse_scenario(data, default_name, base_dir), mode=0o644)
-        built.append(name)
-        kept.add(target.name)
-    for old in folder.glob("*.pickle"):
-        if old.name not in kept:
-            old.unlink()
-    return built
+    return target

@@ -4,7 +4,7 @@ installing; docs/scaling.md "Start-up"). With the module, a process plans withou
 without it (no C compiler, or kernel sources edited since) the kernels run JIT-compiled, and without
 the cache the first node to start compiles them while it configures, which takes a minute or two
 on this machine's two cores. It also validates the packaged scenarios into the package
-(:func:`~search_planner.model.scenario_cache.build_packaged`), so that their first read does not
+(:func:`~search_planner.model.packaged_cache.build_packaged`), so that their first read does not
 import yaml and pydantic.
 
 ``python -m search_planner.planning.compile_kernels [--no-aot] [--no-jit-cache] [--no-scenarios]``
@@ -85,7 +85,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--no-scenarios", action="store_true", help="do not validate the packaged scenarios")
     args = parser.parse_args(argv)
     if not args.no_scenarios:
-        from search_planner.model.scenario_cache import PACKAGED, build_packaged
+        from search_planner.model.packaged_cache import build_packaged
+        from search_planner.model.scenario_cache import PACKAGED
 
         started = time.monotonic()
         built = build_packaged()
