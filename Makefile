@@ -21,7 +21,7 @@ ROS_ENV := ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST ROS_DOMAIN_ID=$${ROS_DOMAIN_I
 $(STAMP): $(BIN)/python setup.py package.xml
 	$(BIN)/pip install --quiet $(ROS_WHEELS)
 	$(BIN)/pip install --quiet -e '.[test,bench]'
-	$(BIN)/python -m search_planner.planning.compile_kernels  # kernels compiled ahead of time; numba's cache
+	$(BIN)/python -m search_planner.planning.compile_kernels  # kernels compiled ahead of time; numba's cache; packaged scenarios validated
 	touch $(STAMP)
 
 demo: $(STAMP)
