@@ -1,7 +1,7 @@
-"""The packaged scenarios validated at install time (docs/scaling.md "Packaged scenarios validated
-at install time"): ``compile_kernels`` stores every packaged scenario that refers to no other file
-as an entry of the cache of validated scenarios (:mod:`.scenario_cache`) inside the package, so
-that its first read validates nothing."""
+"""The packaged scenarios validated at install time: ``compile_kernels`` stores every packaged
+scenario that refers to no other file as an entry of the cache of validated scenarios
+(:mod:`.scenario_cache`) inside the package, so that its first read validates nothing
+(docs/scaling.md "Packaged scenarios validated at install time")."""
 
 from __future__ import annotations
 
