@@ -89,9 +89,14 @@ def main(argv: list[str] | None = None) -> int:
         from search_planner.model.scenario_cache import PACKAGED
 
         started = time.monotonic()
-        built = build_packaged()
-        print(f"{len(built)} packaged scenarios validated in {time.monotonic() - started:.1f} s into {PACKAGED}: "
-              f"{', '.join(built)}")
+        try:
+            built = build_packaged()
+        except Exception as error:  # noqa: BLE001 - without the entries, a first read validates, as before
+            print(f"packaged scenarios not validated ({type(error).__name__}: {error}); their first read will "
+                  "validate them", file=sys.stderr)
+        else:
+            print(f"{len(built)} packaged scenarios validated in {time.monotonic() - started:.1f} s into "
+                  f"{PACKAGED}: {', '.join(built)}")
     if not args.no_jit_cache:
         started = time.monotonic()
         os.environ[aot_kernels.DISABLE] = "0"  # numba's JIT, even where a module is already built
