@@ -119,3 +119,17 @@ def test_a_first_plan_paper_with_the_cache_off_imports_no_parser_or_validator(pa
     for plan in plans:
         plan.pop("seconds")
     assert plans[0] == plans[1]
+
+
+def test_compile_kernels_builds_the_entries_and_goes_on_when_it_cannot(tmp_path, monkeypatch, capsys):
+    from search_planner.planning import compile_kernels
+
+    monkeypatch.setattr(scenario_cache, "PACKAGED", tmp_path / "validated")
+    assert compile_kernels.main(["--no-aot", "--no-jit-cache"]) == 0
+    built = [name for name in packaged_scenarios() if not _refers_to_a_file(name)]
+    assert f"{len(built)} packaged scenarios validated" in capsys.readouterr().out
+    assert len(list((tmp_path / "validated").glob("*.pickle"))) == len(built)
+    (tmp_path / "a_file").write_text("")
+    monkeypatch.setattr(scenario_cache, "PACKAGED", tmp_path / "a_file" / "validated")  # cannot be made
+    assert compile_kernels.main(["--no-aot", "--no-jit-cache"]) == 0
+    assert "packaged scenarios not validated (NotADirectoryError" in capsys.readouterr().err
