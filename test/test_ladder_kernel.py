@@ -8,7 +8,8 @@ import pytest
 
 from search_planner.planning import kernels
 from search_planner.planning.ladder_dp import JOIN, WEST, LadderDP, full_axis
-from search_planner.planning.ladder_kernel import _first_finite, terminal_convolve
+from search_planner.planning.ladder_kernel import terminal_convolve
+from search_planner.planning.maxplus import _first_finite
 from test.test_survey_lanes import area, model
 
 NEG = -np.inf

@@ -16,25 +16,7 @@ from __future__ import annotations
 import numpy as np
 
 from search_planner.planning.kernels import njit
-from search_planner.planning.maxplus import FAST, _add_max
-
-
-@njit(cache=True, nogil=True, fastmath=FAST)
-def _first_finite(row: np.ndarray) -> int:
-    """Index of ``row``'s first entry above ``-inf`` (its length if none): no cost below it is reached."""
-    lo = 0
-    while lo < row.shape[0] and row[lo] == -np.inf:
-        lo += 1
-    return lo
-
-
-def _first_finite_numpy(row: np.ndarray) -> int:
-    """:func:`_first_finite` for the interpreted kernels (kernels.py): the same index, vectorised."""
-    finite = row > -np.inf
-    return int(np.argmax(finite)) if finite.any() else row.shape[0]
-
-
-_first_finite.python_version = _first_finite_numpy
+from search_planner.planning.maxplus import FAST, _add_max, _first_finite
 
 
 @njit(cache=True, nogil=True, fastmath=FAST)
