@@ -13,8 +13,16 @@ rclpy = need("rclpy")
 from rclpy.context import Context  # noqa: E402
 from rclpy.executors import MultiThreadedExecutor  # noqa: E402
 from rclpy.node import Node  # noqa: E402
+from rclpy.qos import QoSProfile  # noqa: E402
 
 from search_planner.nodes.common import DETECTION_QOS, LATCHED_QOS, wait_until  # noqa: E402
+
+# What a probe listens with: the publishers' QoS, but deep enough to keep every message that
+# arrives while the test process stalls (a depth of 1 keeps only the newest of those: a path
+# published just before a re-plan was lost that way under load, docs/reliability.md).
+PROBE_LATCHED_QOS = QoSProfile(depth=100, history=LATCHED_QOS.history, reliability=LATCHED_QOS.reliability,
+                               durability=LATCHED_QOS.durability)
+PROBE_QOS = DETECTION_QOS
 
 _NAMESPACES = itertools.count()
 
@@ -70,7 +78,8 @@ class Probe(Node):
 
     def listen(self, msg_type, topic: str, latched: bool = True) -> list:
         self.received[topic] = []
-        self.create_subscription(msg_type, topic, self.received[topic].append, LATCHED_QOS if latched else 10)
+        qos = PROBE_LATCHED_QOS if latched else PROBE_QOS
+        self.create_subscription(msg_type, topic, self.received[topic].append, qos)
         return self.received[topic]
 
     def publish(self, msg_type, topic: str, msg, latched: bool = False) -> None:

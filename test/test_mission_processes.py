@@ -21,7 +21,6 @@ need("rclpy")
 from diagnostic_msgs.msg import DiagnosticArray  # noqa: E402
 from geometry_msgs.msg import PointStamped, PoseStamped  # noqa: E402
 from nav_msgs.msg import Path as PathMsg  # noqa: E402
-from rclpy.qos import QoSProfile  # noqa: E402
 from std_msgs.msg import Float64MultiArray  # noqa: E402
 from std_srvs.srv import Trigger  # noqa: E402
 
@@ -31,11 +30,11 @@ from msg_adapters.evidence import evidence_from_multiarray  # noqa: E402
 from msg_adapters.paths import measured_cells, pose_cell  # noqa: E402
 from search_planner.model.belief import BeliefState  # noqa: E402
 from search_planner.model.scenario import load_scenario  # noqa: E402
-from search_planner.nodes.common import DETECTION_QOS, LATCHED_QOS, POSE_QOS  # noqa: E402
+from search_planner.nodes.common import DETECTION_QOS, POSE_QOS  # noqa: E402
 from search_planner.planning.path_tracking import resume_index  # noqa: E402
 from search_planner.planning.planner import Planner  # noqa: E402
 from test.processes import BIN, start, stop  # noqa: E402
-from test.ros_helpers import Probe, unique_namespace, wait_for  # noqa: E402
+from test.ros_helpers import PROBE_LATCHED_QOS, Probe, unique_namespace, wait_for  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 NODES = ("belief_server", "characterization_planner", "search_planner", "simulated_sensor")
@@ -113,10 +112,8 @@ class Timeline(Probe):
         self._lock = threading.Lock()
         # every path kept: a latched subscription of depth 1 keeps only the newest of those that queue
         # while this process stalls (the re-plan after a pass replaced the first plan in one CI run)
-        path_qos = QoSProfile(depth=100, history=LATCHED_QOS.history, reliability=LATCHED_QOS.reliability,
-                              durability=LATCHED_QOS.durability)
         topics = [(f"{v}/{what}", msg_type, qos) for v in vehicles
-                  for what, msg_type, qos in (("pose", PoseStamped, POSE_QOS), ("path", PathMsg, path_qos))]
+                  for what, msg_type, qos in (("pose", PoseStamped, POSE_QOS), ("path", PathMsg, PROBE_LATCHED_QOS))]
         for topic, msg_type, qos in [*topics, ("detections/search", PointStamped, DETECTION_QOS)]:
             self.create_subscription(msg_type, topic, lambda m, t=topic: self._record(t, m), qos)
 
