@@ -262,7 +262,9 @@ def test_colcon_build_installs_runnable_executables(ros, tmp_path):
 
 def test_bringup_flies_a_closed_loop_mission(tmp_path):
     figure = tmp_path / "mission.png"
-    run = subprocess.run([str(BIN / "bringup"), "--ros-args", "-p", "scenario:=small", "-p", "speed:=10.0",
+    # 3 moves/s: the characterization vehicle's re-plan after its first pass has 1 s (3 moves) to arrive
+    # before the vehicle has finished (at 10 moves/s it had 0.3 s; see test_replay_missions.SPEEDS)
+    run = subprocess.run([str(BIN / "bringup"), "--ros-args", "-p", "scenario:=small", "-p", "speed:=3.0",
                           "-p", f"figure:={figure}", "-r", f"__ns:={unique_namespace('bringup')}"],
                          capture_output=True, text=True, timeout=180)
     log = run.stdout + run.stderr

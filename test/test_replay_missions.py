@@ -22,9 +22,17 @@ from search_planner.planning.planner import Planner  # noqa: E402
 BIN = Path(sys.executable).parent
 
 
+# moves a second: on `small` the characterization vehicle has 3 moves left after its first pass and
+# the search vehicle 2 after its second, so at 40 moves/s a re-plan had 50-75 ms to arrive before the
+# vehicle had finished (a late one is rightly not made): a fresh-clone CI run got 3 paths, not 4.
+# At 3 moves/s the windows are 0.7-1 s (docs/reliability.md "Test suite reliability").
+SPEEDS = {"small": 3.0, "paper": 40.0}
+
+
 def fly(folder: Path, scenario: str) -> Path:
     bag = folder / f"{scenario}_bag"
-    run = subprocess.run([str(BIN / "bringup"), "--ros-args", "-p", f"scenario:={scenario}", "-p", "speed:=40.0",
+    run = subprocess.run([str(BIN / "bringup"), "--ros-args", "-p", f"scenario:={scenario}", "-p",
+                          f"speed:={SPEEDS[scenario]}",
                           "-p", f"record:={bag}", "-p", f"figure:={folder / 'm.png'}"],
                          capture_output=True, text=True, timeout=300)
     assert run.returncode == 0, run.stdout + run.stderr
