@@ -6,7 +6,8 @@ full 100 x 100 rectangle with the same budget and visit cap. The area's runs dif
 and it has recovery cells, so its plans take the ladder DP, the rectangle's the row walk. Every
 case runs in a fresh subprocess of this tree (benchmarks/baseline.py) after an untimed warm-up plan
 on both scenarios; the timed snippet is one plan, run ``REPEATS`` times, the best wall and CPU
-times reported. ``python -m benchmarks areas``.
+times reported; the whole-process rows run ``search-planner plan`` itself, the median of three
+fresh processes each. ``python -m benchmarks areas``.
 """
 
 from __future__ import annotations
@@ -14,6 +15,7 @@ from __future__ import annotations
 import textwrap
 
 from .baseline import run_python
+from .bench_startup import _measured, median
 from .timing import table
 
 _SETUP = """
@@ -69,6 +71,18 @@ def _row(label: str, ours: dict, against: dict, target: float) -> list[str]:
             f"{against['peak_rss_mib']:.0f} MiB", "yes" if ratio <= target else "NO"]
 
 
+def _whole(scenario: str, vehicle: str) -> dict:
+    """``search-planner plan SCENARIO --vehicle VEHICLE --json`` as a whole process (as a user runs it),
+    the median wall and CPU times of ``PROCESSES`` runs after one untimed run (its bytecode and cache)."""
+    argv = ["plan", scenario, "--vehicle", vehicle, "--json"]
+    _measured(argv, baseline=False)
+    runs = [_measured(argv, baseline=False) for _ in range(PROCESSES)]
+    return {"wall": median(runs, "wall"), "cpu": median(runs, "cpu"), "peak_rss_mib": max(r["rss"] for r in runs)}
+
+
+PROCESSES = 3  # whole-process runs per case
+
+
 def main() -> None:
     rows = []
     for vehicle in ("search", "combined"):
@@ -76,6 +90,8 @@ def main() -> None:
         rows.append(_row(f"{vehicle}: survey_box vs paper100 (budget 2000, max_visits 3)", area, rectangle, 1.5))
         rows.append(_row(f"{vehicle}: re-plan mid-mission on survey_box vs its plan from the start",
                          _replan(vehicle), area, 1.0))
+        rows.append(_row(f"{vehicle}: whole `plan` process, survey_box vs paper100", _whole("survey_box", vehicle),
+                         _whole("paper100", vehicle), 1.5))
     print(table("benchmark: survey areas (issue 19), survey_box (100x100 rotated 30 deg, irregular area, no-go "
                 "zone, recovery cell) vs the full 100x100 rectangle paper100, same run",
                 ["case", "ours wall (cpu)", "against wall (cpu)", "ratio wall (cpu)", "target", "ours RSS",

@@ -469,6 +469,7 @@ class SearchPlanner(PlannerNode):
                           for name, _ in self.scenario.fleet}
         self.pub_fleet_markers = {name: self.create_publisher(MarkerArray, f"search/{name}/markers", LATCHED_QOS)
                                   for name in self.pub_fleet}
+        self.fleet_colours = {name: FLEET_COLOURS[i % len(FLEET_COLOURS)] for i, name in enumerate(self.pub_fleet)}
         self.fleet_vehicles: dict[str, FleetVehicle] = {}  # from the first fleet plan on
         self._due: set[str] = set()  # fleet vehicles a re-plan is due for
         for name in self.pub_fleet:  # each vehicle's pose, taken in with the beliefs
@@ -541,8 +542,8 @@ class SearchPlanner(PlannerNode):
         """Publish fleet vehicle ``name``'s path and its markers (namespace ``search/<name>``,
         docs/ros.md "Markers")."""
         self.pub_fleet[name].publish(path)
-        colour = FLEET_COLOURS[list(self.pub_fleet).index(name) % len(FLEET_COLOURS)]
-        self.pub_fleet_markers[name].publish(path_markers(path, self.scenario, f"search/{name}", colour))
+        self.pub_fleet_markers[name].publish(path_markers(path, self.scenario, f"search/{name}",
+                                                          self.fleet_colours[name]))
 
     def replan_vehicles(self, names: Sequence[str]) -> list[str]:
         """Re-plan the fleet vehicles ``names`` now, after the first fleet plan (bringup's ``replan:

@@ -237,6 +237,7 @@ class LadderDP:
         self.history: dict[int, np.ndarray] = {}
         self.keep_all = False
         self._work: tuple[np.ndarray, ...] | None = None
+        self._shares: dict[int, np.ndarray] = {}  # each row's helper jobs (_helper_jobs: the row's tables only)
         self.threaded = int(self.t.length.max()) * (budget + 1) >= THREADED_ROW_WORK and cpus() >= 2
 
     # ------------------------------------------------------------------ node rules
@@ -292,7 +293,9 @@ class LadderDP:
         if not self.threaded or variants != 0b111:
             ladder_step(new, *args, jobs, mine, first)
             return new
-        theirs = self._helper_jobs(i)  # last passes only: ``other``'s states not placed stay -inf
+        if i not in self._shares:
+            self._shares[i] = self._helper_jobs(i)
+        theirs = self._shares[i]  # last passes only: ``other``'s states not placed stay -inf
         other[:, :, :, 1].fill(NEG)
         job = helper_thread().submit(ladder_step, other, *args, theirs, helper, first_other)
         ladder_step(new, *args, jobs & ~theirs, mine, first)
