@@ -6,8 +6,11 @@ full 100 x 100 rectangle with the same budget and visit cap. The area's runs dif
 and it has recovery cells, so its plans take the ladder DP, the rectangle's the row walk. Every
 case runs in a fresh subprocess of this tree (benchmarks/baseline.py) after an untimed warm-up plan
 on both scenarios; the timed snippet is one plan, run ``REPEATS`` times, the best wall and CPU
-times reported; the whole-process rows run ``search-planner plan`` itself, the median of three
-fresh processes each. ``python -m benchmarks areas``.
+times reported. A re-plan from mid-mission (its DP alone, the cell values given) alternates with
+its plan from the start (values included) in one process, so the two see the same machine; it is
+also set against paper100's plan, the issue's "no slower than that". The whole-process rows run
+``search-planner plan`` itself (the scenario read from its validated entry, as after install), the
+median of three fresh processes each. ``python -m benchmarks areas``.
 """
 
 from __future__ import annotations
@@ -40,27 +43,38 @@ flying = lanes.continuation(state)
 """
 
 
-REPEATS = 3  # the timed snippet runs this often; the best wall and CPU times count (the machine is shared)
+REPEATS = 5  # the timed snippet runs this often; the best wall and CPU times count (the machine is shared)
 
 
-def _timed(code: str) -> str:
-    body = textwrap.indent(code, "    ")
-    return ("import time as _t\nresult['cpu'] = result['wall'] = float('inf')\n"
-            f"for _ in range({REPEATS}):\n    _cpu, _wall = _t.process_time(), _t.perf_counter()\n{body}"
-            "    result['cpu'] = min(result['cpu'], _t.process_time() - _cpu)\n"
-            "    result['wall'] = min(result['wall'], _t.perf_counter() - _wall)\n")
+def _timed(*cases: tuple[str, str]) -> str:
+    """A snippet running each ``(key, code)`` case in turn, ``REPEATS`` rounds; the best wall and CPU
+    seconds of each go to ``result[key]`` (cases timed in one process alternate, so both see the
+    same machine)."""
+    lines = ["import time as _t", f"for _ in range({REPEATS}):"]
+    for key, code in cases:
+        lines += ["    _cpu, _wall = _t.process_time(), _t.perf_counter()", textwrap.indent(code, "    "),
+                  f"    _best = result.setdefault({key!r}, {{'wall': float('inf'), 'cpu': float('inf')}})",
+                  "    _best['cpu'] = min(_best['cpu'], _t.process_time() - _cpu)",
+                  "    _best['wall'] = min(_best['wall'], _t.perf_counter() - _wall)"]
+    return "\n".join(lines) + "\n"
+
+
+def _case(result: dict, key: str) -> dict:
+    return {**result[key], "peak_rss_mib": result["peak_rss_mib"]}
 
 
 def _plan(which: str, vehicle: str) -> dict:
-    snippet = _timed(f"r = planner.plan({vehicle!r})\nresult['objective'] = r.objective\nresult['cost'] = r.cost\n")
-    return run_python(snippet, baseline=False, setup=_SETUP.replace("PLANNER", which))
+    snippet = _timed(("plan", f"r = planner.plan({vehicle!r})\nresult['objective'] = r.objective\n"))
+    return _case(run_python(snippet, baseline=False, setup=_SETUP.replace("PLANNER", which)), "plan")
 
 
-def _replan(vehicle: str) -> dict:
-    snippet = _timed("s = flying.optimise(values)\nresult['objective'] = s.value\n"
-                     "result['cost'] = flying.cost(s.plan)\n")
+def _replan(vehicle: str) -> tuple[dict, dict]:
+    """A re-plan mid-mission and the plan from the start, alternating in one process."""
+    snippet = _timed(("plan", f"r = planner.plan({vehicle!r})\n"),
+                     ("replan", "s = flying.optimise(values)\nresult['objective'] = s.value\n"))
     setup = _SETUP.replace("PLANNER", "area") + _STATE.replace("VEHICLE", repr(vehicle))
-    return run_python(snippet, baseline=False, setup=setup)
+    result = run_python(snippet, baseline=False, setup=setup)
+    return _case(result, "replan"), _case(result, "plan")
 
 
 def _row(label: str, ours: dict, against: dict, target: float) -> list[str]:
@@ -88,8 +102,10 @@ def main() -> None:
     for vehicle in ("search", "combined"):
         area, rectangle = _plan("area", vehicle), _plan("rectangle", vehicle)
         rows.append(_row(f"{vehicle}: survey_box vs paper100 (budget 2000, max_visits 3)", area, rectangle, 1.5))
-        rows.append(_row(f"{vehicle}: re-plan mid-mission on survey_box vs its plan from the start",
-                         _replan(vehicle), area, 1.0))
+        replan, plan = _replan(vehicle)
+        rows.append(_row(f"{vehicle}: re-plan mid-mission on survey_box vs its plan from the start", replan, plan,
+                         1.0))
+        rows.append(_row(f"{vehicle}: re-plan mid-mission on survey_box vs paper100's plan", replan, rectangle, 1.5))
         rows.append(_row(f"{vehicle}: whole `plan` process, survey_box vs paper100", _whole("survey_box", vehicle),
                          _whole("paper100", vehicle), 1.5))
     print(table("benchmark: survey areas (issue 19), survey_box (100x100 rotated 30 deg, irregular area, no-go "

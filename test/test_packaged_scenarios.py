@@ -1,7 +1,8 @@
 """The packaged scenarios validated at install time (model/packaged_cache.py, run by
-``compile_kernels``): read back equal to a validated scenario field by field, used for the packaged
-files only (an edited file, a file of another name or an edited package is validated), and a first
-``plan paper`` with the user's cache off then imports neither yaml nor pydantic."""
+``compile_kernels``, survey_box with its GeoTIFF): read back equal to a validated scenario field by
+field, used for the packaged files only (an edited file, a file of another name or an edited
+package is validated), and a first ``plan paper`` or ``plan survey_box`` with the user's cache off
+then imports no yaml, pydantic, rasterio or pyproj."""
 
 from __future__ import annotations
 
@@ -13,11 +14,10 @@ from pathlib import Path
 
 import pytest
 
-from search_planner.model import scenario as scenario_module
 from search_planner.model import scenario_cache
 from search_planner.model.packaged_cache import build_packaged
-from search_planner.model.scenario import load_scenario, packaged_scenarios, scenario_document
-from test.test_scenario_cache import SCENARIOS, _same, _validated
+from search_planner.model.scenario import load_scenario, packaged_scenarios
+from test.test_scenario_cache import SCENARIOS, _counting, _same, _validated
 
 
 @pytest.fixture
@@ -34,27 +34,12 @@ def packaged(tmp_path, monkeypatch) -> Path:
 @pytest.fixture
 def validations(monkeypatch) -> list[str]:
     """The default names of the files validated from here on (parse_scenario's calls)."""
-    calls: list[str] = []
-    parse = scenario_module.parse_scenario
-
-    def counted(data, default_name="scenario", base_dir=None):
-        calls.append(default_name)
-        return parse(data, default_name, base_dir)
-
-    monkeypatch.setattr(scenario_module, "parse_scenario", counted)
-    return calls
+    return _counting(monkeypatch)
 
 
-def _refers_to_a_file(name: str) -> bool:
-    doc = scenario_document(name)[0]
-    polygons = [doc.get("area"), *doc.get("no_go", [])]
-    return "environment_prior" in doc or any(isinstance(p, dict) and "geojson" in p for p in polygons)
-
-
-def test_every_self_contained_packaged_scenario_is_built_and_read_back_as_validated(packaged, validations):
+def test_every_packaged_scenario_is_built_and_read_back_as_validated(packaged, validations):
     built = build_packaged(packaged)
-    assert built == [name for name in packaged_scenarios() if not _refers_to_a_file(name)]
-    assert "paper" in built and "survey_box" not in built  # survey_box's prior is a GeoTIFF
+    assert built == packaged_scenarios() and "survey_box" in built  # with its GeoTIFF prior
     assert len(list(packaged.glob("*.pickle"))) == len(built)
     validations.clear()
     for name in built:
@@ -104,17 +89,20 @@ def test_unusable_entries_are_ignored_stale_ones_removed_and_the_switch_turns_th
     assert validations == ["small", "paper"]
 
 
-def test_a_first_plan_paper_with_the_cache_off_imports_no_parser_or_validator(packaged):
+@pytest.mark.parametrize("name", ["paper", "survey_box"])
+def test_a_first_plan_with_the_cache_off_imports_no_parser_validator_or_raster_reader(packaged, name):
+    heavy = ("yaml", "pydantic", "rasterio", "pyproj")
     code = ("import sys\nfrom pathlib import Path\nfrom search_planner.model import scenario_cache\n"
             f"scenario_cache.PACKAGED = Path({str(packaged)!r})\n"
             "from search_planner.cli.main import main\n"
-            "main(['plan', 'paper', '--vehicle', 'search', '--method', 'proposed', '--json'])\n"
-            "print('@@', *sorted(m for m in ('yaml', 'pydantic') if m in sys.modules))\n")
+            f"main(['plan', {name!r}, '--vehicle', 'search', '--method', 'proposed', '--json'])\n"
+            f"print('@@', *sorted(m for m in {heavy!r} if m in sys.modules))\n")
     runs = {switch: subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300,
                                    env={**os.environ, scenario_cache.PACKAGED_SWITCH: switch})
             for switch in ("1", "0")}
     imported = {switch: run.stdout.rsplit("@@", 1)[1].split() for switch, run in runs.items()}
-    assert imported == {"1": [], "0": ["pydantic", "yaml"]}, runs["1"].stderr + runs["0"].stderr
+    validating = ["pydantic", "pyproj", "rasterio", "yaml"] if name == "survey_box" else ["pydantic", "yaml"]
+    assert imported == {"1": [], "0": validating}, runs["1"].stderr + runs["0"].stderr
     plans = [json.loads(run.stdout.rsplit("@@", 1)[0]) for run in runs.values()]
     for plan in plans:
         plan.pop("seconds")
@@ -126,9 +114,8 @@ def test_compile_kernels_builds_the_entries_and_goes_on_when_it_cannot(tmp_path,
 
     monkeypatch.setattr(scenario_cache, "PACKAGED", tmp_path / "validated")
     assert compile_kernels.main(["--no-aot", "--no-jit-cache"]) == 0
-    built = [name for name in packaged_scenarios() if not _refers_to_a_file(name)]
-    assert f"{len(built)} packaged scenarios validated" in capsys.readouterr().out
-    assert len(list((tmp_path / "validated").glob("*.pickle"))) == len(built)
+    assert f"{len(packaged_scenarios())} packaged scenarios validated" in capsys.readouterr().out
+    assert len(list((tmp_path / "validated").glob("*.pickle"))) == len(packaged_scenarios())
     (tmp_path / "a_file").write_text("")
     monkeypatch.setattr(scenario_cache, "PACKAGED", tmp_path / "a_file" / "validated")  # cannot be made
     assert compile_kernels.main(["--no-aot", "--no-jit-cache"]) == 0

@@ -1,6 +1,7 @@
 """The cache of validated scenarios (search_planner/model/scenario_cache.py): a cached scenario is
-the one validation builds, field for field; refused files, files that refer to other files and
-unusable entries are never used; a warm ``plan paper`` imports neither yaml nor pydantic."""
+the one validation builds, field for field; refused files are never stored; an entry of a file
+that refers to other files is used only while they are unchanged; unusable entries are ignored;
+a warm ``plan paper`` imports neither yaml nor pydantic."""
 
 from __future__ import annotations
 
@@ -15,7 +16,7 @@ import numpy as np
 import pytest
 
 from search_planner.model import scenario as scenario_module
-from search_planner.model import scenario_cache
+from search_planner.model import scenario_cache, scenario_references
 from search_planner.model.scenario import ScenarioError, load_scenario, parse_scenario, scenario_document
 
 SCENARIOS = Path(scenario_module.__file__).resolve().parents[1] / "scenarios"
@@ -99,7 +100,20 @@ def test_a_refused_file_is_never_stored_and_refused_alike_every_time(cache, tmp_
     assert not list(cache.glob("*.pickle"))
 
 
-def test_a_file_that_refers_to_another_file_is_not_cached(cache, tmp_path):
+def _counting(monkeypatch) -> list[str]:
+    """The default names of the files validated from here on (parse_scenario's calls)."""
+    calls: list[str] = []
+    parse = scenario_module.parse_scenario
+
+    def counted(data, default_name="scenario", base_dir=None):
+        calls.append(default_name)
+        return parse(data, default_name, base_dir)
+
+    monkeypatch.setattr(scenario_module, "parse_scenario", counted)
+    return calls
+
+
+def test_a_file_that_refers_to_an_array_is_cached_while_the_array_is_unchanged(cache, tmp_path, monkeypatch):
     doc, _, _ = scenario_document("small")
     rows, cols, m = doc["grid"]["rows"], doc["grid"]["cols"], len(doc["environments"])
     np.save(tmp_path / "prior.npy", np.full((rows, cols, m), 1.0 / m))
@@ -107,12 +121,69 @@ def test_a_file_that_refers_to_another_file_is_not_cached(cache, tmp_path):
         doc.pop(key)
     doc["environment_prior"] = {"npy": "prior.npy"}
     (tmp_path / "raster.yaml").write_text(json.dumps(doc))  # JSON is YAML
+    validations = _counting(monkeypatch)
     first = load_scenario(tmp_path / "raster.yaml")
-    assert not list(cache.glob("*.pickle"))
+    _same(load_scenario(tmp_path / "raster.yaml"), first)
+    assert validations == ["raster"] and len(list(cache.glob("*.pickle"))) == 1
     np.save(tmp_path / "prior.npy", np.eye(m)[np.zeros((rows, cols), dtype=int)])  # the array changes
-    assert not np.array_equal(load_scenario(tmp_path / "raster.yaml").env_prior, first.env_prior)
-    assert scenario_cache.self_contained({"area": {"exterior": [[0, 0], [1, 0], [1, 1]]}, "no_go": []})
-    assert not scenario_cache.self_contained({"no_go": [{"geojson": "zone.json"}]})
+    changed = load_scenario(tmp_path / "raster.yaml")
+    assert validations == ["raster", "raster"]
+    assert changed.env_prior[0].tolist() == [1.0] + [0.0] * (m - 1)  # env_prior is [cells, m]: surely environment 0
+    _same(load_scenario(tmp_path / "raster.yaml"), changed)
+    assert validations == ["raster", "raster"]
+    (tmp_path / "prior.npy").unlink()  # gone: validated again, and refused with the key
+    with pytest.raises(ScenarioError, match="environment_prior.npy = 'prior.npy'"):
+        load_scenario(tmp_path / "raster.yaml")
+
+
+def _survey_box_copy(folder: Path) -> Path:
+    folder.mkdir(parents=True, exist_ok=True)
+    for name in ("survey_box.yaml", "survey_box_prior.tif"):
+        (folder / name).write_bytes((SCENARIOS / name).read_bytes())
+    return folder / "survey_box.yaml"
+
+
+def test_a_geotiff_prior_is_cached_with_its_sidecars_and_its_folder(cache, tmp_path, monkeypatch):
+    path = _survey_box_copy(tmp_path / "a")
+    validations = _counting(monkeypatch)
+    first = load_scenario(path)
+    _same(load_scenario(path), first)
+    _same(first, _validated(path))
+    assert validations == ["survey_box"]  # the second load was the entry's
+    sidecar = tmp_path / "a" / "survey_box_prior.tif.aux.xml"  # GDAL would read it: the entry is stale
+    sidecar.write_text("<PAMDataset></PAMDataset>")
+    load_scenario(path)
+    assert validations == ["survey_box"] * 2
+    load_scenario(path)
+    sidecar.unlink()
+    load_scenario(path)
+    assert validations == ["survey_box"] * 3
+    other = _survey_box_copy(tmp_path / "b")  # the same text elsewhere refers to another raster: validated
+    _same(load_scenario(other), first)
+    assert validations == ["survey_box"] * 4
+
+
+def test_an_entry_is_stale_when_a_raster_library_is_another_install(cache, tmp_path, monkeypatch):
+    path = _survey_box_copy(tmp_path)
+    load_scenario(path)
+    validations = _counting(monkeypatch)
+    stamp = scenario_references._version
+    monkeypatch.setattr(scenario_references, "_version", lambda name: stamp(name) + (":upgraded" if
+                                                                                      name == "rasterio" else ""))
+    load_scenario(path)
+    assert validations == ["survey_box"]
+
+
+def test_the_files_a_document_refers_to():
+    doc = {"environment_prior": {"geotiff": "prior.tif", "normalise": True},
+           "area": {"geojson": "area.json"}, "no_go": [{"exterior": [[0, 0], [1, 0], [1, 1]]}, {"geojson": "/z.json"}]}
+    assert scenario_references.written_files(doc) == [("prior.tif", True), ("area.json", False), ("/z.json", False)]
+    assert scenario_references.written_files({"environment_prior": {"classes": "c.tif", "confusion": []}}) == [
+        ("c.tif", True)]
+    assert scenario_references.written_files({"area": {"exterior": [[0, 0], [1, 0], [1, 1]]}, "no_go": []}) == []
+    for odd in ({"environment_prior": {"npy": 3}}, {"environment_prior": "prior.npy"},
+                {"environment_prior": {"npy": "a.npy", "geotiff": "b.tif"}}, {"no_go": [{"geojson": None}]}, []):
+        assert scenario_references.written_files(odd) is None
 
 
 def test_an_unusable_entry_is_ignored(cache):

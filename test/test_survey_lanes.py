@@ -366,3 +366,37 @@ def test_dropping_dominated_last_pass_lengths_never_changes_the_optimum(seed, mo
         dropped += sum(int(np.isfinite(g).sum() - np.isfinite(k).sum())
                        for g, k in zip(raw.gain, kept.gain, strict=True))
     assert dropped > 0  # the cases exercise the pruning
+
+
+def _queue_distances(blocked: np.ndarray, end: tuple[int, int]) -> np.ndarray:
+    """Breadth-first distances over the free cells of ``blocked`` ([rows, cols + 2], column c + 1),
+    one cell at a time from a queue: the oracle for the geometry's array-at-a-time search."""
+    rows, width = blocked.shape
+    dist = np.full((rows, width), -1)
+    start = (end[0], end[1] + 1)
+    if blocked[start]:
+        return dist
+    dist[start], queue = 0, [start]
+    for r, c in queue:
+        for nr, nc in ((r - 1, c), (r + 1, c), (r, c - 1), (r, c + 1)):
+            if 0 <= nr < rows and 0 <= nc < width and not blocked[nr, nc] and dist[nr, nc] < 0:
+                dist[nr, nc] = dist[r, c] + 1
+                queue.append((nr, nc))
+    return dist
+
+
+@pytest.mark.parametrize("seed", range(20))
+def test_recovery_distances_are_the_breadth_first_search_over_unblocked_cells(seed):
+    rng = np.random.default_rng(seed)
+    rows, cols = int(rng.integers(1, 9)), int(rng.integers(1, 9))
+    blocked = rng.random((rows, cols + 2)) < rng.uniform(0.0, 0.5)
+    geometry = LaneGeometry(rows, cols, np.zeros(rows, np.int64), np.full(rows, cols - 1, np.int64), blocked)
+    for end in [(int(rng.integers(rows)), int(rng.integers(-1, cols + 1))) for _ in range(4)]:
+        assert np.array_equal(geometry.recovery_distance(end), _queue_distances(blocked, end))
+
+
+def test_recovery_distances_around_a_wall_by_hand():
+    blocked = np.zeros((3, 4), bool)  # 3 x 2 grid with its outside columns
+    blocked[0:2, 2] = True  # column 1 blocked on rows 0 and 1: the way round is over row 2
+    geometry = LaneGeometry(3, 2, np.zeros(3, np.int64), np.ones(3, np.int64), blocked)
+    assert geometry.recovery_distance((0, 0)).tolist() == [[1, 0, -1, 6], [2, 1, -1, 5], [3, 2, 3, 4]]

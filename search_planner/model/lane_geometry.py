@@ -8,7 +8,6 @@ row and every edge cell is an outside cell; then every route here is the rectang
 
 from __future__ import annotations
 
-from collections import deque
 from dataclasses import dataclass, field
 from functools import lru_cache
 
@@ -235,17 +234,23 @@ class LaneGeometry:
         return (np.abs(rows - end[0]) + np.abs(cols - end[1])).astype(np.int64)
 
     def _bfs(self, end: Cell) -> np.ndarray:
+        """Breadth-first distances over the unblocked cells, one ring of the frontier per step."""
         dist = np.full((self.rows, self.cols + 2), -1, dtype=np.int64)
         if not self.in_range(*end) or self.is_blocked(*end):
             return dist
-        dist[end[0], end[1] + 1] = 0
-        queue = deque([end])
-        while queue:
-            r, c = queue.popleft()
-            for nr, nc in ((r - 1, c), (r + 1, c), (r, c - 1), (r, c + 1)):
-                if self.in_range(nr, nc) and not self.is_blocked(nr, nc) and dist[nr, nc + 1] < 0:
-                    dist[nr, nc + 1] = dist[r, c + 1] + 1
-                    queue.append((nr, nc))
+        free = ~np.asarray(self.blocked, dtype=bool)
+        frontier = np.zeros_like(free)
+        frontier[end[0], end[1] + 1] = True
+        moves = 0
+        while frontier.any():
+            dist[frontier] = moves
+            reached = np.zeros_like(free)
+            reached[1:] |= frontier[:-1]
+            reached[:-1] |= frontier[1:]
+            reached[:, 1:] |= frontier[:, :-1]
+            reached[:, :-1] |= frontier[:, 1:]
+            frontier = reached & free & (dist < 0)
+            moves += 1
         return dist
 
     def recovery_cost(self, cell: Cell, end: Cell) -> int:

@@ -1,7 +1,7 @@
 """The packaged scenarios validated at install time: ``compile_kernels`` stores every packaged
-scenario that refers to no other file as an entry of the cache of validated scenarios
-(:mod:`.scenario_cache`) inside the package, so that its first read validates nothing
-(docs/scaling.md "Packaged scenarios validated at install time")."""
+scenario as an entry of the cache of validated scenarios (:mod:`.scenario_cache`) inside the
+package, with the files it refers to (``survey_box``'s GeoTIFF), so that its first read validates
+nothing (docs/scaling.md "Packaged scenarios validated at install time")."""
 
 from __future__ import annotations
 
@@ -9,21 +9,23 @@ from pathlib import Path
 
 from search_planner.model import scenario_cache
 from search_planner.model.scenario import packaged_scenarios, parse_scenario, scenario_document, scenario_text
+from search_planner.model.scenario_references import References
 
 
 def build_packaged(folder: Path | None = None) -> list[str]:
-    """Validate every packaged scenario that refers to no other file into ``folder`` (default
-    ``scenario_cache.PACKAGED``; entries readable by everyone, entries of other names removed);
-    the names validated."""
+    """Validate every packaged scenario into ``folder`` (default ``scenario_cache.PACKAGED``; entries
+    readable by everyone, entries of other names removed); the names validated."""
     folder = scenario_cache.PACKAGED if folder is None else folder
     folder.mkdir(parents=True, exist_ok=True)
     built, kept = [], set()
     for name in packaged_scenarios():
         data, default_name, base_dir = scenario_document(name)
-        if not scenario_cache.self_contained(data):
+        references = References.of(data, base_dir)
+        if references is None:
             continue
         scenario = parse_scenario(data, default_name, base_dir)
-        kept.add(scenario_cache.write_entry(folder, scenario_text(name), default_name, scenario, mode=0o644).name)
+        entry = scenario_cache.write_entry(folder, scenario_text(name), default_name, scenario, references, mode=0o644)
+        kept.add(entry.name)
         built.append(name)
     for old in folder.glob("*.pickle"):
         if old.name not in kept:

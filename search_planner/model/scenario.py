@@ -553,33 +553,42 @@ def scenario_text(source: str | Path) -> str:
     )
 
 
+def _base_dir(source: str | Path) -> Path:
+    """The folder a scenario's relative file names are read from: its file's, or the packaged scenarios'."""
+    if Path(source).is_file():
+        return Path(source).resolve().parent
+    return Path(str(resources.files("search_planner") / "scenarios")).resolve()
+
+
 def scenario_document(source: str | Path) -> tuple[Any, str, Path]:
     """A scenario file's (or packaged scenario's) parsed YAML, its default name, and the folder its
     relative ``environment_prior`` paths are read from (the file's own)."""
     import yaml
 
     text = scenario_text(source)
-    is_file = Path(source).is_file()
-    default_name = Path(source).stem if is_file else str(source)
+    default_name = Path(source).stem if Path(source).is_file() else str(source)
     try:
         data = yaml.load(text, Loader=getattr(yaml, "CSafeLoader", yaml.SafeLoader))  # libyaml's: 15x faster
     except yaml.YAMLError as exc:
         raise ScenarioError(f"scenario = {str(source)!r}: not valid YAML: {exc}") from None
-    base_dir = Path(source).resolve().parent if is_file else Path(str(resources.files("search_planner") / "scenarios"))
-    return data, default_name, base_dir
+    return data, default_name, _base_dir(source)
 
 
 def load_scenario(source: str | Path) -> Scenario:
     """Load a scenario from a YAML path or a packaged scenario's name (e.g. ``paper``); a file
-    validated before comes from the cache of validated scenarios (``scenario_cache``)."""
-    from search_planner.model.scenario_cache import cached_scenario, self_contained, store_scenario
+    validated before, whose referred files are unchanged, comes from the cache of validated
+    scenarios (``scenario_cache``)."""
+    from search_planner.model.scenario_cache import cached_scenario, store_scenario
+    from search_planner.model.scenario_references import References
 
     text = scenario_text(source)
     default_name = Path(source).stem if Path(source).is_file() else str(source)
-    scenario = cached_scenario(text, default_name, Scenario)
+    scenario = cached_scenario(text, default_name, _base_dir(source), Scenario)
     if scenario is None:
         data, default_name, base_dir = scenario_document(source)
+        before = References.of(data, base_dir)
         scenario = parse_scenario(data, default_name, base_dir)
-        if self_contained(data) and scenario_text(source) == text:  # the file did not change meanwhile
-            store_scenario(text, default_name, scenario)
+        # stored only when nothing changed meanwhile: neither the file nor any file it refers to
+        if before is not None and scenario_text(source) == text and References.of(data, base_dir) == before:
+            store_scenario(text, default_name, scenario, before)
     return scenario

@@ -5,14 +5,16 @@ An entry is the pickled :class:`~search_planner.model.scenario.Scenario` built f
 under ``$XDG_CACHE_HOME/search_planner/scenarios`` (default ``~/.cache``), named by a SHA-256 of
 that text, the name the scenario gets without a ``name`` key, the package version, the Python and
 numpy versions, and the size and modification time of every module of ``search_planner.model``
-(so an edited package never reads an older build's entries). Only files that refer to no other
-file are cached (no ``environment_prior``, no GeoJSON polygon): the text alone then decides the
-scenario, and a refused file is never stored, so its refusal message is the same every time.
+(so an edited package never reads an older build's entries). A scenario that refers to other files
+(an ``environment_prior``, a GeoJSON polygon) is cached with what it found there
+(:mod:`.scenario_references`: each file's SHA-256, where it was found, a raster's sidecars, the
+versions of rasterio and pyproj), and its entry is used only while all of that still holds. A
+refused file is never stored, so its refusal message is the same every time.
 Entries are written atomically (a temporary file renamed into place, mode 0600); an entry that is
 unreadable, not ours or not a scenario is ignored; a cache that cannot be written is skipped.
 ``SEARCH_PLANNER_SCENARIO_CACHE=0`` turns the cache off.
 
-The packaged scenarios that refer to no other file are also validated at install time
+The packaged scenarios are also validated at install time
 (:mod:`.packaged_cache`, run by ``compile_kernels``) into entries of the same names inside the
 package (``scenarios/_validated``), so that their first read validates nothing either; a load
 looks there after the user's cache, cache on or off. They are never stale for the same reason as
@@ -36,6 +38,7 @@ from typing import Any
 import numpy as np
 
 from search_planner import __version__
+from search_planner.model.scenario_references import References
 
 SWITCH = "SEARCH_PLANNER_SCENARIO_CACHE"
 PACKAGED_SWITCH = "SEARCH_PLANNER_PACKAGED_SCENARIOS"
@@ -86,15 +89,6 @@ def _arrays(value: Any) -> Iterator[np.ndarray]:
             yield from _arrays(item)
 
 
-def self_contained(data: Any) -> bool:
-    """Whether a parsed scenario document refers to no other file (so its text decides the scenario)."""
-    if not isinstance(data, dict) or data.get("environment_prior") is not None:
-        return False
-    no_go = data.get("no_go")
-    polygons = [data.get("area"), *(no_go if isinstance(no_go, list) else [no_go])]
-    return not any(isinstance(p, dict) and "geojson" in p for p in polygons)
-
-
 def _folders() -> list[tuple[Path, set[int]]]:
     """The folders of entries to read, first to last, each with the owners its entries may have."""
     user = cache_dir()
@@ -104,30 +98,33 @@ def _folders() -> list[tuple[Path, set[int]]]:
     return folders
 
 
-def cached_scenario(text: str, default_name: str, kind: type) -> Any | None:
+def cached_scenario(text: str, default_name: str, base_dir: Path, kind: type) -> Any | None:
     """The scenario (an instance of ``kind``, the ``Scenario`` class) stored for this text and
-    default name, in the user's cache or among the packaged entries; None when there is no usable
-    entry."""
+    default name, read from ``base_dir``, in the user's cache or among the packaged entries; None
+    when there is no usable entry."""
     folders = _folders()
     name = _entry_name(text, default_name) if folders else ""
     for folder, owners in folders:
-        scenario = _read(folder / name, kind, owners)
+        scenario = _read(folder / name, kind, owners, base_dir)
         if scenario is not None:
             return scenario
     return None
 
 
-def _read(entry: Path, kind: type, owners: set[int]) -> Any | None:
-    """The scenario in one entry, None when it is missing, not a scenario or owned by someone else."""
+def _read(entry: Path, kind: type, owners: set[int], base_dir: Path) -> Any | None:
+    """The scenario in one entry, None when it is missing, not a scenario, owned by someone else or
+    stale (a file it refers to is not as it was)."""
     try:
         with open(entry, "rb") as file:
             if os.fstat(file.fileno()).st_uid not in owners:
                 return None
-            scenario, writeable = pickle.load(file)
+            scenario, writeable, references = pickle.load(file)
     except Exception:  # noqa: BLE001 - no entry, or an unreadable one: validate the file instead
         return None
     arrays = list(_arrays(scenario)) if isinstance(scenario, kind) else []
     if not arrays or len(arrays) != len(writeable):
+        return None
+    if not isinstance(references, References) or not references.hold(base_dir):
         return None
     for array, flag in zip(arrays, writeable, strict=True):
         if not flag:
@@ -135,25 +132,28 @@ def _read(entry: Path, kind: type, owners: set[int]) -> Any | None:
     return scenario
 
 
-def store_scenario(text: str, default_name: str, scenario: Any) -> None:
-    """Store a scenario validated from ``text`` (atomically; nothing when the cache cannot be written)."""
+def store_scenario(text: str, default_name: str, scenario: Any, references: References) -> None:
+    """Store a scenario validated from ``text`` with what it read besides (atomically; nothing when
+    the cache cannot be written)."""
     folder = cache_dir()
     if folder is None:
         return
     try:
         folder.mkdir(parents=True, exist_ok=True, mode=0o700)
-        write_entry(folder, text, default_name, scenario)
+        write_entry(folder, text, default_name, scenario, references)
     except (OSError, pickle.PicklingError):
         return
 
 
-def write_entry(folder: Path, text: str, default_name: str, scenario: Any, mode: int = 0o600) -> Path:
-    """Pickle ``scenario`` (with its arrays' read-only flags) atomically into its entry in ``folder``."""
+def write_entry(folder: Path, text: str, default_name: str, scenario: Any, references: References,
+                mode: int = 0o600) -> Path:
+    """Pickle ``scenario`` (with its arrays' read-only flags and its references) atomically into its
+    entry in ``folder``."""
     target = _entry(folder, text, default_name)
     handle, temporary = tempfile.mkstemp(dir=folder, suffix=".tmp")
     try:
         with os.fdopen(handle, "wb") as file:
-            pickle.dump((scenario, [a.flags.writeable for a in _arrays(scenario)]), file,
+            pickle.dump((scenario, [a.flags.writeable for a in _arrays(scenario)], references), file,
                         protocol=pickle.HIGHEST_PROTOCOL)
         os.chmod(temporary, mode)
         os.replace(temporary, target)
