@@ -18,7 +18,7 @@ PATH, PASSES, CELLS = 0, 1, 2  # marker ids in each namespace: every re-plan rep
 COLOURS = {"search": ColorRGBA(r=0.95, g=0.45, b=0.1, a=1.0),
            "characterization": ColorRGBA(r=0.1, g=0.6, b=0.95, a=1.0)}
 # a fleet's vehicles, in the scenario's order (docs/ros.md "Markers")
-FLEET_COLOURS = (ColorRGBA(r=0.95, g=0.45, b=0.1, a=1.0), ColorRGBA(r=0.2, g=0.75, b=0.3, a=1.0),
+FLEET_COLOURS = (COLOURS["search"], ColorRGBA(r=0.2, g=0.75, b=0.3, a=1.0),
                  ColorRGBA(r=0.75, g=0.3, b=0.85, a=1.0), ColorRGBA(r=0.95, g=0.8, b=0.1, a=1.0),
                  ColorRGBA(r=0.9, g=0.25, b=0.45, a=1.0), ColorRGBA(r=0.35, g=0.85, b=0.85, a=1.0))
 

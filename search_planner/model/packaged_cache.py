@@ -8,8 +8,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from search_planner.model import scenario_cache
-from search_planner.model.scenario import packaged_scenarios, parse_scenario, scenario_document, scenario_text
-from search_planner.model.scenario_references import References
+from search_planner.model.scenario import packaged_scenarios, scenario_text, validated_text
 
 
 def build_packaged(folder: Path | None = None) -> list[str]:
@@ -19,13 +18,11 @@ def build_packaged(folder: Path | None = None) -> list[str]:
     folder.mkdir(parents=True, exist_ok=True)
     built, kept = [], set()
     for name in packaged_scenarios():
-        data, default_name, base_dir = scenario_document(name)
-        references = References.of(data, base_dir)
+        text = scenario_text(name)
+        scenario, default_name, references = validated_text(name, text)
         if references is None:
             continue
-        scenario = parse_scenario(data, default_name, base_dir)
-        entry = scenario_cache.write_entry(folder, scenario_text(name), default_name, scenario, references, mode=0o644)
-        kept.add(entry.name)
+        kept.add(scenario_cache.write_entry(folder, text, default_name, scenario, references, mode=0o644).name)
         built.append(name)
     for old in folder.glob("*.pickle"):
         if old.name not in kept:

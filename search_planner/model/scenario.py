@@ -17,6 +17,7 @@ import numpy as np
 from search_planner.io.rasters import PriorRaster, RasterError, read_classes_prior, read_geotiff_prior, read_npy_prior
 from search_planner.model.lane_geometry import EAST, WEST, GeometryError, LaneGeometry
 from search_planner.model.likelihood import environment_sensor_from_accuracy
+from search_planner.model.scenario_references import References
 from search_planner.model.survey_area import (
     Polygon,
     SurveyArea,
@@ -560,18 +561,35 @@ def _base_dir(source: str | Path) -> Path:
     return Path(str(resources.files("search_planner") / "scenarios")).resolve()
 
 
+def _default_name(source: str | Path) -> str:
+    """The name a scenario without a ``name`` key gets: its file's stem, or the packaged name."""
+    return Path(source).stem if Path(source).is_file() else str(source)
+
+
+def _yaml(text: str, source: str | Path) -> Any:
+    import yaml
+
+    try:
+        return yaml.load(text, Loader=getattr(yaml, "CSafeLoader", yaml.SafeLoader))  # libyaml's: 15x faster
+    except yaml.YAMLError as exc:
+        raise ScenarioError(f"scenario = {str(source)!r}: not valid YAML: {exc}") from None
+
+
 def scenario_document(source: str | Path) -> tuple[Any, str, Path]:
     """A scenario file's (or packaged scenario's) parsed YAML, its default name, and the folder its
     relative ``environment_prior`` paths are read from (the file's own)."""
-    import yaml
+    return _yaml(scenario_text(source), source), _default_name(source), _base_dir(source)
 
-    text = scenario_text(source)
-    default_name = Path(source).stem if Path(source).is_file() else str(source)
-    try:
-        data = yaml.load(text, Loader=getattr(yaml, "CSafeLoader", yaml.SafeLoader))  # libyaml's: 15x faster
-    except yaml.YAMLError as exc:
-        raise ScenarioError(f"scenario = {str(source)!r}: not valid YAML: {exc}") from None
-    return data, default_name, _base_dir(source)
+
+def validated_text(source: str | Path, text: str) -> tuple[Scenario, str, References | None]:
+    """The scenario validated from ``text`` (read from ``source``), its default name, and what it read
+    besides (:mod:`.scenario_references`; None when that cannot be recorded or when the file, or a
+    file it refers to, changed while it was validated: then it is not to be cached)."""
+    data, default_name, base_dir = _yaml(text, source), _default_name(source), _base_dir(source)
+    before = References.of(data, base_dir)
+    scenario = parse_scenario(data, default_name, base_dir)
+    unchanged = before is not None and scenario_text(source) == text and References.of(data, base_dir) == before
+    return scenario, default_name, before if unchanged else None
 
 
 def load_scenario(source: str | Path) -> Scenario:
@@ -579,16 +597,11 @@ def load_scenario(source: str | Path) -> Scenario:
     validated before, whose referred files are unchanged, comes from the cache of validated
     scenarios (``scenario_cache``)."""
     from search_planner.model.scenario_cache import cached_scenario, store_scenario
-    from search_planner.model.scenario_references import References
 
     text = scenario_text(source)
-    default_name = Path(source).stem if Path(source).is_file() else str(source)
-    scenario = cached_scenario(text, default_name, _base_dir(source), Scenario)
+    scenario = cached_scenario(text, _default_name(source), _base_dir(source), Scenario)
     if scenario is None:
-        data, default_name, base_dir = scenario_document(source)
-        before = References.of(data, base_dir)
-        scenario = parse_scenario(data, default_name, base_dir)
-        # stored only when nothing changed meanwhile: neither the file nor any file it refers to
-        if before is not None and scenario_text(source) == text and References.of(data, base_dir) == before:
-            store_scenario(text, default_name, scenario, before)
+        scenario, default_name, references = validated_text(source, text)
+        if references is not None:
+            store_scenario(text, default_name, scenario, references)
     return scenario

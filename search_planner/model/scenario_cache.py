@@ -7,8 +7,8 @@ that text, the name the scenario gets without a ``name`` key, the package versio
 numpy versions, and the size and modification time of every module of ``search_planner.model``
 (so an edited package never reads an older build's entries). A scenario that refers to other files
 (an ``environment_prior``, a GeoJSON polygon) is cached with what it found there
-(:mod:`.scenario_references`: each file's SHA-256, where it was found, a raster's sidecars, the
-versions of rasterio and pyproj), and its entry is used only while all of that still holds. A
+(:mod:`.scenario_references`: each file's SHA-256, where it was found, a raster's sidecars, a
+stamp of the installed rasterio and pyproj), and its entry is used only while all of that still holds. A
 refused file is never stored, so its refusal message is the same every time.
 Entries are written atomically (a temporary file renamed into place, mode 0600); an entry that is
 unreadable, not ours or not a scenario is ignored; a cache that cannot be written is skipped.
@@ -67,10 +67,6 @@ def _entry_name(text: str, default_name: str) -> str:
     for part in (__version__, sys.version, np.__version__, _code_stamp(), default_name, text):
         digest.update(part.encode("utf-8", "surrogatepass") + b"\0")
     return f"{digest.hexdigest()}.pickle"
-
-
-def _entry(folder: Path, text: str, default_name: str) -> Path:
-    return folder / _entry_name(text, default_name)
 
 
 def _arrays(value: Any) -> Iterator[np.ndarray]:
@@ -149,7 +145,7 @@ def write_entry(folder: Path, text: str, default_name: str, scenario: Any, refer
                 mode: int = 0o600) -> Path:
     """Pickle ``scenario`` (with its arrays' read-only flags and its references) atomically into its
     entry in ``folder``."""
-    target = _entry(folder, text, default_name)
+    target = folder / _entry_name(text, default_name)
     handle, temporary = tempfile.mkstemp(dir=folder, suffix=".tmp")
     try:
         with os.fdopen(handle, "wb") as file:
