@@ -9,8 +9,9 @@ on both scenarios; the timed snippet is one plan, run ``REPEATS`` times, the bes
 times reported. A re-plan from mid-mission (its DP alone, the cell values given) alternates with
 its plan from the start (values included) in one process, so the two see the same machine; it is
 also set against paper100's plan, the issue's "no slower than that". The whole-process rows run
-``search-planner plan`` itself (the scenario read from its validated entry, as after install), the
-median of three fresh processes each. ``python -m benchmarks areas``.
+``search-planner plan`` itself, each process a first run after install (the user's cache off: the
+scenario comes from its entry validated at install time), the median of three fresh processes each.
+``python -m benchmarks areas``.
 """
 
 from __future__ import annotations
@@ -87,10 +88,12 @@ def _row(label: str, ours: dict, against: dict, target: float) -> list[str]:
 
 def _whole(scenario: str, vehicle: str) -> dict:
     """``search-planner plan SCENARIO --vehicle VEHICLE --json`` as a whole process (as a user runs it),
-    the median wall and CPU times of ``PROCESSES`` runs after one untimed run (its bytecode and cache)."""
+    each a first run after install: the user's cache of validated scenarios off, so only the entries
+    built at install time are read. The median wall and CPU times of ``PROCESSES`` runs after one
+    untimed run (its bytecode, as an installed package has)."""
     argv = ["plan", scenario, "--vehicle", vehicle, "--json"]
-    _measured(argv, baseline=False)
-    runs = [_measured(argv, baseline=False) for _ in range(PROCESSES)]
+    _measured(argv, baseline=False, cache=False)
+    runs = [_measured(argv, baseline=False, cache=False) for _ in range(PROCESSES)]
     return {"wall": median(runs, "wall"), "cpu": median(runs, "cpu"), "peak_rss_mib": max(r["rss"] for r in runs)}
 
 
@@ -106,8 +109,8 @@ def main() -> None:
         rows.append(_row(f"{vehicle}: re-plan mid-mission on survey_box vs its plan from the start", replan, plan,
                          1.0))
         rows.append(_row(f"{vehicle}: re-plan mid-mission on survey_box vs paper100's plan", replan, rectangle, 1.5))
-        rows.append(_row(f"{vehicle}: whole `plan` process, survey_box vs paper100", _whole("survey_box", vehicle),
-                         _whole("paper100", vehicle), 1.5))
+        rows.append(_row(f"{vehicle}: whole `plan` process (first run), survey_box vs paper100",
+                         _whole("survey_box", vehicle), _whole("paper100", vehicle), 1.5))
     print(table("benchmark: survey areas (issue 19), survey_box (100x100 rotated 30 deg, irregular area, no-go "
                 "zone, recovery cell) vs the full 100x100 rectangle paper100, same run",
                 ["case", "ours wall (cpu)", "against wall (cpu)", "ratio wall (cpu)", "target", "ours RSS",
